@@ -1,0 +1,92 @@
+"""Benchmarks of the hot paths (``rldwa bench``): medians over repeated runs on this machine.
+
+Each benchmark is a function ``name() -> dict[str, float]`` registered in :data:`BENCHMARKS`; the
+keys are the JSON keys of DESIGN.md section 5. Figures are medians of ``repeats`` timed blocks,
+after a warm-up call (numba compilation is not timed).
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy as np
+
+from rldwa.errors import RldwaError
+
+
+def median_time(fn: Callable[[], object], number: int, repeats: int) -> float:
+    """Median over ``repeats`` blocks of the mean wall time of ``number`` calls of ``fn``, s."""
+    fn()  # warm-up (compilation, caches)
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        samples.append((time.perf_counter() - t0) / number)
+    return statistics.median(samples)
+
+
+def _bench_map():
+    """The small-house map if ``../shared`` is reachable, else a procedural apartment of similar size."""
+    from rldwa.world.grid import OccupancyGrid
+
+    for base in (Path.cwd(), Path(__file__).resolve().parents[2]):
+        p = base.parent / "shared" / "maps" / "small_house.yaml"
+        if p.exists():
+            return OccupancyGrid.from_yaml(p)
+    from rldwa.world.scenario import load_scenario
+
+    return load_scenario("random", seed=0).grid
+
+
+def bench_lidar(repeats: int = 5) -> dict[str, float]:
+    """``lidar_scan_us``: one 360-beam grid ray cast on the small-house map."""
+    grid = _bench_map()
+    rng = np.random.default_rng(0)
+    free = np.argwhere(~grid.obstacle_mask & (grid.distance_field() > 0.3))
+    cells = free[rng.integers(0, len(free), 64)]
+    pts = grid.cell_to_world(cells[:, 0], cells[:, 1])
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    k = [0]
+
+    def one() -> None:
+        p = pts[k[0] % len(pts)]
+        k[0] += 1
+        grid.cast_rays(p[0], p[1], angles, 12.0)
+
+    return {"lidar_scan_us": median_time(one, 200, repeats) * 1e6}
+
+
+BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
+    "lidar": bench_lidar,
+}
+
+
+def run_benchmarks(only: Iterable[str] | None = None, repeats: int = 5) -> dict[str, float]:
+    """Run the selected benchmarks (all by default) and merge their figures."""
+    names = list(only) if only else list(BENCHMARKS)
+    unknown = [n for n in names if n not in BENCHMARKS]
+    if unknown:
+        raise RldwaError(f"unknown benchmark {unknown[0]!r}; choose from {', '.join(BENCHMARKS)}")
+    if repeats < 1:
+        raise RldwaError("--repeats must be at least 1")
+    out: dict[str, float] = {}
+    for name in names:
+        out.update(BENCHMARKS[name](repeats=repeats))
+    return out
+
+
+def write_json(results: dict[str, float], path: str | Path) -> None:
+    """Write the figures as one JSON object (atomically: no half-written file)."""
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    try:
+        tmp.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise RldwaError(f"cannot write {path}: {exc.strerror}") from None

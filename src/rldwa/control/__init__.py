@@ -1,0 +1,1 @@
+"""Control: heading controllers (SAC policy, proportional) and the PersonFollower."""

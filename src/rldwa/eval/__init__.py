@@ -1,0 +1,1 @@
+"""Evaluation: metrics, scenario runs and reports (tables, trajectory figures)."""

@@ -1,0 +1,1 @@
+"""Reinforcement learning of the yaw policy: Gymnasium env, SAC, training, NumPy policy."""

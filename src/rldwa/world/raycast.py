@@ -1,0 +1,187 @@
+"""Ray casting on an occupancy grid.
+
+Two implementations of the same definition: a ray hits at the first point along it that lies in an
+obstacle cell, and the range is the distance from the origin to that point (the entry into the
+cell).
+
+* :func:`cast_rays` -- compiled (numba) Amanatides-Woo grid traversal that jumps through free space
+  using the Euclidean distance field: from a point in cell ``c`` whose centre is ``D`` cells from the
+  nearest obstacle centre, no obstacle region is closer than ``D - sqrt(2)`` cells, so the ray may
+  advance that far at once. Exact (no cell is skipped) and ~100x faster than a NumPy march.
+* :func:`cast_rays_reference` -- a slow, obviously-correct fine-step point-sampling march in plain
+  Python/NumPy, used by the tests beam for beam.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_SQRT2 = math.sqrt(2.0)
+
+
+@njit(cache=True, fastmath=False)
+def _cast_one(
+    blocked: np.ndarray,
+    edt: np.ndarray,
+    gx: float,
+    gy: float,
+    dx: float,
+    dy: float,
+    max_t: float,
+    outside_blocks: bool,
+) -> float:
+    """Traverse one ray in cell units; return the hit distance in cells (or ``max_t``)."""
+    h, w = blocked.shape
+    t = 0.0
+    while True:
+        px = gx + t * dx
+        py = gy + t * dy
+        i = int(math.floor(px))
+        j = int(math.floor(py))
+        if i < 0 or j < 0 or i >= w or j >= h:
+            return t if outside_blocks else max_t
+        if blocked[j, i]:
+            return t
+        # Jump through open space using the distance field (safe lower bound on clearance).
+        jump = edt[j, i] - _SQRT2 - 0.5
+        if jump > 2.0:
+            t += jump
+            if t >= max_t:
+                return max_t
+            continue
+        # Exact DDA over the next few cells.
+        step_x = 1 if dx > 0 else -1
+        step_y = 1 if dy > 0 else -1
+        if dx > 0:
+            t_max_x = t + (i + 1 - px) / dx
+        elif dx < 0:
+            t_max_x = t + (px - i) / -dx
+        else:
+            t_max_x = math.inf
+        if dy > 0:
+            t_max_y = t + (j + 1 - py) / dy
+        elif dy < 0:
+            t_max_y = t + (py - j) / -dy
+        else:
+            t_max_y = math.inf
+        t_dx = abs(1.0 / dx) if dx != 0 else math.inf
+        t_dy = abs(1.0 / dy) if dy != 0 else math.inf
+        for _ in range(4):
+            if t_max_x < t_max_y:
+                t = t_max_x
+                t_max_x += t_dx
+                i += step_x
+            else:
+                t = t_max_y
+                t_max_y += t_dy
+                j += step_y
+            if t >= max_t:
+                return max_t
+            if i < 0 or j < 0 or i >= w or j >= h:
+                return t if outside_blocks else max_t
+            if blocked[j, i]:
+                return t
+        # Nudge inside the current cell so the next floor() lands in cell (i, j).
+        t += 1e-9
+
+
+@njit(cache=True)
+def _cast_many(
+    blocked: np.ndarray,
+    edt: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    angles: np.ndarray,
+    max_t: np.ndarray,
+    outside_blocks: bool,
+) -> np.ndarray:
+    n = angles.shape[0]
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = _cast_one(
+            blocked, edt, gx[k], gy[k], math.cos(angles[k]), math.sin(angles[k]), max_t[k],
+            outside_blocks,
+        )
+    return out
+
+
+def cast_rays(
+    blocked: np.ndarray,
+    edt_cells: np.ndarray,
+    origin_xy: tuple[float, float],
+    resolution: float,
+    x: np.ndarray,
+    y: np.ndarray,
+    angles: np.ndarray,
+    max_range: float | np.ndarray,
+    outside_blocks: bool = True,
+) -> np.ndarray:
+    """Cast rays from points ``(x, y)`` (world, m) along world ``angles`` (rad).
+
+    Parameters
+    ----------
+    blocked : ndarray of bool, shape (H, W)
+        Obstacle mask, row 0 at ``origin_xy[1]``.
+    edt_cells : ndarray of float, shape (H, W)
+        Distance from each cell centre to the nearest obstacle cell centre, in cells.
+    x, y, angles : ndarray, shape (N,) (broadcast together)
+        Ray origins in metres and directions in radians.
+    max_range : float or ndarray (N,)
+        Range returned when nothing is hit, m.
+    outside_blocks : bool
+        Whether leaving the map counts as a hit.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Hit ranges, m, in ``[0, max_range]``.
+    """
+    x, y, angles, max_range = np.broadcast_arrays(
+        np.asarray(x, float), np.asarray(y, float), np.asarray(angles, float),
+        np.asarray(max_range, float),
+    )
+    gx = (x.ravel() - origin_xy[0]) / resolution
+    gy = (y.ravel() - origin_xy[1]) / resolution
+    t = _cast_many(
+        blocked, edt_cells, np.ascontiguousarray(gx), np.ascontiguousarray(gy),
+        np.ascontiguousarray(angles.ravel()), np.ascontiguousarray(max_range.ravel() / resolution),
+        outside_blocks,
+    )
+    return (t * resolution).reshape(angles.shape)
+
+
+def cast_rays_reference(
+    blocked: np.ndarray,
+    origin_xy: tuple[float, float],
+    resolution: float,
+    x: float,
+    y: float,
+    angles: np.ndarray,
+    max_range: float,
+    outside_blocks: bool = True,
+    step_fraction: float = 0.02,
+) -> np.ndarray:
+    """Slow reference: march each beam in steps of ``step_fraction`` cells, one beam at a time."""
+    h, w = blocked.shape
+    out = np.empty(len(angles))
+    step = step_fraction * resolution
+    for k, a in enumerate(np.asarray(angles, dtype=float)):
+        c, s = math.cos(a), math.sin(a)
+        r = 0.0
+        hit = max_range
+        while r < max_range:
+            i = math.floor((x + r * c - origin_xy[0]) / resolution)
+            j = math.floor((y + r * s - origin_xy[1]) / resolution)
+            if not (0 <= i < w and 0 <= j < h):
+                if outside_blocks:
+                    hit = r
+                break
+            if blocked[j, i]:
+                hit = r
+                break
+            r += step
+        out[k] = min(hit, max_range)
+    return out
