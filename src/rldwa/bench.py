@@ -31,7 +31,7 @@ def median_time(fn: Callable[[], object], number: int, repeats: int) -> float:
 
 
 def _bench_map():
-    """The small-house map if ``../shared`` is reachable, else a procedural apartment of similar size."""
+    """The small-house map if ``../shared`` is reachable, else a procedural apartment."""
     from rldwa.world.grid import OccupancyGrid
 
     for base in (Path.cwd(), Path(__file__).resolve().parents[2]):

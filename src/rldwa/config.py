@@ -359,7 +359,9 @@ def merge_config(base: Config, overrides: Mapping[str, Any]) -> Config:
     return merge_dataclass(base, overrides)
 
 
-def load_config(source: str | Path | Mapping[str, Any] | None = None, base: Config | None = None) -> Config:
+def load_config(
+    source: str | Path | Mapping[str, Any] | None = None, base: Config | None = None
+) -> Config:
     """Load parameters from a YAML file or mapping, merged over ``base`` (the defaults).
 
     Raises

@@ -16,12 +16,16 @@ def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
 
     ``wrap(a) = (a + pi) mod 2 pi - pi``, vectorised over arrays.
     """
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi if isinstance(a, np.ndarray) else (
-        (a + math.pi) % (2.0 * math.pi) - math.pi
+    return (
+        (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+        if isinstance(a, np.ndarray)
+        else ((a + math.pi) % (2.0 * math.pi) - math.pi)
     )
 
 
-def bearing_error(robot_xy_theta: tuple[float, float, float], target_xy: tuple[float, float]) -> float:
+def bearing_error(
+    robot_xy_theta: tuple[float, float, float], target_xy: tuple[float, float]
+) -> float:
     """Angle ``dtheta`` from the robot's heading to the line robot->target, rad in [-pi, pi).
 
     ``dtheta = wrap(atan2(y_t - y_r, x_t - x_r) - theta_r)``: positive when the target is to the
@@ -50,7 +54,9 @@ class Pose2D(NamedTuple):
     def inverse(self) -> Pose2D:
         """Return the inverse transform, so that ``p.compose(p.inverse())`` is the identity."""
         c, s = math.cos(self.theta), math.sin(self.theta)
-        return Pose2D(-c * self.x - s * self.y, s * self.x - c * self.y, float(wrap_angle(-self.theta)))
+        return Pose2D(
+            -c * self.x - s * self.y, s * self.x - c * self.y, float(wrap_angle(-self.theta))
+        )
 
     def transform_points(self, pts: np.ndarray) -> np.ndarray:
         """Map points (N, 2) from this pose's local frame to the parent frame."""

@@ -144,14 +144,19 @@ class OccupancyGrid:
         image = path.parent / str(meta["image"])
         pixels, maxval = read_image(image)
         data = pixels_to_occupancy(pixels, maxval, bool(negate), occ, free, mode)
-        return cls(np.flipud(data), resolution, (float(origin[0]), float(origin[1])),
-                   unknown_is_obstacle=unknown_is_obstacle)
+        return cls(
+            np.flipud(data),
+            resolution,
+            (float(origin[0]), float(origin[1])),
+            unknown_is_obstacle=unknown_is_obstacle,
+        )
 
     def to_yaml(self, path: str | Path) -> Path:
         """Save as a map_server trinary map: ``path`` (YAML) and a PGM beside it.
 
         Occupied cells are written 0, free 254 and unknown 205 (map_saver's values); partial
-        occupancy is thresholded at 65 / 25, as map_saver does. Returns the YAML path.
+        occupancy is thresholded at 65 / 25, as map_saver does; free_thresh 0.196 keeps 205
+        unknown. Returns the YAML path.
         """
         path = Path(path)
         pgm = path.with_suffix(".pgm")
@@ -166,7 +171,7 @@ class OccupancyGrid:
             "origin": [self.origin[0], self.origin[1], 0.0],
             "negate": 0,
             "occupied_thresh": 0.65,
-            "free_thresh": 0.25,
+            "free_thresh": 0.196,
         }
         path.write_text(yaml.safe_dump(meta, sort_keys=False))
         return path
@@ -241,8 +246,10 @@ class OccupancyGrid:
         rows = np.asarray(rows, dtype=float)
         cols = np.asarray(cols, dtype=float)
         return np.stack(
-            (self.origin[0] + (cols + 0.5) * self.resolution,
-             self.origin[1] + (rows + 0.5) * self.resolution),
+            (
+                self.origin[0] + (cols + 0.5) * self.resolution,
+                self.origin[1] + (rows + 0.5) * self.resolution,
+            ),
             axis=-1,
         )
 
@@ -252,7 +259,7 @@ class OccupancyGrid:
         return (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
 
     def is_obstacle(self, xy: np.ndarray) -> np.ndarray:
-        """Whether world points (..., 2) lie in obstacle cells (outside: ``unknown_is_obstacle``)."""
+        """Whether world points (..., 2) lie in obstacle cells (outside: unknown_is_obstacle)."""
         rows, cols = self.world_to_cell(xy)
         inside = self.in_bounds(rows, cols)
         out = np.full(rows.shape, self.unknown_is_obstacle, dtype=bool)
@@ -271,8 +278,12 @@ class OccupancyGrid:
         inside = self.in_bounds(rows, cols)
         out = np.full(rows.shape, 0.0 if self.unknown_is_obstacle else np.inf)
         out[inside] = np.maximum(edt[rows[inside], cols[inside]] - 0.5 * self.resolution, 0.0)
-        out[inside & self.obstacle_mask[np.clip(rows, 0, self.shape[0] - 1),
-                                        np.clip(cols, 0, self.shape[1] - 1)]] = 0.0
+        out[
+            inside
+            & self.obstacle_mask[
+                np.clip(rows, 0, self.shape[0] - 1), np.clip(cols, 0, self.shape[1] - 1)
+            ]
+        ] = 0.0
         return out
 
     # ------------------------------------------------------------------ rays and sight
@@ -290,8 +301,15 @@ class OccupancyGrid:
         """
         self.distance_field()
         return cast_rays(
-            self.obstacle_mask, self._cache["edt_cells"], self.origin, self.resolution,
-            x, y, angles, max_range, outside_blocks=self.unknown_is_obstacle,
+            self.obstacle_mask,
+            self._cache["edt_cells"],
+            self.origin,
+            self.resolution,
+            x,
+            y,
+            angles,
+            max_range,
+            outside_blocks=self.unknown_is_obstacle,
         )
 
     def line_of_sight(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -348,7 +366,10 @@ class OccupancyGrid:
         self._paint(inside, value)
 
     def add_wall(
-        self, p0: Sequence[float], p1: Sequence[float], thickness: float = 0.1,
+        self,
+        p0: Sequence[float],
+        p1: Sequence[float],
+        thickness: float = 0.1,
         value: int = OCCUPIED,
     ) -> None:
         """Fill the segment p0-p1 thickened to ``thickness`` (m); never thinner than one cell."""
@@ -358,19 +379,19 @@ class OccupancyGrid:
         b = np.asarray(p1, dtype=float)
         ab = b - a
         denom = float(ab @ ab)
-        t = np.zeros_like(X) if denom == 0 else np.clip(
-            ((X - a[0]) * ab[0] + (Y - a[1]) * ab[1]) / denom, 0.0, 1.0
+        t = (
+            np.zeros_like(X)
+            if denom == 0
+            else np.clip(((X - a[0]) * ab[0] + (Y - a[1]) * ab[1]) / denom, 0.0, 1.0)
         )
         dist = np.hypot(X - (a[0] + t * ab[0]), Y - (a[1] + t * ab[1]))
         half = max(0.5 * thickness, 0.5 * self.resolution)
         self._paint(dist <= half, value)
 
     def add_shape(self, spec: dict[str, Any]) -> None:
-        """Rasterise one shape of a scenario's inline map (``rect``, ``circle``, ``polygon``, ``wall``)."""
+        """Rasterise one inline-map shape: ``rect``, ``circle``, ``polygon`` or ``wall``."""
         if not isinstance(spec, dict) or len(set(spec) - {"thickness"}) != 1:
-            raise MapError(
-                f"an obstacle must be one of rect, circle, polygon, wall, got {spec!r}"
-            )
+            raise MapError(f"an obstacle must be one of rect, circle, polygon, wall, got {spec!r}")
         kind = next(k for k in spec if k != "thickness")
         val = spec[kind]
         try:
@@ -384,8 +405,11 @@ class OccupancyGrid:
                 self.add_polygon(val)
             elif kind == "wall":
                 (xa, ya), (xb, yb) = val
-                self.add_wall((float(xa), float(ya)), (float(xb), float(yb)),
-                              float(spec.get("thickness", 0.1)))
+                self.add_wall(
+                    (float(xa), float(ya)),
+                    (float(xb), float(yb)),
+                    float(spec.get("thickness", 0.1)),
+                )
             else:
                 raise MapError(
                     f"unknown obstacle kind {kind!r} (use rect, circle, polygon or wall)"
@@ -397,13 +421,16 @@ class OccupancyGrid:
 
     def copy(self) -> OccupancyGrid:
         """A deep copy (caches are rebuilt lazily)."""
-        return OccupancyGrid(self.data, self.resolution, self.origin, self.unknown_is_obstacle,
-                             self.lethal_threshold)
+        return OccupancyGrid(
+            self.data, self.resolution, self.origin, self.unknown_is_obstacle, self.lethal_threshold
+        )
 
     def __repr__(self) -> str:
         h, w = self.data.shape
-        return (f"OccupancyGrid({w}x{h} cells, resolution={self.resolution} m, "
-                f"origin={self.origin}, unknown_is_obstacle={self.unknown_is_obstacle})")
+        return (
+            f"OccupancyGrid({w}x{h} cells, resolution={self.resolution} m, "
+            f"origin={self.origin}, unknown_is_obstacle={self.unknown_is_obstacle})"
+        )
 
 
 # ---------------------------------------------------------------------- image I/O
@@ -455,7 +482,7 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
         pos += 1  # exactly one whitespace byte before the raster
         dtype = np.dtype(">u2") if maxval > 255 else np.dtype("u1")
         need = width * height * dtype.itemsize
-        body = raw[pos:pos + need]
+        body = raw[pos : pos + need]
         if len(body) < need:
             raise MapError(
                 f"{path}: truncated PGM data ({len(body)} of {need} bytes for {width}x{height})"
@@ -467,9 +494,7 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
         except ValueError:
             raise MapError(f"{path}: non-numeric pixel in ASCII PGM") from None
         if values.size < width * height:
-            raise MapError(
-                f"{path}: truncated PGM data ({values.size} of {width * height} pixels)"
-            )
+            raise MapError(f"{path}: truncated PGM data ({values.size} of {width * height} pixels)")
         pixels = values[: width * height].reshape(height, width).astype(np.int32)
     if pixels.max(initial=0) > maxval:
         raise MapError(f"{path}: pixel value above maxval {maxval}")
@@ -501,8 +526,10 @@ def pixels_to_occupancy(
 ) -> np.ndarray:
     """map_server's pixel -> occupancy rule (rows unchanged). Returns int8 (H, W)."""
     if mode == "raw":
-        return np.clip(pixels, -1, 100).astype(np.int8) if pixels.max() <= 100 else (
-            np.where(pixels > 100, UNKNOWN, pixels).astype(np.int8)
+        return (
+            np.clip(pixels, -1, 100).astype(np.int8)
+            if pixels.max() <= 100
+            else (np.where(pixels > 100, UNKNOWN, pixels).astype(np.int8))
         )
     v = pixels.astype(np.float64)
     p = v / maxval if negate else (maxval - v) / maxval

@@ -5,11 +5,11 @@ obstacle cell, and the range is the distance from the origin to that point (the 
 cell).
 
 * :func:`cast_rays` -- compiled (numba) Amanatides-Woo grid traversal that jumps through free space
-  using the Euclidean distance field: from a point in cell ``c`` whose centre is ``D`` cells from the
-  nearest obstacle centre, no obstacle region is closer than ``D - sqrt(2)`` cells, so the ray may
-  advance that far at once. Exact (no cell is skipped) and ~100x faster than a NumPy march.
-* :func:`cast_rays_reference` -- a slow, obviously-correct fine-step point-sampling march in plain
-  Python/NumPy, used by the tests beam for beam.
+  using the Euclidean distance field: from a point in cell ``c`` whose centre is ``D`` cells from
+  the nearest obstacle centre, no obstacle region is closer than ``D - sqrt(2)`` cells, so the ray
+  may advance that far at once. Exact (no cell is skipped) and ~100x faster than a NumPy march.
+* :func:`cast_rays_reference` -- a slow, obviously-correct traversal in plain Python that lists
+  every grid-line crossing of the ray, used by the tests beam for beam.
 """
 
 from __future__ import annotations
@@ -35,22 +35,43 @@ def _cast_one(
 ) -> float:
     """Traverse one ray in cell units; return the hit distance in cells (or ``max_t``)."""
     h, w = blocked.shape
+    # Slab method: the ray leaves the map's box [0, w] x [0, h] (cell units) at t_exit.
+    t_exit = math.inf
+    if dx > 0:
+        t_exit = min(t_exit, (w - gx) / dx)
+    elif dx < 0:
+        t_exit = min(t_exit, -gx / dx)
+    if dy > 0:
+        t_exit = min(t_exit, (h - gy) / dy)
+    elif dy < 0:
+        t_exit = min(t_exit, -gy / dy)
+    if not (0.0 <= gx < w and 0.0 <= gy < h):
+        return 0.0 if outside_blocks else max_t
+    if t_exit < max_t:
+        if outside_blocks:
+            max_t_hit = t_exit
+        else:
+            max_t_hit = max_t
+        limit = t_exit
+    else:
+        max_t_hit = max_t
+        limit = max_t
     t = 0.0
     while True:
         px = gx + t * dx
         py = gy + t * dy
-        i = int(math.floor(px))
-        j = int(math.floor(py))
+        i = math.floor(px)
+        j = math.floor(py)
         if i < 0 or j < 0 or i >= w or j >= h:
-            return t if outside_blocks else max_t
+            return max_t_hit
         if blocked[j, i]:
             return t
         # Jump through open space using the distance field (safe lower bound on clearance).
         jump = edt[j, i] - _SQRT2 - 0.5
         if jump > 2.0:
             t += jump
-            if t >= max_t:
-                return max_t
+            if t >= limit:
+                return max_t_hit
             continue
         # Exact DDA over the next few cells.
         step_x = 1 if dx > 0 else -1
@@ -78,10 +99,8 @@ def _cast_one(
                 t = t_max_y
                 t_max_y += t_dy
                 j += step_y
-            if t >= max_t:
-                return max_t
-            if i < 0 or j < 0 or i >= w or j >= h:
-                return t if outside_blocks else max_t
+            if t >= limit:
+                return max_t_hit
             if blocked[j, i]:
                 return t
         # Nudge inside the current cell so the next floor() lands in cell (i, j).
@@ -102,7 +121,13 @@ def _cast_many(
     out = np.empty(n)
     for k in range(n):
         out[k] = _cast_one(
-            blocked, edt, gx[k], gy[k], math.cos(angles[k]), math.sin(angles[k]), max_t[k],
+            blocked,
+            edt,
+            gx[k],
+            gy[k],
+            math.cos(angles[k]),
+            math.sin(angles[k]),
+            max_t[k],
             outside_blocks,
         )
     return out
@@ -140,14 +165,20 @@ def cast_rays(
         Hit ranges, m, in ``[0, max_range]``.
     """
     x, y, angles, max_range = np.broadcast_arrays(
-        np.asarray(x, float), np.asarray(y, float), np.asarray(angles, float),
+        np.asarray(x, float),
+        np.asarray(y, float),
+        np.asarray(angles, float),
         np.asarray(max_range, float),
     )
     gx = (x.ravel() - origin_xy[0]) / resolution
     gy = (y.ravel() - origin_xy[1]) / resolution
     t = _cast_many(
-        blocked, edt_cells, np.ascontiguousarray(gx), np.ascontiguousarray(gy),
-        np.ascontiguousarray(angles.ravel()), np.ascontiguousarray(max_range.ravel() / resolution),
+        blocked,
+        edt_cells,
+        np.ascontiguousarray(gx),
+        np.ascontiguousarray(gy),
+        np.ascontiguousarray(angles.ravel()),
+        np.ascontiguousarray(max_range.ravel() / resolution),
         outside_blocks,
     )
     return (t * resolution).reshape(angles.shape)
@@ -162,26 +193,52 @@ def cast_rays_reference(
     angles: np.ndarray,
     max_range: float,
     outside_blocks: bool = True,
-    step_fraction: float = 0.02,
 ) -> np.ndarray:
-    """Slow reference: march each beam in steps of ``step_fraction`` cells, one beam at a time."""
+    """Slow reference: plain cell-by-cell grid traversal, one beam at a time, no distance field.
+
+    Walks every cell the ray crosses in order (the ray's crossings with the vertical and the
+    horizontal grid lines, merged) and stops at the first obstacle cell. Exact up to float
+    rounding, so corner clips that a point-sampling march would step over are found too.
+    """
     h, w = blocked.shape
+    gx = (x - origin_xy[0]) / resolution
+    gy = (y - origin_xy[1]) / resolution
+    max_t = max_range / resolution
     out = np.empty(len(angles))
-    step = step_fraction * resolution
     for k, a in enumerate(np.asarray(angles, dtype=float)):
-        c, s = math.cos(a), math.sin(a)
-        r = 0.0
-        hit = max_range
-        while r < max_range:
-            i = math.floor((x + r * c - origin_xy[0]) / resolution)
-            j = math.floor((y + r * s - origin_xy[1]) / resolution)
+        dx, dy = math.cos(a), math.sin(a)
+        # Parameters t at which the ray crosses grid lines x = integer and y = integer.
+        ts = [0.0]
+        if dx != 0:
+            first = math.floor(gx) + (1 if dx > 0 else 0)
+            n = 0
+            while True:
+                t = (first + (n if dx > 0 else -n) - gx) / dx
+                if t > max_t or n > w + 2:
+                    break
+                if t > 0:
+                    ts.append(t)
+                n += 1
+        if dy != 0:
+            first = math.floor(gy) + (1 if dy > 0 else 0)
+            n = 0
+            while True:
+                t = (first + (n if dy > 0 else -n) - gy) / dy
+                if t > max_t or n > h + 2:
+                    break
+                if t > 0:
+                    ts.append(t)
+                n += 1
+        hit = max_t
+        for t0, t1 in zip(sorted(ts), [*sorted(ts)[1:], max_t], strict=True):
+            tm = 0.5 * (t0 + t1)  # a point strictly inside the segment's cell
+            i, j = math.floor(gx + tm * dx), math.floor(gy + tm * dy)
             if not (0 <= i < w and 0 <= j < h):
                 if outside_blocks:
-                    hit = r
+                    hit = t0
                 break
             if blocked[j, i]:
-                hit = r
+                hit = t0
                 break
-            r += step
-        out[k] = min(hit, max_range)
+        out[k] = min(hit, max_t) * resolution
     return out
