@@ -1,0 +1,131 @@
+"""Metrics of a person-following run, computed from the simulator's ground-truth log.
+
+The paper measures the bearing error ``dtheta`` (the angle between the robot's heading and the line
+robot -> person) with an ultra-wideband system, i.e. from ground truth, and reports its mean,
+standard deviation, RMSE and MAE along the path, averaged over seven runs (Table 1). The same is
+done here from the logged true poses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from rldwa.geometry import wrap_angle
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Figures of one run (the ``RUN`` record of ``metrics.json``, DESIGN.md section 5).
+
+    Attributes
+    ----------
+    scenario, controller : str
+        What was run.
+    seed : int
+        Seed of the run's generator.
+    dtheta_mean_deg, dtheta_std_deg, dtheta_rmse_deg, dtheta_mae_deg : float
+        Signed mean, standard deviation, root mean square and mean absolute value of the bearing
+        error along the run, degrees.
+    in_view_fraction : float
+        Fraction of steps with the person inside the camera's view (FOV, range, line of sight).
+    collisions : int
+        Steps in collision (robot-map or robot-person).
+    min_person_distance_m, mean_person_distance_m : float
+        Robot-person centre distance, m.
+    mean_abs_domega : float
+        Mean absolute change of the executed yaw rate between steps, rad/s (smoothness).
+    steps : int
+        Control steps in the run.
+    """
+
+    scenario: str
+    controller: str
+    seed: int
+    dtheta_mean_deg: float
+    dtheta_std_deg: float
+    dtheta_rmse_deg: float
+    dtheta_mae_deg: float
+    in_view_fraction: float
+    collisions: int
+    min_person_distance_m: float
+    mean_person_distance_m: float
+    mean_abs_domega: float
+    steps: int
+
+    def to_dict(self) -> dict[str, float | int | str]:
+        """A JSON-ready dict."""
+        return asdict(self)
+
+
+def bearing_errors(robot: np.ndarray, person: np.ndarray) -> np.ndarray:
+    """Bearing error per step, rad: ``wrap(atan2(yP - y, xP - x) - theta)``.
+
+    Parameters
+    ----------
+    robot : ndarray, shape (N, 3)
+        Robot poses x, y, theta (m, rad).
+    person : ndarray, shape (N, 2)
+        Person positions, m.
+    """
+    d = np.asarray(person, float) - np.asarray(robot, float)[:, :2]
+    return np.asarray(wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - robot[:, 2]))
+
+
+def compute_metrics(
+    log: Mapping[str, np.ndarray], scenario: str = "", controller: str = "", seed: int = 0
+) -> RunMetrics:
+    """Metrics of one run from a :class:`~rldwa.sim.simulator.SimLog` array dict.
+
+    Uses the keys ``robot`` (N, 3), ``person`` (N, 2), ``visible`` (N,), ``collision`` (N,) and
+    ``robot_vel`` (N, 3). The first record (the reset state) is excluded: it precedes any command.
+    """
+    robot = np.asarray(log["robot"], float)[1:]
+    person = np.asarray(log["person"], float)[1:]
+    if len(robot) == 0:
+        raise ValueError("the log has no step after reset")
+    dth = np.degrees(bearing_errors(robot, person))
+    dist = np.hypot(*(person - robot[:, :2]).T)
+    omega = np.asarray(log["robot_vel"], float)[:, 2]
+    return RunMetrics(
+        scenario=scenario,
+        controller=controller,
+        seed=int(seed),
+        dtheta_mean_deg=float(dth.mean()),
+        dtheta_std_deg=float(dth.std()),
+        dtheta_rmse_deg=float(np.sqrt(np.mean(dth**2))),
+        dtheta_mae_deg=float(np.abs(dth).mean()),
+        in_view_fraction=float(np.mean(np.asarray(log["visible"], bool)[1:])),
+        collisions=int(np.count_nonzero(np.asarray(log["collision"], bool)[1:])),
+        min_person_distance_m=float(dist.min()),
+        mean_person_distance_m=float(dist.mean()),
+        mean_abs_domega=float(np.abs(np.diff(omega)).mean()) if len(omega) > 1 else 0.0,
+        steps=len(robot),
+    )
+
+
+_NUMERIC = [f.name for f in fields(RunMetrics) if f.name not in ("scenario", "controller", "seed")]
+
+
+def summarise(runs: Sequence[RunMetrics]) -> list[dict[str, float | int | str]]:
+    """One ``SUMMARY`` per (scenario, controller): ``runs`` and the mean of every numeric field.
+
+    The paper averages each metric over its seven runs; so does this (the std column is the mean
+    of the per-run standard deviations, not the spread across runs).
+    """
+    groups: dict[tuple[str, str], list[RunMetrics]] = {}
+    for r in runs:
+        groups.setdefault((r.scenario, r.controller), []).append(r)
+    out: list[dict[str, float | int | str]] = []
+    for (scenario, controller), rs in groups.items():
+        row: dict[str, float | int | str] = {
+            "scenario": scenario,
+            "controller": controller,
+            "runs": len(rs),
+        }
+        for name in _NUMERIC:
+            row[name] = float(np.mean([getattr(r, name) for r in rs]))
+        out.append(row)
+    return out
