@@ -1,0 +1,471 @@
+"""Procedural apartments for the ``random`` scenario: rooms, doors, furniture and a walkable route.
+
+:func:`random_apartment` draws, from a :class:`numpy.random.Generator` only (same seed, same
+scenario):
+
+1. a rectangular flat of ``8-14 m x 6-10 m`` with 0.12 m outer walls;
+2. 2-5 rooms by binary space partitioning: the largest room is split across its longer side by an
+   interior wall (0.1 m) with one door gap of 1.0-1.25 m, so the rooms always form a connected
+   tree; a new wall never ends inside an existing doorway;
+3. furniture per room: rectangles against a wall (beds, sofas, shelves) and discs (round tables,
+   plants), kept 1 m away from every door centre;
+4. a person route visiting several rooms: shortest paths on the cells whose clearance is at least
+   ``clearance`` (0.45 m, so the 0.22 m robot can follow) on a 0.1 m lattice (Dijkstra,
+   :func:`scipy.sparse.csgraph.dijkstra`, edges weighted ``length * (1 + 2 max(0, 1 - c))`` with
+   ``c`` the clearance in m, which keeps the route off the walls), then simplified to the fewest
+   waypoints whose straight segments keep that clearance;
+5. the robot start 1-2 m behind the person's start (opposite to the first walking direction) with
+   clearance >= 0.4 m and a clear line of sight, facing the person; ``duration`` = walk time +
+   10 s.
+
+Draws that fail (a room no route can reach, no free start) are redrawn from the same generator,
+so the result stays a pure function of the generator state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from rldwa.errors import ScenarioError
+from rldwa.geometry import Pose2D
+from rldwa.world.grid import OccupancyGrid
+from rldwa.world.scenario import (
+    Pause,
+    PersonRoute,
+    Scenario,
+    route_segment_problem,
+    validate_scenario,
+)
+
+OUTER_WALL = 0.12
+"""Outer wall thickness, m."""
+INNER_WALL = 0.10
+"""Interior wall thickness, m."""
+DOOR_WIDTH = (1.0, 1.25)
+"""Range of door gap widths, m."""
+MIN_ROOM = 2.4
+"""Smallest room side a split may create, m."""
+DOOR_KEEPOUT = 1.0
+"""Furniture keeps this far from every door centre, m."""
+
+
+@dataclass(frozen=True)
+class Room:
+    """An axis-aligned room between wall centre lines, m."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+    @property
+    def area(self) -> float:
+        return (self.x1 - self.x0) * (self.y1 - self.y0)
+
+
+@dataclass(frozen=True)
+class Door:
+    """A gap of ``width`` m centred on ``(x, y)`` in a wall; ``vertical`` walls run along y."""
+
+    x: float
+    y: float
+    width: float
+    vertical: bool
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The drawn floor plan before rasterisation."""
+
+    size: tuple[float, float]
+    rooms: tuple[Room, ...]
+    doors: tuple[Door, ...]
+    walls: tuple[tuple[tuple[float, float], tuple[float, float], float], ...]
+    rects: tuple[tuple[float, float, float, float], ...]
+    circles: tuple[tuple[float, float, float], ...]
+
+
+# ---------------------------------------------------------------------- floor plan
+def _split_rooms(
+    rng: np.random.Generator, size: tuple[float, float], n_rooms: int
+) -> tuple[list[Room], list[Door], list[tuple]]:
+    w, h = size
+    c = 0.5 * OUTER_WALL
+    rooms = [Room(c, c, w - c, h - c)]
+    doors: list[Door] = []
+    walls: list[tuple] = []
+    for _ in range(n_rooms - 1):
+        order = sorted(range(len(rooms)), key=lambda i: -rooms[i].area)
+        for idx in order:
+            room = rooms[idx]
+            rw, rh = room.x1 - room.x0, room.y1 - room.y0
+            vertical = rw >= rh if abs(rw - rh) > 1.0 else bool(rng.random() < 0.5)
+            span = rw if vertical else rh
+            if span < 2 * MIN_ROOM:
+                vertical = not vertical
+                span = rw if vertical else rh
+                if span < 2 * MIN_ROOM:
+                    continue
+            placed = False
+            for _try in range(8):
+                lo = (room.x0 if vertical else room.y0) + MIN_ROOM
+                hi = (room.x1 if vertical else room.y1) - MIN_ROOM
+                s = float(rng.uniform(lo, hi))
+                ends = [(s, room.y0), (s, room.y1)] if vertical else [(room.x0, s), (room.x1, s)]
+                if any(math.hypot(ex - d.x, ey - d.y) < 0.5 * d.width + 0.4
+                       for ex, ey in ends for d in doors):
+                    continue  # the new wall would end inside a doorway
+                placed = True
+                break
+            if not placed:
+                continue
+            # one door in the new wall, away from its ends
+            width = float(rng.uniform(*DOOR_WIDTH))
+            a, b = (room.y0, room.y1) if vertical else (room.x0, room.x1)
+            margin = 0.3 + 0.5 * width
+            centre = float(rng.uniform(a + margin, b - margin))
+            half = 0.5 * INNER_WALL
+            d0, d1 = centre - 0.5 * width - half, centre + 0.5 * width + half
+            if vertical:
+                walls.append(((s, a), (s, d0), INNER_WALL))
+                walls.append(((s, d1), (s, b), INNER_WALL))
+                doors.append(Door(s, centre, width, True))
+                rooms[idx:idx + 1] = [Room(room.x0, room.y0, s, room.y1),
+                                      Room(s, room.y0, room.x1, room.y1)]
+            else:
+                walls.append(((a, s), (d0, s), INNER_WALL))
+                walls.append(((d1, s), (b, s), INNER_WALL))
+                doors.append(Door(centre, s, width, False))
+                rooms[idx:idx + 1] = [Room(room.x0, room.y0, room.x1, s),
+                                      Room(room.x0, s, room.x1, room.y1)]
+            break
+    return rooms, doors, walls
+
+
+def _rect_point_distance(r: tuple[float, float, float, float], x: float, y: float) -> float:
+    dx = max(r[0] - x, 0.0, x - r[2])
+    dy = max(r[1] - y, 0.0, y - r[3])
+    return math.hypot(dx, dy)
+
+
+def _furnish(
+    rng: np.random.Generator, rooms: list[Room], doors: list[Door]
+) -> tuple[list[tuple], list[tuple]]:
+    rects: list[tuple] = []
+    circles: list[tuple] = []
+    for room in rooms:
+        # inner faces of the walls bounding this room (walls are at most OUTER_WALL thick)
+        fx0, fy0 = room.x0 + 0.5 * OUTER_WALL, room.y0 + 0.5 * OUTER_WALL
+        fx1, fy1 = room.x1 - 0.5 * OUTER_WALL, room.y1 - 0.5 * OUTER_WALL
+        for _piece in range(int(rng.integers(1, 4))):
+            for _try in range(6):
+                if rng.random() < 0.6:  # a rectangle flush against one wall
+                    length = float(rng.uniform(0.6, 1.9))
+                    depth = float(rng.uniform(0.4, 0.9))
+                    side = int(rng.integers(4))
+                    if side in (0, 1):  # bottom / top wall
+                        if fx1 - fx0 < length + 0.2:
+                            continue
+                        x = float(rng.uniform(fx0, fx1 - length))
+                        y = fy0 if side == 0 else fy1 - depth
+                        shape = (x, y, x + length, y + depth)
+                    else:  # left / right wall
+                        if fy1 - fy0 < length + 0.2:
+                            continue
+                        y = float(rng.uniform(fy0, fy1 - length))
+                        x = fx0 if side == 2 else fx1 - depth
+                        shape = (x, y, x + depth, y + length)
+                    if any(_rect_point_distance(shape, d.x, d.y) < DOOR_KEEPOUT for d in doors):
+                        continue
+                    rects.append(shape)
+                    break
+                r = float(rng.uniform(0.2, 0.45))
+                m = r + 0.6
+                if fx1 - fx0 < 2 * m or fy1 - fy0 < 2 * m:
+                    continue
+                cx = float(rng.uniform(fx0 + m, fx1 - m))
+                cy = float(rng.uniform(fy0 + m, fy1 - m))
+                if any(math.hypot(cx - d.x, cy - d.y) - r < DOOR_KEEPOUT for d in doors):
+                    continue
+                circles.append((cx, cy, r))
+                break
+    return rects, circles
+
+
+def draw_layout(
+    rng: np.random.Generator,
+    size: tuple[float, float] | None = None,
+    n_rooms: int | None = None,
+) -> Layout:
+    """Draw a floor plan: flat size (m), rooms, doors, walls and furniture."""
+    if size is None:
+        size = (round(float(rng.uniform(8.0, 14.0)) * 10) / 10,
+                round(float(rng.uniform(6.0, 10.0)) * 10) / 10)
+    if n_rooms is None:
+        n_rooms = int(rng.integers(2, 6))
+    w, h = size
+    c = 0.5 * OUTER_WALL
+    outer = [((c, c), (w - c, c), OUTER_WALL), ((w - c, c), (w - c, h - c), OUTER_WALL),
+             ((w - c, h - c), (c, h - c), OUTER_WALL), ((c, h - c), (c, c), OUTER_WALL)]
+    rooms, doors, walls = _split_rooms(rng, size, n_rooms)
+    rects, circles = _furnish(rng, rooms, doors)
+    return Layout(size, tuple(rooms), tuple(doors), tuple(outer + walls), tuple(rects),
+                  tuple(circles))
+
+
+def rasterise(layout: Layout, resolution: float = 0.05) -> OccupancyGrid:
+    """The occupancy grid of a floor plan (origin (0, 0), every cell known)."""
+    grid = OccupancyGrid.empty(layout.size, resolution)
+    for p0, p1, t in layout.walls:
+        grid.add_wall(p0, p1, t)
+    for r in layout.rects:
+        grid.add_rect(*r)
+    for cx, cy, r in layout.circles:
+        grid.add_circle(cx, cy, r)
+    return grid
+
+
+# ---------------------------------------------------------------------- route planning
+class LatticePlanner:
+    """Shortest paths on a coarse lattice of the grid's cells with enough clearance.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The map.
+    clearance : float
+        Minimum clearance of a walkable node, m.
+    stride : int
+        Lattice step in grid cells (2 at 0.05 m gives a 0.1 m lattice).
+    """
+
+    def __init__(self, grid: OccupancyGrid, clearance: float, stride: int = 2) -> None:
+        self.grid = grid
+        self.stride = stride
+        edt = grid.distance_field()[::stride, ::stride] - 0.5 * grid.resolution
+        self.clear = edt
+        walk = edt >= clearance
+        labels, n = ndimage.label(walk, structure=np.ones((3, 3), dtype=bool))
+        if n == 0:
+            raise ScenarioError("random apartment: no walkable space")
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        self.walkable = labels == int(np.argmax(sizes))
+        h, w = walk.shape
+        idx = np.full((h, w), -1, dtype=np.int64)
+        rows, cols = np.nonzero(self.walkable)
+        idx[rows, cols] = np.arange(rows.size)
+        self.node_rc = np.stack((rows, cols), axis=1)
+        self.index = idx
+        # 8-connected edges, weight = step length * (1 + 2 max(0, 1 - clearance))
+        src, dst, wts = [], [], []
+        penalty = 1.0 + 2.0 * np.maximum(0.0, 1.0 - edt)
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            r0 = slice(max(0, -dr), h - max(0, dr))
+            c0 = slice(max(0, -dc), w - max(0, dc))
+            r1 = slice(max(0, dr), h - max(0, -dr) if dr < 0 else h)
+            c1 = slice(max(0, dc), w + min(0, dc))
+            a, b = idx[r0, c0], idx[r1, c1]
+            ok = (a >= 0) & (b >= 0)
+            step = math.hypot(dr, dc) * stride * grid.resolution
+            wt = step * 0.5 * (penalty[r0, c0] + penalty[r1, c1])
+            src.append(a[ok])
+            dst.append(b[ok])
+            wts.append(wt[ok])
+        n_nodes = rows.size
+        self.graph = coo_matrix(
+            (np.concatenate(wts), (np.concatenate(src), np.concatenate(dst))),
+            shape=(n_nodes, n_nodes),
+        ).tocsr()
+
+    def world(self, nodes: np.ndarray) -> np.ndarray:
+        """World points (K, 2) of lattice nodes."""
+        rc = self.node_rc[nodes] * self.stride
+        return self.grid.cell_to_world(rc[:, 0], rc[:, 1])
+
+    def nodes_in(self, x0: float, y0: float, x1: float, y1: float, min_clear: float) -> np.ndarray:
+        """Walkable node ids inside a rectangle (m) with clearance at least ``min_clear``."""
+        pts = self.world(np.arange(len(self.node_rc)))
+        rc = self.node_rc
+        ok = ((pts[:, 0] > x0) & (pts[:, 0] < x1) & (pts[:, 1] > y0) & (pts[:, 1] < y1)
+              & (self.clear[rc[:, 0], rc[:, 1]] >= min_clear))
+        return np.flatnonzero(ok)
+
+    def path(self, start: int, goal: int) -> np.ndarray:
+        """Node ids of the cheapest path start -> goal (inclusive)."""
+        _, pred = dijkstra(self.graph, directed=False, indices=start, return_predecessors=True)
+        out = [goal]
+        while out[-1] != start:
+            p = pred[out[-1]]
+            if p < 0:
+                raise ScenarioError("random apartment: route target unreachable")
+            out.append(int(p))
+        return np.array(out[::-1])
+
+
+def simplify(grid: OccupancyGrid, pts: np.ndarray, clearance: float) -> np.ndarray:
+    """Fewest points of the polyline ``pts`` (N, 2) whose straight segments keep ``clearance``.
+
+    Greedy string pulling: from each kept point, jump to the farthest later point whose segment
+    has sampled clearance (every half cell) at least ``clearance`` (m).
+    """
+    if len(pts) <= 2:
+        return pts.copy()
+    step = 0.5 * grid.resolution
+
+    def clear(a: np.ndarray, b: np.ndarray) -> bool:
+        n = max(2, math.ceil(float(np.hypot(*(b - a))) / step) + 1)
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        return bool(grid.clearance(a + t * (b - a)).min() >= clearance)
+
+    keep = [0]
+    i = 0
+    while i < len(pts) - 1:
+        j = i + 1
+        while j + 1 < len(pts) and clear(pts[i], pts[j + 1]):
+            j += 1
+        keep.append(j)
+        i = j
+    return pts[keep]
+
+
+# ---------------------------------------------------------------------- scenario
+def random_apartment(
+    rng: np.random.Generator,
+    *,
+    size: tuple[float, float] | None = None,
+    n_rooms: int | None = None,
+    resolution: float = 0.05,
+    clearance: float = 0.45,
+    route_length: tuple[float, float] = (15.0, 40.0),
+    speed: float = 0.5,
+    seed: int | None = None,
+    max_tries: int = 20,
+) -> Scenario:
+    """A procedural apartment scenario (see the module docstring).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Every random draw comes from it: the same generator state gives the same scenario.
+    size : (float, float), optional
+        Flat (width, height), m; drawn from [8, 14] x [6, 10] when None.
+    n_rooms : int, optional
+        Number of rooms (2-5 drawn when None); fewer when the flat is too small to split.
+    resolution : float
+        Grid cell size, m.
+    clearance : float
+        Minimum clearance of the route to obstacles, m.
+    route_length : (float, float)
+        Range the target route length is drawn from, m (the route stops adding rooms once
+        past it; at most 8 legs).
+    speed : float
+        Walking speed, m/s.
+    seed : int, optional
+        Only used to name the scenario ``random-<seed>``.
+    max_tries : int
+        Redraws allowed before giving up.
+
+    Returns
+    -------
+    Scenario
+        Validated; ``duration`` = route walk time + 10 s.
+    """
+    name = "random" if seed is None else f"random-{seed}"
+    for _ in range(max_tries):
+        layout = draw_layout(rng, size, n_rooms)
+        grid = rasterise(layout, resolution)
+        scenario = _route_and_start(rng, grid, layout, clearance, route_length, speed, name)
+        if scenario is not None:
+            return scenario
+    raise ScenarioError(f"random apartment: no valid scenario in {max_tries} draws")
+
+
+def _route_and_start(
+    rng: np.random.Generator,
+    grid: OccupancyGrid,
+    layout: Layout,
+    clearance: float,
+    route_length: tuple[float, float],
+    speed: float,
+    name: str,
+) -> Scenario | None:
+    planner = LatticePlanner(grid, clearance)
+    per_room = [planner.nodes_in(r.x0, r.y0, r.x1, r.y1, clearance + 0.15) for r in layout.rooms]
+    reachable = [i for i, n in enumerate(per_room) if n.size > 0]
+    if len(reachable) < min(2, len(layout.rooms)):
+        return None
+    target_len = float(rng.uniform(*route_length))
+    room = int(reachable[rng.integers(len(reachable))])
+    current = int(per_room[room][rng.integers(per_room[room].size)])
+    points = [planner.world(np.array([current]))[0]]
+    length, visited = 0.0, {room}
+    for _leg in range(8):
+        others = [i for i in reachable if i != room]
+        unseen = [i for i in others if i not in visited]
+        pool = unseen or others or [room]
+        room = int(pool[rng.integers(len(pool))])
+        goal = int(per_room[room][rng.integers(per_room[room].size)])
+        if goal == current:
+            continue
+        leg = simplify(grid, planner.world(planner.path(current, goal)), clearance)
+        points.extend(leg[1:])
+        length += float(np.hypot(*np.diff(leg, axis=0).T).sum())
+        visited.add(room)
+        current = goal
+        if length >= target_len and len(visited) >= min(2, len(reachable)):
+            break
+    waypoints = np.asarray(points)
+    if len(waypoints) < 2 or route_segment_problem(grid, waypoints, clearance - 0.05):
+        return None
+
+    pauses = []
+    for k in range(1, len(waypoints) - 1):
+        if len(pauses) < 2 and rng.random() < 0.15:
+            pauses.append(Pause(k, round(float(rng.uniform(1.0, 3.0)), 2)))
+
+    start = _robot_start(rng, grid, waypoints)
+    if start is None:
+        return None
+    route = PersonRoute(waypoints, speed, tuple(pauses), 0.0)
+    scenario = Scenario(
+        name=name,
+        grid=grid,
+        robot_start=start,
+        person=route,
+        duration=round(route.walk_time + 10.0, 1),
+        description=(f"procedural {layout.size[0]:.1f} x {layout.size[1]:.1f} m apartment, "
+                     f"{len(layout.rooms)} rooms, {len(layout.rects) + len(layout.circles)} "
+                     f"pieces of furniture, {route.length:.1f} m route"),
+    )
+    try:
+        validate_scenario(scenario, name)
+    except ScenarioError:
+        return None
+    return scenario
+
+
+def _robot_start(
+    rng: np.random.Generator, grid: OccupancyGrid, waypoints: np.ndarray,
+    min_clear: float = 0.4, n: int = 48,
+) -> Pose2D | None:
+    """A start 1-2 m behind the person's start, free, in sight of the person, facing them."""
+    p0 = waypoints[0]
+    d = waypoints[1] - p0
+    back = math.atan2(-d[1], -d[0])
+    ang = back + rng.uniform(-math.pi, math.pi, n)
+    dist = rng.uniform(1.0, 2.0, n)
+    cand = p0 + dist[:, None] * np.stack((np.cos(ang), np.sin(ang)), axis=1)
+    ok = (grid.clearance(cand) >= min_clear) & grid.line_of_sight(cand, p0[None, :])
+    if not ok.any():
+        return None
+    # the valid candidate most directly behind the person (ties: the first drawn)
+    score = np.where(ok, np.cos(ang - back), -np.inf)
+    c = cand[int(np.argmax(score))]
+    return Pose2D(float(c[0]), float(c[1]), math.atan2(p0[1] - c[1], p0[0] - c[0]))
