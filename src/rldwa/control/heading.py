@@ -1,0 +1,133 @@
+"""Heading controllers: the yaw rate omega that keeps the person in the camera's view.
+
+Every controller follows the :class:`HeadingController` protocol: ``reset()`` at the start of a
+run, then ``controller(HeadingInput(d, dtheta, omega_prev, scan)) -> omega`` (rad/s) each control
+step. ``omega_prev`` may be left ``None``: the controller then uses its own previous output.
+
+- :class:`SacHeading`: the trained SAC policy (:class:`rldwa.rl.policy.NumpyPolicy`) on the
+  ``paper`` observation ``[d, dtheta, omega_prev]`` or on ``lidar36`` (36 LiDAR sectors + those 3).
+- :class:`ProportionalHeading`: the authors' heuristic ``omega = clip(1.3 dtheta, +-1.5)``.
+- :class:`ZeroHeading`: ``omega = 0`` (the robot keeps its heading).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import NamedTuple, Protocol, runtime_checkable
+
+from rldwa.rl.observation import OMEGA_MAX, build_observation
+from rldwa.rl.policy import NumpyPolicy, default_policy_path
+from rldwa.types import LaserScan
+
+
+class HeadingInput(NamedTuple):
+    """What a heading controller sees at one control step.
+
+    Attributes
+    ----------
+    d : float
+        Robot -> person distance, m.
+    dtheta : float
+        Bearing error ``wrap(atan2(y_p - y_r, x_p - x_r) - theta_r)``, rad (positive: person left).
+    omega_prev : float or None
+        Previous yaw-rate command, rad/s (``None``: the controller's own last output).
+    scan : LaserScan or None
+        The current scan (needed by a ``lidar36`` policy only).
+    """
+
+    d: float
+    dtheta: float
+    omega_prev: float | None = None
+    scan: LaserScan | None = None
+
+
+@runtime_checkable
+class HeadingController(Protocol):
+    """A yaw-rate law: ``reset()`` once per run, then ``__call__(inp) -> omega`` (rad/s)."""
+
+    def reset(self) -> None: ...
+
+    def __call__(self, inp: HeadingInput) -> float: ...
+
+
+class _Stateful:
+    """Remembers the last output, used when ``inp.omega_prev`` is ``None``."""
+
+    def __init__(self) -> None:
+        self.last_omega = 0.0
+
+    def reset(self) -> None:
+        """Forget the previous command (the robot starts at rest)."""
+        self.last_omega = 0.0
+
+    def _prev(self, inp: HeadingInput) -> float:
+        return self.last_omega if inp.omega_prev is None else float(inp.omega_prev)
+
+
+class ProportionalHeading(_Stateful):
+    """The authors' heuristic: ``omega = clip(gain * dtheta, -max_omega, max_omega)``.
+
+    Parameters
+    ----------
+    gain : float
+        Proportional gain, 1/s.
+    max_omega : float
+        Saturation, rad/s.
+    """
+
+    def __init__(self, gain: float = 1.3, max_omega: float = 1.5) -> None:
+        super().__init__()
+        self.gain = float(gain)
+        self.max_omega = float(max_omega)
+
+    def __call__(self, inp: HeadingInput) -> float:
+        omega = min(self.max_omega, max(-self.max_omega, self.gain * float(inp.dtheta)))
+        self.last_omega = omega
+        return omega
+
+
+class ZeroHeading(_Stateful):
+    """``omega = 0``: the baseline that never turns."""
+
+    def __call__(self, inp: HeadingInput) -> float:
+        return 0.0
+
+
+class SacHeading(_Stateful):
+    """The trained SAC yaw policy.
+
+    Parameters
+    ----------
+    policy : NumpyPolicy
+        Loaded policy; its card's ``obs.kind`` (``paper`` or ``lidar36``) selects the observation.
+    range_max : float
+        LiDAR range used to clip the ``lidar36`` sectors, m (default: the card's bound).
+    """
+
+    def __init__(self, policy: NumpyPolicy, range_max: float | None = None) -> None:
+        super().__init__()
+        self.policy = policy
+        obs = policy.card.get("obs", {})
+        self.kind = str(obs.get("kind", "paper"))
+        high = obs.get("high")
+        if range_max is None:
+            range_max = float(high[0]) if self.kind == "lidar36" and high else 12.0
+        self.range_max = float(range_max)
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> SacHeading:
+        """Load a policy file (default: the shipped :func:`default_policy_path`)."""
+        return cls(NumpyPolicy.load(path or default_policy_path()))
+
+    def observation(self, inp: HeadingInput):
+        """The policy input (float32 array) for ``inp``."""
+        return build_observation(
+            self.kind, inp.d, inp.dtheta, self._prev(inp), inp.scan, self.range_max
+        )
+
+    def __call__(self, inp: HeadingInput) -> float:
+        omega = float(self.policy.act(self.observation(inp)))
+        omega = min(OMEGA_MAX, max(-OMEGA_MAX, omega)) if math.isfinite(omega) else 0.0
+        self.last_omega = omega
+        return omega

@@ -1,0 +1,74 @@
+"""Observation builder of the yaw policy: layout, bounds, LiDAR min-pooling."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rldwa.rl.observation import build_observation, lidar_sectors, obs_spec
+from rldwa.types import LaserScan
+
+
+def _scan(ranges: np.ndarray, range_max: float = 12.0) -> LaserScan:
+    n = len(ranges)
+    return LaserScan(np.asarray(ranges, float), -math.pi, 2 * math.pi / n, 0.15, range_max)
+
+
+def test_specs_have_the_paper_bounds() -> None:
+    p = obs_spec("paper")
+    assert p.size == 3 and p.names == ("d", "dtheta", "omega_prev")
+    np.testing.assert_allclose(p.low, [0, -math.pi, -1.5], rtol=1e-6)
+    np.testing.assert_allclose(p.high, [15, math.pi, 1.5], rtol=1e-6)
+    lid = obs_spec("lidar36", range_max=8.0)
+    assert lid.size == 39 and lid.low.dtype == np.float32
+    assert np.all(lid.high[:36] == 8.0) and lid.names[-3:] == p.names
+    with pytest.raises(ValueError, match="lidar37"):
+        obs_spec("lidar37")
+
+
+def test_build_clips_to_bounds() -> None:
+    o = build_observation("paper", 20.0, -4.0, 2.0)
+    assert o.dtype == np.float32
+    np.testing.assert_allclose(o, [15.0, -math.pi, 1.5], rtol=1e-6)
+    with pytest.raises(ValueError, match="LaserScan"):
+        build_observation("lidar36", 1.0, 0.0, 0.0)
+
+
+def test_sectors_min_pool_contiguous_blocks() -> None:
+    r = np.full(360, 5.0)
+    r[0] = 1.0  # beam at -pi: sector 0
+    r[185] = 2.0  # beam at +5 deg: sector 18
+    r[359] = np.inf  # invalid -> range_max, does not lower sector 35
+    r[100] = 0.05  # below range_min: invalid
+    s = lidar_sectors(_scan(r))
+    assert s.shape == (36,)
+    assert s[0] == 1.0 and s[18] == 2.0 and s[35] == 5.0 and s[10] == 5.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(7, 500),
+    seed=st.integers(0, 2**31 - 1),
+    rmax=st.floats(1.0, 20.0),
+)
+def test_sectors_general_path_matches_brute_force(n: int, seed: int, rmax: float) -> None:
+    rng = np.random.default_rng(seed)
+    ranges = rng.uniform(0.0, rmax * 1.2, n)
+    ranges[rng.random(n) < 0.1] = np.nan
+    scan = LaserScan(ranges, -math.pi + 0.01, 2 * math.pi / n, 0.15, rmax)
+    got = lidar_sectors(scan)
+    ok = scan.valid_mask()
+    ang = (scan.angles + math.pi) % (2 * math.pi)
+    want = np.full(36, rmax)
+    for a, r, v in zip(ang, ranges, ok, strict=True):
+        k = min(int(a // (2 * math.pi / 36)), 35)
+        want[k] = min(want[k], r if v else rmax)
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+    assert np.all((got >= 0) & (got <= np.float32(rmax)))
+    o = build_observation("lidar36", 3.0, 0.5, -0.2, scan, range_max=rmax)
+    assert o.shape == (39,)
+    np.testing.assert_allclose(o[:36], got)
