@@ -61,8 +61,52 @@ def bench_lidar(repeats: int = 5) -> dict[str, float]:
     return {"lidar_scan_us": median_time(one, 200, repeats) * 1e6}
 
 
+def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
+    """``sim_steps_per_s``: closed-loop world steps (kinematics, person, LiDAR, camera, log).
+
+    Scenario ``s1-u-path`` with a trivial proportional follower (keep 1 m, face the person; no
+    planner yet), ``steps`` steps per timed block (reset when the run ends), median over
+    ``repeats`` blocks. Also ``sim_lidar_scan_us``: one LiDAR scan with the person disc inside
+    the simulator.
+    """
+    import math
+
+    from rldwa.sim.simulator import Simulator
+    from rldwa.types import Command
+    from rldwa.world.scenario import load_scenario
+
+    sim = Simulator(load_scenario("s1-u-path"), rng=np.random.default_rng(0))
+
+    def follow() -> Command:
+        p, r = sim.person_state, sim.robot_pose
+        dx, dy = p[0] - r[0], p[1] - r[1]
+        b = (math.atan2(dy, dx) - r[2] + math.pi) % (2.0 * math.pi) - math.pi
+        k = 0.8 * (math.hypot(dx, dy) - 1.0)
+        return Command(k * math.cos(b), k * math.sin(b), 1.3 * b)
+
+    def block() -> None:
+        for _ in range(steps):
+            if sim.done:
+                sim.reset()
+            sim.step(follow())
+
+    per_block = median_time(block, 1, repeats)
+    sim.reset()
+    disc = np.array([[sim.person_state[0], sim.person_state[1], sim.config.person.radius]])
+    rng = np.random.default_rng(1)
+
+    def scan() -> None:
+        sim.lidar.scan(sim.grid, sim.robot_pose, rng, disc)
+
+    return {
+        "sim_steps_per_s": steps / per_block,
+        "sim_lidar_scan_us": median_time(scan, 500, repeats) * 1e6,
+    }
+
+
 BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "lidar": bench_lidar,
+    "sim": bench_sim,
 }
 
 
