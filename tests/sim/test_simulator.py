@@ -199,3 +199,19 @@ def test_paper_scenario_closed_loop_runs():
     assert all(np.all(np.isfinite(v)) for v in log.values())
     assert log["visible"][0]  # the person starts in view
     assert np.hypot(*(log["robot"][-1, :2] - log["robot"][0, :2])) > 0.5  # it followed
+
+
+def test_scalar_clearance_matches_grid_and_edits_are_seen(box_world, rng):
+    sc = _open_scenario(box_world)
+    sim = Simulator(sc, rng=np.random.default_rng(0))
+    pts = rng.uniform([-0.5, -0.5], [6.5, 4.5], size=(300, 2))
+    want = box_world.clearance(pts)
+    got = np.array([sim.clearance(x, y) for x, y in pts])
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    # A box added after construction shows up in the scan and blocks motion.
+    before = sim.reset(robot_start=Pose2D(1.0, 2.0, 0.0)).scan.ranges[180]  # beam at 0 rad
+    box_world.add_rect(1.6, 1.8, 1.8, 2.2)
+    after = sim.reset(robot_start=Pose2D(1.0, 2.0, 0.0)).scan.ranges[180]
+    assert before == pytest.approx(2.5 - 1.0, abs=0.05)
+    assert after == pytest.approx(1.6 - 1.0, abs=0.05)
+    assert sim.clearance(1.0, 2.0) == pytest.approx(0.6, abs=box_world.resolution)
