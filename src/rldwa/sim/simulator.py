@@ -11,7 +11,9 @@ One :meth:`Simulator.step` advances the world by ``config.sim.dt`` (0.05 s, 20 H
    are closer than ``robot.radius + person.radius``. On a collision the robot does **not** enter
    the obstacle: it keeps its previous pose, its velocity becomes zero, and the step is counted
    (``collisions`` is the number of colliding steps, so pushing into a wall for 10 steps counts
-   10). A person walking into a standing robot is a collision too;
+   10). A person walking into a standing robot is a collision too. The clearance is looked up
+   per cell, so "contact" is resolved to about half a cell (0.025 m at 0.05 m/cell); after a
+   collision the robot restarts from rest and may creep that much closer;
 4. the sensors read the new state: the LiDAR scan (walls, furniture and the person as a disc),
    the camera's "in view" flag, and the ``ideal`` perception (true person position plus
    ``N(0, ideal_noise^2)`` per axis while in view, else ``None``).
