@@ -103,6 +103,15 @@ def new_figure(width_m: float, height_m: float, max_inches: float = 9.0) -> Figu
     return fig
 
 
+def figure_format(out: Path) -> str:
+    """The lower-case extension of ``out`` if it is in :data:`FIGURE_FORMATS`, else RldwaError."""
+    ext = out.suffix.lower()
+    if ext not in FIGURE_FORMATS:
+        raise RldwaError(f"cannot write figure {out}: extension {out.suffix or '(none)'!r} is "
+                         f"not one of {', '.join(FIGURE_FORMATS)}")
+    return ext
+
+
 def save_figure(fig: Figure, out: str | Path) -> Path:
     """Write ``fig`` to ``out`` atomically (temporary file then rename); returns the path.
 
@@ -112,10 +121,7 @@ def save_figure(fig: Figure, out: str | Path) -> Path:
         The extension is not one of :data:`FIGURE_FORMATS`, or the file cannot be written.
     """
     out = Path(out)
-    ext = out.suffix.lower()
-    if ext not in FIGURE_FORMATS:
-        raise RldwaError(f"cannot write figure {out}: extension {out.suffix or '(none)'!r} is "
-                         f"not one of {', '.join(FIGURE_FORMATS)}")
+    ext = figure_format(out)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=ext)
@@ -146,8 +152,7 @@ def plot_scenario(scenario: Scenario, out: str | Path) -> Path:
         Unsupported extension or unwritable destination.
     """
     out = Path(out)
-    if out.suffix.lower() not in FIGURE_FORMATS:  # fail before drawing anything
-        save_figure(None, out)  # type: ignore[arg-type]
+    figure_format(out)  # fail before drawing anything
     fig = new_figure(*scenario.grid.size_m)
     ax = fig.add_subplot(1, 1, 1)
     draw_grid(ax, scenario.grid)
