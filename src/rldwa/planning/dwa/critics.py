@@ -1,0 +1,360 @@
+"""DWA critics (Nav2 DWB's ``BaseObstacle``, ``PathDist``, ``GoalDist``, ``PathAlign``), vectorised.
+
+Each critic scores all candidate trajectories at once: ``score(trajectories, ctx) -> (N,)`` raw
+scores, lower is better, ``inf`` for an infeasible candidate (whose cause is the critic's
+``reason``). The planner sums ``scale * raw`` over the critics. Scores are in metres (or cost
+units for the obstacle critic), not in cells as DWB's, so the scales differ from Nav2's numbers.
+
+Notation: trajectory ``i`` has poses ``p_i(t_1..t_T)``; ``e_i = p_i(t_T)`` is its end point; the
+local path has vertices ``v_0..v_{P-1}`` with arc length ``s_j``; ``j*(q) = argmin_j |q - v_j|``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+from numba import njit
+
+from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
+from rldwa.planning.dwa.generator import Trajectories
+from rldwa.planning.path import arc_length
+
+
+class CriticContext:
+    """What the critics see besides the trajectories (built once per planning cycle).
+
+    Parameters
+    ----------
+    path : ndarray, shape (P, 2) or (P, 3)
+        The local path (pruned to the robot, clipped to the local horizon), m. May be empty.
+    obstacles : ndarray, shape (M, 2)
+        Finite scan points in the map frame, m.
+    costmap : Costmap or None
+        The inflated static map (None: scan points only).
+    goal : ndarray, shape (2,), optional
+        The local goal; default the path's last point.
+    path_remaining : float, optional
+        Length of the global path beyond the local path's end, m (added to the goal distance).
+    """
+
+    def __init__(
+        self,
+        path: np.ndarray,
+        obstacles: np.ndarray,
+        costmap: Costmap | None,
+        goal: np.ndarray | None = None,
+        path_remaining: float = 0.0,
+    ) -> None:
+        p = np.asarray(path, dtype=float)
+        self.path = p[:, :2] if p.ndim == 2 and len(p) else np.empty((0, 2))
+        self.path_s = arc_length(self.path)
+        self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+        self.costmap = costmap
+        if goal is None:
+            goal = self.path[-1] if len(self.path) else np.full(2, np.nan)
+        self.goal = np.asarray(goal, dtype=float).reshape(2)
+        self.path_remaining = float(path_remaining)
+        self._cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
+
+    def nearest_vertex(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For points (N, 2): index ``j*`` (N,) of the nearest path vertex and its distance (N,).
+
+        The last query is cached by memory address, shape and strides (the path critics query
+        views of the same end points). Needs a non-empty path.
+        """
+        key = (q.__array_interface__["data"][0], q.shape, q.strides)
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1], self._cache[2]
+        dx = q[:, None, 0] - self.path[None, :, 0]
+        dy = q[:, None, 1] - self.path[None, :, 1]
+        d2 = dx * dx + dy * dy
+        j = np.argmin(d2, axis=1)
+        d = np.sqrt(d2[np.arange(len(q)), j])
+        self._cache = (key, j, d)
+        return j, d
+
+
+class Critic:
+    """Base class: a named, scaled, vectorised trajectory score."""
+
+    name: ClassVar[str] = "critic"
+    reason: ClassVar[str] = "infeasible"
+
+    def __init__(self, scale: float) -> None:
+        self.scale = float(scale)
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:  # pragma: no cover
+        """Raw scores (N,), lower is better, inf when infeasible."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(scale={self.scale})"
+
+
+# ---------------------------------------------------------------------------- obstacle
+@njit(cache=True, fastmath=True)
+def _clearances_kernel(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    edt_cells: np.ndarray,
+    ox: float,
+    oy: float,
+    res: float,
+    outside_blocks: bool,
+    px: np.ndarray,
+    py: np.ndarray,
+    cap: float,
+) -> np.ndarray:
+    """Clearance (N, T) of every pose: min(map edge distance, nearest scan point), capped."""
+    n, t_len = xs.shape
+    h, w = edt_cells.shape
+    m = px.shape[0]
+    out = np.empty((n, t_len))
+    for i in range(n):
+        for t in range(t_len):
+            x = xs[i, t]
+            y = ys[i, t]
+            c = cap
+            if h > 0:
+                col = math.floor((x - ox) / res)
+                row = math.floor((y - oy) / res)
+                if 0 <= row < h and 0 <= col < w:
+                    e = edt_cells[row, col]
+                    c = max(e * res - 0.5 * res, 0.0) if e > 0.0 else 0.0
+                    c = min(c, cap)
+                elif outside_blocks:
+                    c = 0.0
+            c2 = c * c
+            for k in range(m):
+                dx = px[k] - x
+                dy = py[k] - y
+                d2 = dx * dx + dy * dy
+                if d2 < c2:
+                    c2 = d2
+            out[i, t] = math.sqrt(c2)
+    return out
+
+
+def clearances_reference(
+    poses: np.ndarray, costmap: Costmap | None, points: np.ndarray, cap: float
+) -> np.ndarray:
+    """Plain-Python reference of :func:`pose_clearances` (slow; for the tests)."""
+    n, t_len = poses.shape[:2]
+    out = np.empty((n, t_len))
+    for i in range(n):
+        for t in range(t_len):
+            x, y = float(poses[i, t, 0]), float(poses[i, t, 1])
+            c = cap
+            if costmap is not None:
+                c = min(float(costmap.clearance_at(np.array([x, y]))), cap)
+            for px, py in np.asarray(points, dtype=float).reshape(-1, 2):
+                c = min(c, math.hypot(px - x, py - y))
+            out[i, t] = c
+    return out
+
+
+def pose_clearances(
+    poses: np.ndarray, costmap: Costmap | None, points: np.ndarray, cap: float
+) -> np.ndarray:
+    """Clearance of each pose (N, T) to the map's obstacles and the scan points, m, at most ``cap``.
+
+    ``c = min(cap, max(d_centre - res/2, 0), min_k |p - q_k|)``: the map term is the distance from
+    the pose's cell centre to the nearest obstacle cell centre minus half a cell (as
+    :meth:`OccupancyGrid.clearance`), 0 inside an obstacle or off a map whose unknown blocks.
+    """
+    poses = np.asarray(poses, dtype=float)
+    xs = np.ascontiguousarray(poses[..., 0])
+    ys = np.ascontiguousarray(poses[..., 1])
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if costmap is None:
+        edt, ox, oy, res, ob = np.zeros((0, 0)), 0.0, 0.0, 1.0, False
+    else:
+        edt, (ox, oy), res, ob = (costmap.distance_cells, costmap.origin, costmap.resolution,
+                                  costmap.outside_blocks)
+    return _clearances_kernel(
+        xs, ys, edt, float(ox), float(oy), float(res), bool(ob),
+        np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), float(cap),
+    )
+
+
+class ObstacleCritic(Critic):
+    """Clearance of the footprint along the trajectory (DWB ``BaseObstacle`` with a disc robot).
+
+    With ``c_i(t)`` the clearance of pose ``p_i(t)`` (:func:`pose_clearances`) and ``r`` the robot
+    radius:
+
+    * infeasible (``inf``, reason ``collision``) if ``min_t c_i(t) < r + margin``. Escape: when
+      the start pose itself is already closer than ``r + margin`` (clearance ``c_0``), only
+      candidates that get closer than ``c_0 - 1 mm`` are infeasible, so a grazing robot may leave.
+    * otherwise the Nav2 inflation cost ``C(c) = 252 exp(-k (c - r))`` for ``c <= R_infl`` (0
+      beyond) is aggregated over the poses: ``mean_t C(c_i(t))`` (``aggregate="mean"``) or the end
+      pose's ``C(c_i(t_T))`` (``"last"``, DWB's default ``sum_scores: false``).
+
+    Parameters
+    ----------
+    scale : float
+        Weight.
+    robot_radius, inflation_radius, cost_scaling_factor : float
+        m, m, 1/m.
+    margin : float
+        Extra clearance required beyond the radius, m.
+    aggregate : {"mean", "last"}
+        How pose costs combine.
+    """
+
+    name = "obstacle"
+    reason = "collision"
+
+    def __init__(
+        self,
+        scale: float,
+        robot_radius: float,
+        inflation_radius: float,
+        cost_scaling_factor: float,
+        margin: float = 0.02,
+        aggregate: str = "mean",
+    ) -> None:
+        super().__init__(scale)
+        if aggregate not in ("mean", "last"):
+            raise ValueError(f"aggregate must be 'mean' or 'last', got {aggregate!r}")
+        self.robot_radius = float(robot_radius)
+        self.inflation_radius = float(max(inflation_radius, robot_radius + margin))
+        self.cost_scaling_factor = float(cost_scaling_factor)
+        self.margin = float(margin)
+        self.aggregate = aggregate
+        self.last_clearances: np.ndarray | None = None
+
+    @property
+    def cap(self) -> float:
+        """Clearances beyond this do not change any score, m."""
+        return self.inflation_radius + 0.05
+
+    def relevant_points(self, traj: Trajectories, points: np.ndarray) -> np.ndarray:
+        """Scan points that can be within ``cap`` of some pose (M', 2): a disc around the start."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        if len(pts) == 0:
+            return pts
+        st = traj.start
+        reach = float(np.sqrt(
+            ((traj.poses[..., 0] - st[0]) ** 2 + (traj.poses[..., 1] - st[1]) ** 2).max()
+        )) + self.cap
+        d2 = (pts[:, 0] - st[0]) ** 2 + (pts[:, 1] - st[1]) ** 2
+        return pts[d2 <= reach * reach]
+
+    def cost_of(self, c: np.ndarray) -> np.ndarray:
+        """``C(c)``: 252 exp(-k (c - r)) inside the inflation radius, else 0 (float)."""
+        r = self.robot_radius
+        return np.where(
+            c <= self.inflation_radius,
+            MAX_NON_OBSTACLE * np.exp(-self.cost_scaling_factor * (c - r)),
+            0.0,
+        )
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Inflation cost aggregated over the poses; inf where the footprint would touch."""
+        pts = self.relevant_points(traj, ctx.obstacles)
+        c0 = float(pose_clearances(traj.start[None, None, :], ctx.costmap, pts, self.cap)[0, 0])
+        c = pose_clearances(traj.poses, ctx.costmap, pts, self.cap)
+        self.last_clearances = c
+        limit = self.robot_radius + self.margin
+        if c0 < limit:
+            limit = c0 - 1e-3
+        bad = c.min(axis=1) < limit
+        cost = self.cost_of(c)
+        raw = cost.mean(axis=1) if self.aggregate == "mean" else cost[:, -1]
+        return np.where(bad, np.inf, raw)
+
+
+# ---------------------------------------------------------------------------- path critics
+class PathDistCritic(Critic):
+    """Distance of the trajectory's end to the path (DWB ``PathDist``): ``min_j |e_i - v_j|``, m.
+
+    All zeros when the path is empty.
+    """
+
+    name = "path_dist"
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Raw scores (N,), m."""
+        e = traj.poses[:, -1, :2]
+        if len(ctx.path) == 0:
+            return np.zeros(len(e))
+        return ctx.nearest_vertex(e)[1]
+
+
+class GoalDistCritic(Critic):
+    """Distance still to go along the path from the trajectory's end (DWB ``GoalDist``), m.
+
+    ``s_{P-1} - s_{j*(e_i)} + path_remaining``: the arc length from the path vertex nearest to the
+    end point to the path's end (DWB measures it by a flood fill from the local goal; along a
+    pruned, clipped path this is the same quantity without a grid). Without a path,
+    ``|e_i - goal|``, and zeros without either.
+    """
+
+    name = "goal_dist"
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Raw scores (N,), m."""
+        e = traj.poses[:, -1, :2]
+        if len(ctx.path) == 0:
+            if not np.isfinite(ctx.goal).all():
+                return np.zeros(len(e))
+            return np.hypot(e[:, 0] - ctx.goal[0], e[:, 1] - ctx.goal[1])
+        j, _ = ctx.nearest_vertex(e)
+        return ctx.path_s[-1] - ctx.path_s[j] + ctx.path_remaining
+
+
+class PathAlignCritic(Critic):
+    """Alignment with the path (DWB ``PathAlign``): distance of a point ahead of the end to it.
+
+    ``f_i = e_i + d_f u_i`` with ``u_i`` the end heading ``(cos theta, sin theta)`` for a
+    differential base, or the unit direction of motion over the last rollout step for an
+    omnidirectional one (whose heading belongs to the heading controller; ``u_i = 0`` when it does
+    not move); raw score ``min_j |f_i - v_j|``, m. As in DWB it is switched off (zeros) when the
+    path left is shorter than ``d_f`` or empty.
+
+    Parameters
+    ----------
+    scale : float
+        Weight.
+    forward_point_distance : float
+        ``d_f``, m (Nav2 default 0.325).
+    holonomic : bool
+        Which ``u_i`` to use.
+    """
+
+    name = "path_align"
+
+    def __init__(self, scale: float, forward_point_distance: float = 0.325,
+                 holonomic: bool = True) -> None:
+        super().__init__(scale)
+        self.forward_point_distance = float(forward_point_distance)
+        self.holonomic = bool(holonomic)
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Raw scores (N,), m."""
+        n = traj.poses.shape[0]
+        if len(ctx.path) < 2 or ctx.path_s[-1] + ctx.path_remaining < self.forward_point_distance:
+            return np.zeros(n)
+        end = traj.poses[:, -1]
+        if self.holonomic:
+            prev = traj.poses[:, -2, :2] if traj.poses.shape[1] > 1 else traj.start[None, :2]
+            d = end[:, :2] - prev
+            norm = np.hypot(d[:, 0], d[:, 1])
+            u = np.where(norm[:, None] > 1e-6, d / np.maximum(norm, 1e-12)[:, None], 0.0)
+        else:
+            u = np.column_stack((np.cos(end[:, 2]), np.sin(end[:, 2])))
+        f = end[:, :2] + self.forward_point_distance * u
+        return ctx.nearest_vertex(f)[1]
+
+
+class TwirlingCritic(Critic):
+    """Penalises spinning (DWB ``Twirling``): raw score ``|omega_i|``, rad/s."""
+
+    name = "twirling"
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Raw scores (N,), rad/s."""
+        return np.abs(traj.twists[:, 2])

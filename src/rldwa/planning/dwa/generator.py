@@ -1,0 +1,148 @@
+"""DWA trajectory generator (Nav2 DWB ``StandardTrajectoryGenerator`` semantics, vectorised).
+
+The dynamic window is the set of velocities reachable within one control period ``dt`` from the
+current velocity ``v0`` under the acceleration limits, intersected with the velocity limits::
+
+    [max(v_min, v0 - a dt), min(v_max, v0 + a dt)]          per axis
+
+(if ``v0`` lies outside the limits the window is clipped into them). The window is sampled on a
+regular grid -- ``vx_samples x vy_samples`` for an omnidirectional base, whose yaw rate is the one
+the heading controller will execute, or ``vx_samples x vtheta_samples`` for a differential base --
+and every candidate twist is held constant over ``sim_time`` and rolled out in closed form
+(:func:`rldwa.geometry.integrate_twist`) at ``t = sim_step, ..., sim_time``, all at once.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from rldwa.config import DwaConfig, RobotConfig
+from rldwa.geometry import integrate_twist
+
+
+class Trajectories(NamedTuple):
+    """All candidate rollouts of one planning cycle.
+
+    Attributes
+    ----------
+    twists : ndarray, shape (N, 3)
+        Candidate body twists ``[vx, vy, omega]``, m/s and rad/s.
+    poses : ndarray, shape (N, T, 3)
+        World poses ``[x, y, theta]`` at ``times``, m and rad.
+    times : ndarray, shape (T,)
+        Rollout times after now, s.
+    start : ndarray, shape (3,)
+        The start pose.
+    """
+
+    twists: np.ndarray
+    poses: np.ndarray
+    times: np.ndarray
+    start: np.ndarray
+
+
+class TrajectoryGenerator:
+    """Samples the dynamic window and rolls the samples out.
+
+    Parameters
+    ----------
+    robot : RobotConfig
+        Velocity and acceleration limits.
+    dwa : DwaConfig
+        Sample counts, ``sim_time`` and ``sim_step``.
+    dt : float
+        Control period over which the window is reachable, s.
+    holonomic : bool
+        ``True``: sample (vx, vy) with the given yaw rate; ``False``: sample (vx, omega), vy = 0.
+    min_vx : float, optional
+        Lowest forward speed, m/s. Default ``-max_vx`` for a holonomic base (it may back up) and
+        0 for a differential one (Nav2's ``min_vel_x``).
+    """
+
+    def __init__(
+        self,
+        robot: RobotConfig,
+        dwa: DwaConfig,
+        dt: float = 0.05,
+        holonomic: bool = True,
+        min_vx: float | None = None,
+    ) -> None:
+        self.robot = robot
+        self.dwa = dwa
+        self.dt = float(dt)
+        self.holonomic = bool(holonomic)
+        self.min_vx = (-robot.max_vx if holonomic else 0.0) if min_vx is None else float(min_vx)
+        n = max(1, round(dwa.sim_time / dwa.sim_step))
+        self.times = dwa.sim_step * np.arange(1, n + 1, dtype=float)
+        self.times[-1] = dwa.sim_time
+
+    # ------------------------------------------------------------------ window
+    @staticmethod
+    def _window(v0: float, acc: float, dt: float, lo: float, hi: float) -> tuple[float, float]:
+        """``[max(lo, v0 - acc dt), min(hi, v0 + acc dt)]``, clipped into ``[lo, hi]``."""
+        a = min(max(v0 - acc * dt, lo), hi)
+        b = max(min(v0 + acc * dt, hi), lo)
+        return a, b
+
+    def window(self, velocity: np.ndarray) -> np.ndarray:
+        """Dynamic window ``[[vx_lo, vx_hi], [vy_lo, vy_hi], [w_lo, w_hi]]`` (3, 2).
+
+        ``velocity`` is the current body twist ``[vx, vy, omega]``; non-finite entries count as 0.
+        For a differential base the vy window is ``[0, 0]``.
+        """
+        v = np.nan_to_num(np.asarray(velocity, dtype=float).reshape(3), nan=0.0, posinf=0.0,
+                          neginf=0.0)
+        r, dt = self.robot, self.dt
+        wx = self._window(v[0], r.acc_lin, dt, self.min_vx, r.max_vx)
+        wy = self._window(v[1], r.acc_lin, dt, -r.max_vy, r.max_vy) if self.holonomic else (0., 0.)
+        ww = self._window(v[2], r.acc_ang, dt, -r.max_omega, r.max_omega)
+        return np.array([wx, wy, ww], dtype=float)
+
+    def executed_omega(self, velocity: np.ndarray, omega: float | None) -> float:
+        """The yaw rate the base will actually run for a commanded ``omega`` (None: 0).
+
+        The command clipped to the yaw window around the current rate (acceleration limit over
+        one period) and to ``max_omega``.
+        """
+        w = 0.0 if omega is None or not math.isfinite(omega) else float(omega)
+        lo, hi = self.window(velocity)[2]
+        return min(max(w, lo), hi)
+
+    def samples(self, velocity: np.ndarray, omega: float | None = None) -> np.ndarray:
+        """Candidate twists (N, 3) on a regular grid over the window.
+
+        Holonomic: ``vx_samples x vy_samples`` with the executed yaw rate for ``omega``;
+        differential: ``vx_samples x vtheta_samples`` with ``vy = 0``. Order: vx varies slowest.
+        """
+        win = self.window(velocity)
+        d = self.dwa
+        vx = np.linspace(win[0, 0], win[0, 1], d.vx_samples)
+        if self.holonomic:
+            vy = np.linspace(win[1, 0], win[1, 1], d.vy_samples)
+            gx, gy = np.meshgrid(vx, vy, indexing="ij")
+            w = np.full(gx.size, self.executed_omega(velocity, omega))
+            return np.column_stack((gx.ravel(), gy.ravel(), w))
+        vw = np.linspace(win[2, 0], win[2, 1], d.vtheta_samples)
+        gx, gw = np.meshgrid(vx, vw, indexing="ij")
+        return np.column_stack((gx.ravel(), np.zeros(gx.size), gw.ravel()))
+
+    # ------------------------------------------------------------------ rollout
+    def rollout(self, pose: np.ndarray, twists: np.ndarray) -> np.ndarray:
+        """Poses (N, T, 3) of each constant twist from ``pose`` = ``[x, y, theta]`` at ``times``."""
+        p = np.asarray(pose, dtype=float).reshape(3)
+        tw = np.asarray(twists, dtype=float).reshape(-1, 3)
+        t = self.times[None, :]
+        x, y, th = integrate_twist(
+            p[0], p[1], p[2], tw[:, 0:1], tw[:, 1:2], tw[:, 2:3], t  # type: ignore[arg-type]
+        )
+        return np.stack(np.broadcast_arrays(x, y, th), axis=-1)
+
+    def generate(
+        self, pose: np.ndarray, velocity: np.ndarray, omega: float | None = None
+    ) -> Trajectories:
+        """Sample the window around ``velocity`` and roll every sample out from ``pose``."""
+        tw = self.samples(velocity, omega)
+        return Trajectories(tw, self.rollout(pose, tw), self.times, np.asarray(pose, float))

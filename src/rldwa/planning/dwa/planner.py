@@ -1,0 +1,245 @@
+"""The DWA local planners: :class:`HolonomicDWA` (vx, vy) and :class:`DifferentialDWA` (vx, omega).
+
+One planning cycle (Nav2 DWB's ``computeVelocityCommands``):
+
+1. sanitise the inputs (non-finite pose or velocity -> zero command; non-finite path rows and scan
+   points are dropped);
+2. prune the path to the robot and clip it to the local horizon;
+3. sample the dynamic window and roll all candidates out (:class:`TrajectoryGenerator`);
+4. score them with every critic: ``J_i = sum_c scale_c raw_c(i)``, ``inf`` if any critic rejects;
+5. command the candidate of least ``J``; none admissible -> zero command and the reason.
+
+The result keeps every candidate's rollout and scores for the debug figures.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Sequence
+from typing import Literal, NamedTuple
+
+import numpy as np
+
+from rldwa.config import CostmapConfig, DwaConfig, RobotConfig
+from rldwa.geometry import Pose2D
+from rldwa.planning.costmap import Costmap
+from rldwa.planning.dwa.critics import (
+    Critic,
+    CriticContext,
+    GoalDistCritic,
+    ObstacleCritic,
+    PathAlignCritic,
+    PathDistCritic,
+)
+from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
+from rldwa.planning.path import arc_length, clip_path, prune_path
+from rldwa.types import Command
+from rldwa.world.grid import OccupancyGrid
+
+DwaStatus = Literal["ok", "no_admissible", "invalid_pose", "invalid_velocity"]
+
+
+class DwaResult(NamedTuple):
+    """Outcome of one DWA cycle, with a debug record of every candidate.
+
+    Attributes
+    ----------
+    command : Command
+        The chosen body twist (zero unless ``status == "ok"``).
+    best_index : int
+        Index of the chosen candidate, -1 if none.
+    trajectories : ndarray, shape (N, T, 3)
+        Every candidate's rollout (world poses), m and rad; (0, 0, 3) on invalid input.
+    twists : ndarray, shape (N, 3)
+        Every candidate's twist ``[vx, vy, omega]``.
+    scores : ndarray, shape (N,)
+        Total weighted score, inf for infeasible candidates.
+    critic_scores : dict of str to ndarray (N,)
+        Each critic's weighted contribution ``scale * raw`` (inf where it rejects).
+    reasons : tuple of str
+        Per candidate: ``""`` if admissible, else the rejecting critic's reason.
+    status : {"ok", "no_admissible", "invalid_pose", "invalid_velocity"}
+        Outcome.
+    message : str
+        One line for humans.
+    """
+
+    command: Command
+    best_index: int
+    trajectories: np.ndarray
+    twists: np.ndarray
+    scores: np.ndarray
+    critic_scores: dict[str, np.ndarray]
+    reasons: tuple[str, ...]
+    status: DwaStatus
+    message: str
+
+    @property
+    def best_trajectory(self) -> np.ndarray | None:
+        """The chosen rollout (T, 3), or None."""
+        return None if self.best_index < 0 else self.trajectories[self.best_index]
+
+
+def _empty(status: DwaStatus, message: str) -> DwaResult:
+    return DwaResult(Command(0.0, 0.0, 0.0), -1, np.empty((0, 0, 3)), np.empty((0, 3)),
+                     np.empty(0), {}, (), status, message)
+
+
+def _finite_rows(a: np.ndarray | None, cols: int) -> np.ndarray:
+    if a is None:
+        return np.empty((0, cols))
+    arr = np.asarray(a, dtype=float)
+    if arr.size == 0:
+        return np.empty((0, cols))
+    arr = arr.reshape(-1, arr.shape[-1]) if arr.ndim >= 2 else arr.reshape(-1, cols)
+    return arr[np.isfinite(arr[:, :cols]).all(axis=1)]
+
+
+class _DwaPlanner:
+    """Shared implementation; use :class:`HolonomicDWA` or :class:`DifferentialDWA`."""
+
+    holonomic: bool = True
+
+    def __init__(
+        self,
+        robot: RobotConfig | None = None,
+        dwa: DwaConfig | None = None,
+        costmap: CostmapConfig | None = None,
+        dt: float = 0.05,
+        critics: Sequence[Critic] | None = None,
+        local_path_length: float | None = None,
+        obstacle_margin: float = 0.02,
+        min_vx: float | None = None,
+    ) -> None:
+        self.robot = robot or RobotConfig()
+        self.dwa = dwa or DwaConfig()
+        self.costmap_config = costmap or CostmapConfig()
+        self.generator = TrajectoryGenerator(self.robot, self.dwa, dt, self.holonomic, min_vx)
+        if critics is None:
+            d, c = self.dwa, self.costmap_config
+            critics = (
+                ObstacleCritic(d.obstacle_scale, self.robot.radius, c.inflation_radius,
+                               c.cost_scaling_factor, margin=obstacle_margin),
+                PathDistCritic(d.path_dist_scale),
+                GoalDistCritic(d.goal_dist_scale),
+                PathAlignCritic(d.path_align_scale, holonomic=self.holonomic),
+            )
+        self.critics = tuple(critics)
+        vmax = math.hypot(self.robot.max_vx, self.robot.max_vy if self.holonomic else 0.0)
+        self.local_path_length = (
+            vmax * self.dwa.sim_time + 1.0 if local_path_length is None else local_path_length
+        )
+        self._grid_cache: tuple[OccupancyGrid, Costmap] | None = None
+
+    def _as_costmap(self, costmap: Costmap | OccupancyGrid | None) -> Costmap | None:
+        if costmap is None or isinstance(costmap, Costmap):
+            return costmap
+        if self._grid_cache is None or self._grid_cache[0] is not costmap:
+            self._grid_cache = (costmap, Costmap.from_grid(costmap, self.robot,
+                                                           self.costmap_config))
+        return self._grid_cache[1]
+
+    def local_path(self, pose: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, float]:
+        """Pruned and clipped path (P, 2) and the length of the global path beyond it, m."""
+        p = _finite_rows(path, 2)
+        if len(p) == 0:
+            return np.empty((0, 2)), 0.0
+        p = prune_path(p[:, :2], pose[:2])
+        local = clip_path(p, self.local_path_length)
+        total = float(arc_length(p)[-1]) if len(p) > 1 else 0.0
+        done = float(arc_length(local)[-1]) if len(local) > 1 else 0.0
+        return local, max(total - done, 0.0)
+
+    def plan(
+        self,
+        pose: Pose2D | Sequence[float] | np.ndarray,
+        velocity: Command | Sequence[float] | np.ndarray,
+        path: np.ndarray | None,
+        scan_points: np.ndarray | None = None,
+        costmap: Costmap | OccupancyGrid | None = None,
+        omega: float | None = None,
+    ) -> DwaResult:
+        """Choose the velocity command for this control period.
+
+        Parameters
+        ----------
+        pose : Pose2D or (3,)
+            Robot pose ``[x, y, theta]`` in the map frame, m and rad.
+        velocity : Command or (3,)
+            Current body twist ``[vx, vy, omega]`` (odometry), m/s and rad/s.
+        path : ndarray, shape (P, 2) or (P, 3)
+            Global (truncated) path in the map frame, m; None or empty: no path critics.
+        scan_points : ndarray, shape (M, 2), optional
+            Obstacle points in the map frame, m (non-finite rows dropped).
+        costmap : Costmap or OccupancyGrid, optional
+            The static map.
+        omega : float, optional
+            Holonomic only: the yaw rate the heading controller will command (None: 0).
+
+        Returns
+        -------
+        DwaResult
+        """
+        p = np.asarray(pose, dtype=float).reshape(-1)
+        if p.size != 3 or not np.isfinite(p).all():
+            return _empty("invalid_pose", "pose is not finite: stopping")
+        v = np.asarray(velocity, dtype=float).reshape(-1)
+        if v.size != 3 or not np.isfinite(v).all():
+            return _empty("invalid_velocity", "velocity is not finite: stopping")
+        if omega is not None and not math.isfinite(omega):
+            omega = None
+        cm = self._as_costmap(costmap)
+        local, remaining = self.local_path(p, path)  # type: ignore[arg-type]
+        pts = _finite_rows(scan_points, 2)[:, :2]
+        traj = self.generator.generate(p, v, omega if self.holonomic else None)
+        ctx = CriticContext(local, pts, cm, path_remaining=remaining)
+        return self._select(traj, ctx, omega)
+
+    def _select(self, traj: Trajectories, ctx: CriticContext, omega: float | None) -> DwaResult:
+        n = len(traj.twists)
+        total = np.zeros(n)
+        parts: dict[str, np.ndarray] = {}
+        reasons = np.full(n, "", dtype=object)
+        for critic in self.critics:
+            raw = critic.score(traj, ctx)
+            bad = ~np.isfinite(raw)
+            part = np.where(bad, np.inf, critic.scale * np.where(bad, 0.0, raw))
+            reasons[bad & (reasons == "")] = critic.reason
+            parts[critic.name] = part
+            total += part
+        best = int(np.argmin(total))
+        if not math.isfinite(total[best]):
+            counts = Counter(reasons.tolist())
+            why = ", ".join(f"{k} x{c}" for k, c in counts.most_common())
+            return DwaResult(Command(0.0, 0.0, 0.0), -1, traj.poses, traj.twists, total, parts,
+                             tuple(reasons.tolist()), "no_admissible",
+                             f"no admissible candidate ({why}): stopping")
+        vx, vy, w = (float(a) for a in traj.twists[best])
+        if self.holonomic:
+            m = self.robot.max_omega
+            w = 0.0 if omega is None else min(max(float(omega), -m), m)
+        return DwaResult(Command(vx, vy, w), best, traj.poses, traj.twists, total, parts,
+                         tuple(reasons.tolist()), "ok", "ok")
+
+
+class HolonomicDWA(_DwaPlanner):
+    """DWA over (vx, vy) for an omnidirectional base; the yaw rate comes from outside.
+
+    ``vx_samples x vy_samples`` candidates rolled out with the yaw rate that will actually be
+    executed (the ``omega`` passed to :meth:`plan`, limited by the acceleration over one period),
+    so the predicted footprint path is the real one. The command carries that ``omega`` (clipped to
+    ``max_omega``). ``vx`` may be negative (``min_vx`` default ``-max_vx``).
+    """
+
+    holonomic = True
+
+
+class DifferentialDWA(_DwaPlanner):
+    """DWA over (vx, omega) for a differential base: ``vx_samples x vtheta_samples``, vy = 0.
+
+    ``vx >= 0`` by default (Nav2's ``min_vel_x: 0``); the ``omega`` argument of :meth:`plan` is
+    ignored.
+    """
+
+    holonomic = False
