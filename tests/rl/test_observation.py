@@ -43,10 +43,12 @@ def test_sectors_min_pool_contiguous_blocks() -> None:
     r[0] = 1.0  # beam at -pi: sector 0
     r[185] = 2.0  # beam at +5 deg: sector 18
     r[359] = np.inf  # invalid -> range_max, does not lower sector 35
-    r[100] = 0.05  # below range_min: invalid
+    r[100] = -np.inf  # REP 117: closer than range_min -> range_min
+    r[300] = np.nan  # no return
     s = lidar_sectors(_scan(r))
     assert s.shape == (36,)
-    assert s[0] == 1.0 and s[18] == 2.0 and s[35] == 5.0 and s[10] == 5.0
+    assert s[0] == 1.0 and s[18] == 2.0 and s[35] == 5.0 and s[30] == 5.0
+    assert s[10] == np.float32(0.15)
 
 
 @settings(max_examples=40, deadline=None)
@@ -66,7 +68,7 @@ def test_sectors_general_path_matches_brute_force(n: int, seed: int, rmax: float
     want = np.full(36, rmax)
     for a, r, v in zip(ang, ranges, ok, strict=True):
         k = min(int(a // (2 * math.pi / 36)), 35)
-        want[k] = min(want[k], r if v else rmax)
+        want[k] = min(want[k], r if v else (0.15 if r < 0.15 else rmax))
     np.testing.assert_allclose(got, want, rtol=1e-6)
     assert np.all((got >= 0) & (got <= np.float32(rmax)))
     o = build_observation("lidar36", 3.0, 0.5, -0.2, scan, range_max=rmax)

@@ -89,8 +89,9 @@ def lidar_sectors(scan: LaserScan, n: int = N_SECTORS) -> np.ndarray:
     Parameters
     ----------
     scan : LaserScan
-        Beams in the sensor frame; invalid returns (non-finite, outside
-        ``[range_min, range_max]``) count as ``range_max``.
+        Beams in the sensor frame. Readings below ``range_min`` (``-inf`` in REP 117: an object
+        too close to measure) count as ``range_min``; no return (``+inf``, NaN, beyond
+        ``range_max``) counts as ``range_max``.
     n : int
         Number of sectors; sector ``k`` covers ``[-pi + k 2pi/n, -pi + (k+1) 2pi/n)``.
 
@@ -100,7 +101,9 @@ def lidar_sectors(scan: LaserScan, n: int = N_SECTORS) -> np.ndarray:
         Smallest range per sector, m, in ``[0, range_max]`` (``range_max`` for an empty sector).
     """
     r = np.asarray(scan.ranges, dtype=np.float64)
-    r = np.where(scan.valid_mask(), r, scan.range_max)
+    with np.errstate(invalid="ignore"):
+        too_close = r < scan.range_min  # REP 117: -inf (or a short reading) = something very close
+    r = np.where(scan.valid_mask(), r, np.where(too_close, scan.range_min, scan.range_max))
     m = len(r)
     full_turn = abs(m * scan.angle_increment - 2.0 * math.pi) < 1e-6
     from_minus_pi = abs(scan.angle_min + math.pi) < 1e-6 and scan.angle_increment > 0

@@ -1,0 +1,319 @@
+"""Gymnasium environment of the yaw task: ``rldwa/PersonFollowYaw-v0``.
+
+The robot follows a walking person in a procedural apartment. Its linear velocity ``(vx, vy)``
+comes from the :class:`~rldwa.planning.navigator.Navigator` (global path to the person's true
+position, truncated before them, holonomic DWA whose rollouts use the agent's omega); the agent
+chooses only the yaw rate ``omega`` (the paper's RL-DWA split).
+
+Spaces
+------
+action
+    ``Box(-1, 1, (1,))``; the executed yaw rate is ``omega = 1.5 a`` rad/s.
+observation
+    ``paper``: ``[d, dtheta, omega_prev]`` or ``lidar36``: 36 LiDAR sectors + those 3
+    (:mod:`rldwa.rl.observation`), ``float32``; ``d`` and ``dtheta`` from ground truth, measured
+    after the step; ``omega_prev`` is the yaw rate just commanded (0 at reset).
+
+Reward (the paper's, exactly)::
+
+    r = (1 - 2 sqrt(|dtheta / pi|)) - |omega_prev - omega|
+
+with ``dtheta`` the bearing error after the step (rad), ``omega`` the yaw rate commanded at this
+step and ``omega_prev`` the one of the previous step, both in **rad/s** as in the paper (not the
+normalised action): the heading term lies in [-1, 1] (1 when the person is dead ahead, -1 when
+behind), the smoothness term in [0, 3].
+
+Episodes
+--------
+``episode_steps = 300`` steps of 0.05 s (truncation); a collision of the robot with the map or the
+person ends the episode (``terminated``). Every ``start_every = 20`` episodes (the paper's
+schedule for the start pose) the env draws, from its ``np_random``, a new world: a procedural
+apartment with a person route (``scenario="random"``; a fixed scenario name keeps its map and
+route) and a robot start pose: the scenario's start position (1-2 m behind the person, in sight)
+with the heading "facing the person" perturbed by ``U(-start_heading_noise, +start_heading_noise)``
+so that large bearing errors are seen from the first step. The episodes of one block share that
+world and start; the person walks the route from its beginning each episode, the sensor noise
+differs. ``reset(seed=s)`` reseeds ``np_random`` and restarts the schedule (same seed, same
+episode sequence).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+
+from rldwa.config import Config
+from rldwa.geometry import Pose2D, bearing_error
+from rldwa.rl.observation import OMEGA_MAX, build_observation, obs_spec
+from rldwa.types import Command, LaserScan
+from rldwa.world.grid import OccupancyGrid
+from rldwa.world.scenario import Scenario
+
+ENV_ID = "rldwa/PersonFollowYaw-v0"
+EPISODE_STEPS = 300
+START_EVERY = 20
+
+NavigatorFactory = Callable[[OccupancyGrid, Config, str], Any]
+
+
+def yaw_reward(dtheta: float, omega_prev: float, omega: float) -> float:
+    """The paper's reward ``(1 - 2 sqrt(|dtheta / pi|)) - |omega_prev - omega|``.
+
+    Parameters
+    ----------
+    dtheta : float
+        Bearing error of the person after the step, rad in [-pi, pi].
+    omega_prev, omega : float
+        Previous and current yaw-rate commands, rad/s.
+    """
+    return (1.0 - 2.0 * math.sqrt(min(abs(dtheta) / math.pi, 1.0))) - abs(omega_prev - omega)
+
+
+def default_navigator(grid: OccupancyGrid, config: Config, drive: str) -> Any:
+    """The stack's :class:`~rldwa.planning.navigator.Navigator` (imported lazily)."""
+    from rldwa.planning.navigator import Navigator
+
+    return Navigator(grid, config, drive)
+
+
+class TaskState(NamedTuple):
+    """Ground truth after a reset or a step of :class:`YawTask`.
+
+    Attributes
+    ----------
+    d : float
+        Robot -> person distance, m.
+    dtheta : float
+        Bearing error of the person, rad.
+    omega_prev : float
+        Yaw rate commanded at the last step, rad/s (0 after a reset).
+    scan : LaserScan
+        The LiDAR scan.
+    collided : bool
+        Whether the last step collided.
+    in_view : bool
+        Whether the person is in the camera's view.
+    time : float
+        Simulation time, s.
+    """
+
+    d: float
+    dtheta: float
+    omega_prev: float
+    scan: LaserScan
+    collided: bool
+    in_view: bool
+    time: float
+
+
+class YawTask:
+    """The closed loop of the yaw task without Gymnasium: simulator + navigator + external omega.
+
+    Each :meth:`step` plans ``(vx, vy)`` toward the person's **true** position with the navigator
+    (passing the omega to be executed, which its rollouts use) and steps the simulator with
+    ``Command(vx, vy, omega)``. Used by :class:`PersonFollowYawEnv` and by
+    :func:`rldwa.rl.evaluate_heading.evaluate_heading`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        World, route and default start.
+    config : Config
+        Parameters of the stack.
+    rng : numpy.random.Generator
+        Sensor noise of the simulator.
+    navigator_factory : callable, optional
+        ``(grid, config, drive) -> navigator`` (default :func:`default_navigator`).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        config: Config,
+        rng: np.random.Generator,
+        navigator_factory: NavigatorFactory | None = None,
+    ) -> None:
+        from rldwa.sim.simulator import Simulator
+
+        self.scenario = scenario
+        self.config = config
+        self._factory = navigator_factory or default_navigator
+        self.sim = Simulator(scenario, config, drive="omni", rng=rng)
+        self.navigator = self._factory(scenario.grid, config, "omni")
+        self.state: TaskState | None = None
+
+    def _state(self, obs: Any, omega_prev: float) -> TaskState:
+        pose = self.sim.robot_pose
+        person = self.sim.person_state
+        d = math.hypot(person[0] - pose[0], person[1] - pose[1])
+        dth = bearing_error((pose[0], pose[1], pose[2]), (person[0], person[1]))
+        return TaskState(d, dth, omega_prev, obs.scan, bool(obs.collided),
+                         bool(obs.person_visible), float(obs.time))
+
+    def reset(self, rng: np.random.Generator | None = None,
+              robot_start: Pose2D | None = None) -> TaskState:
+        """Restart the run (see :meth:`rldwa.sim.simulator.Simulator.reset`)."""
+        if hasattr(self.navigator, "reset"):
+            self.navigator.reset()
+        else:  # a stateless-looking navigator: rebuild it so no plan leaks between episodes
+            self.navigator = self._factory(self.scenario.grid, self.config, "omni")
+        self._obs = self.sim.reset(rng=rng, robot_start=robot_start)
+        self.state = self._state(self._obs, 0.0)
+        return self.state
+
+    def step(self, omega: float) -> TaskState:
+        """Execute yaw rate ``omega`` (rad/s) with the navigator's ``(vx, vy)`` for one period."""
+        obs = self._obs
+        person = self.sim.person_state
+        nav = self.navigator.compute(obs.time, obs.odom, obs.scan, (person[0], person[1]),
+                                     omega=omega)
+        cmd = Command(float(nav.command[0]), float(nav.command[1]), float(omega))
+        self._obs = self.sim.step(cmd)
+        self.state = self._state(self._obs, float(omega))
+        return self.state
+
+    @property
+    def done(self) -> bool:
+        """The simulator's end of run (duration reached, or the person finished and settled)."""
+        return bool(self.sim.done)
+
+
+class PersonFollowYawEnv(gym.Env):
+    """The paper's yaw-rate task as a Gymnasium environment (see the module docstring).
+
+    Parameters
+    ----------
+    obs : {"paper", "lidar36"}
+        Observation layout.
+    scenario : str or Scenario
+        ``random`` (procedural apartments, the training default), a scenario name/file, or a
+        :class:`~rldwa.world.scenario.Scenario`.
+    config : Config, optional
+        Parameters of the stack.
+    episode_steps : int
+        Truncation length T (300).
+    start_every : int
+        A new world and start pose every this many episodes (20).
+    start_heading_noise : float
+        Half-width of the uniform perturbation of the start heading, rad.
+    render_mode : {None, "rgb_array"}
+        ``rgb_array`` draws a top view (uint8, H x W x 3).
+    navigator_factory : callable, optional
+        ``(grid, config, drive) -> navigator``; default the stack's Navigator.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        obs: str = "paper",
+        scenario: str | Scenario = "random",
+        config: Config | None = None,
+        episode_steps: int = EPISODE_STEPS,
+        start_every: int = START_EVERY,
+        start_heading_noise: float = math.pi / 2,
+        render_mode: str | None = None,
+        navigator_factory: NavigatorFactory | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if episode_steps < 1 or start_every < 1:
+            raise ValueError("episode_steps and start_every must be positive")
+        self.config = config if config is not None else Config()
+        self.obs_kind = obs
+        self.spec_obs = obs_spec(obs, self.config.lidar.range_max, OMEGA_MAX)
+        self.observation_space = gym.spaces.Box(self.spec_obs.low, self.spec_obs.high,
+                                                dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.render_mode = render_mode
+        self.scenario_source = scenario
+        self.episode_steps = int(episode_steps)
+        self.start_every = int(start_every)
+        self.start_heading_noise = float(start_heading_noise)
+        self._factory = navigator_factory
+        self._task: YawTask | None = None
+        self._fixed: Scenario | None = scenario if isinstance(scenario, Scenario) else None
+        self._episode = 0
+        self._start: Pose2D | None = None
+        self._t = 0
+
+    # ------------------------------------------------------------------ world schedule
+    def _draw_world(self) -> None:
+        rng = self.np_random
+        if self.scenario_source == "random":
+            from rldwa.world.apartment import random_apartment
+
+            scenario = random_apartment(rng)
+        else:
+            if self._fixed is None:
+                from rldwa.world.scenario import load_scenario
+
+                self._fixed = load_scenario(self.scenario_source)
+            scenario = self._fixed
+        if self._task is None or self._task.scenario is not scenario:
+            child = np.random.default_rng(rng.integers(0, 2**63))
+            self._task = YawTask(scenario, self.config, child, self._factory)
+        s = scenario.robot_start
+        p0 = scenario.person.waypoints[0]
+        facing = math.atan2(p0[1] - s[1], p0[0] - s[0])
+        noise = float(rng.uniform(-self.start_heading_noise, self.start_heading_noise))
+        self._start = Pose2D(float(s[0]), float(s[1]), math.remainder(facing + noise, 2 * math.pi))
+
+    @property
+    def task(self) -> YawTask:
+        """The underlying closed loop (after the first reset)."""
+        if self._task is None:
+            raise RuntimeError("call reset() first")
+        return self._task
+
+    # ------------------------------------------------------------------ gym API
+    def _observe(self, s: TaskState) -> np.ndarray:
+        return build_observation(self.obs_kind, s.d, s.dtheta, s.omega_prev, s.scan,
+                                 self.config.lidar.range_max)
+
+    def _info(self, s: TaskState) -> dict[str, Any]:
+        return {"d": s.d, "dtheta": s.dtheta, "omega": s.omega_prev, "collided": s.collided,
+                "in_view": s.in_view, "episode_index": self._episode, "time": s.time}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode; a new world every ``start_every`` episodes (and after a seed)."""
+        super().reset(seed=seed)
+        if seed is not None:
+            self._episode = 0
+        if self._task is None or self._episode % self.start_every == 0:
+            self._draw_world()
+        sim_rng = np.random.default_rng(self.np_random.integers(0, 2**63))
+        s = self.task.reset(rng=sim_rng, robot_start=self._start)
+        self._episode += 1
+        self._t = 0
+        return self._observe(s), self._info(s)
+
+    def step(self, action: np.ndarray):
+        """Execute ``omega = 1.5 action`` for one 0.05 s period."""
+        a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
+        omega = OMEGA_MAX * a
+        task = self.task
+        prev = task.state.omega_prev if task.state is not None else 0.0
+        s = task.step(omega)
+        self._t += 1
+        reward = yaw_reward(s.dtheta, prev, omega)
+        terminated = s.collided
+        truncated = (not terminated) and (self._t >= self.episode_steps or task.done)
+        return self._observe(s), float(reward), bool(terminated), bool(truncated), self._info(s)
+
+    def render(self) -> np.ndarray | None:
+        """Top view (``rgb_array``): map, person route, robot with heading and camera FOV."""
+        if self.render_mode != "rgb_array" or self._task is None:
+            return None
+        from rldwa.rl.render import top_view
+
+        sim = self._task.sim
+        return top_view(sim.grid, sim.robot_pose, sim.person_state, self._task.scenario,
+                        self.config)
+
+    def close(self) -> None:
+        self._task = None
