@@ -363,8 +363,8 @@ def random_apartment(
     clearance : float
         Minimum clearance of the route to obstacles, m.
     route_length : (float, float)
-        Range the target route length is drawn from, m (the route stops adding rooms once
-        past it; at most 8 legs).
+        Range the target route length is drawn from, m: the route stops adding rooms once
+        past the target (at most 8 legs) and is cut at the upper bound.
     speed : float
         Walking speed, m/s.
     seed : int, optional
@@ -411,7 +411,10 @@ def _route_and_start(
         unseen = [i for i in others if i not in visited]
         pool = unseen or others or [room]
         room = int(pool[rng.integers(len(pool))])
-        goal = int(per_room[room][rng.integers(per_room[room].size)])
+        # of a few random nodes in that room, walk to the farthest: routes spread out
+        cand = per_room[room][rng.integers(per_room[room].size, size=6)]
+        far = np.hypot(*(planner.world(cand) - planner.world(np.array([current]))).T)
+        goal = int(cand[int(np.argmax(far))])
         if goal == current:
             continue
         leg = simplify(grid, planner.world(planner.path(current, goal)), clearance)
@@ -421,7 +424,7 @@ def _route_and_start(
         current = goal
         if length >= target_len and len(visited) >= min(2, len(reachable)):
             break
-    waypoints = np.asarray(points)
+    waypoints = _trim(np.asarray(points), route_length[1])
     if len(waypoints) < 2 or route_segment_problem(grid, waypoints, clearance - 0.05):
         return None
 
@@ -449,6 +452,16 @@ def _route_and_start(
     except ScenarioError:
         return None
     return scenario
+
+
+def _trim(pts: np.ndarray, max_length: float) -> np.ndarray:
+    """The polyline ``pts`` (N, 2) cut at arc length ``max_length`` (m)."""
+    s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+    if s[-1] <= max_length:
+        return pts
+    k = int(np.searchsorted(s, max_length))  # s[k-1] < max_length <= s[k]
+    t = (max_length - s[k - 1]) / (s[k] - s[k - 1])
+    return np.vstack((pts[:k], pts[k - 1] + t * (pts[k] - pts[k - 1])))
 
 
 def _robot_start(
