@@ -186,6 +186,10 @@ class FollowConfig:
         Yaw rate of the search rotation toward the last seen side, rad/s.
     stale_timeout : float
         Scan or odometry older than this stops the robot (watchdog), s.
+    goal_tolerance : float
+        The robot has arrived within ``truncate_distance + goal_tolerance`` of the person (with
+        a clear line of sight), m (Nav2's goal checker ``xy_goal_tolerance`` around the truncated
+        path's end).
     """
 
     truncate_distance: float = 1.0
@@ -193,10 +197,11 @@ class FollowConfig:
     detection_timeout: float = 2.0
     search_omega: float = 0.8
     stale_timeout: float = 0.5
+    goal_tolerance: float = 0.1
 
     def __post_init__(self) -> None:
         _positive(self, "replan_rate", "detection_timeout", "stale_timeout")
-        _nonnegative(self, "truncate_distance", "search_omega")
+        _nonnegative(self, "truncate_distance", "search_omega", "goal_tolerance")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,196 @@
+"""The navigation stack wired together: costmap, global planner, truncation, DWA.
+
+:class:`Navigator` is what the follower, the Gymnasium env and the evaluation call every control
+period (DESIGN.md section 1, stages 3-5)::
+
+    goal (person) --replan at replan_rate Hz, or when the goal moved / the robot left the path-->
+        GlobalPlanner.plan --truncate_path(truncate_distance)--> prune_path --> DWA --> clamp
+
+The robot has *arrived* when it is within ``truncate_distance + goal_tolerance`` of the goal with a
+clear line of sight: the linear velocity is then zero. An omnidirectional base always carries the yaw rate passed
+in (the heading controller's; None -> 0). A differential base, whose DWA chooses ``(vx, omega)``,
+turns in place toward the goal once arrived (Nav2's ``RotateToGoal`` toward the truncated path's
+last pose, which faces the person).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from rldwa.config import Config
+from rldwa.geometry import bearing_error
+from rldwa.planning.costmap import Costmap, scan_points
+from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA
+from rldwa.planning.global_planner import GlobalPlanner, PlanResult
+from rldwa.planning.path import project_onto_path, prune_path, truncate_path
+from rldwa.types import Command, LaserScan, Odometry
+from rldwa.world.grid import OccupancyGrid
+
+#: Replan at once when the goal moved farther than this from the last planned goal, m.
+REPLAN_GOAL_SHIFT = 0.5
+#: Replan at once when the robot is farther than this from the path, m.
+REPLAN_PATH_DEVIATION = 0.5
+#: Proportional gain of the differential base's rotation toward the goal once arrived, 1/s.
+ROTATE_GAIN = 1.3
+
+
+class NavOutput(NamedTuple):
+    """One control period of the navigation stack.
+
+    Attributes
+    ----------
+    command : Command
+        Body twist to send, within the robot's limits, m/s and rad/s.
+    path : ndarray, shape (K, 3)
+        The truncated, pruned path followed now (empty when there is none).
+    status : str
+        ``ok``, ``arrived``, ``no_admissible`` (DWA found nothing safe), a planner failure
+        (``no_path``, ``start_blocked``, ``invalid_input``), ``invalid_odometry``,
+        ``invalid_goal`` or ``no_scan`` (no valid return in the scan).
+    dwa : DwaResult or None
+        The DWA's debug record when it ran.
+    plan : PlanResult or None
+        The last global plan.
+    """
+
+    command: Command
+    path: np.ndarray
+    status: str
+    dwa: DwaResult | None
+    plan: PlanResult | None
+
+
+class Navigator:
+    """Costmap + global planner + DWA for one map.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The static map.
+    config : Config, optional
+        Parameters (robot, costmap, follow, dwa, sim.dt).
+    drive : {"omni", "diff"}
+        ``omni``: :class:`HolonomicDWA` over (vx, vy); ``diff``: :class:`DifferentialDWA`.
+    """
+
+    def __init__(self, grid: OccupancyGrid, config: Config | None = None,
+                 drive: str = "omni") -> None:
+        if drive not in ("omni", "diff"):
+            raise ValueError(f"drive must be 'omni' or 'diff', got {drive!r}")
+        self.config = config or Config()
+        self.drive = drive
+        c = self.config
+        self.costmap = Costmap.from_grid(grid, c.robot, c.costmap)
+        self.planner = GlobalPlanner(self.costmap)
+        cls = HolonomicDWA if drive == "omni" else DifferentialDWA
+        self.dwa = cls(c.robot, c.dwa, c.costmap, dt=c.sim.dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the current plan."""
+        self._plan: PlanResult | None = None
+        self._plan_time = -math.inf
+        self._plan_goal = np.full(2, np.nan)
+        self._path = np.empty((0, 3))
+
+    # ------------------------------------------------------------------ helpers
+    def _stop(self, status: str, omega: float = 0.0) -> NavOutput:
+        return NavOutput(Command(0.0, 0.0, omega), self._path, status, None, self._plan)
+
+    def clamp(self, cmd: Command) -> Command:
+        """Clip a command to the velocity limits (vy = 0 and vx >= min_vx for a diff base)."""
+        r = self.config.robot
+        lo_x = self.dwa.generator.min_vx
+        vals = [0.0 if not math.isfinite(v) else float(v) for v in cmd]
+        vx = min(max(vals[0], lo_x), r.max_vx)
+        vy = min(max(vals[1], -r.max_vy), r.max_vy) if self.drive == "omni" else 0.0
+        w = min(max(vals[2], -r.max_omega), r.max_omega)
+        return Command(vx, vy, w)
+
+    def _needs_replan(self, time: float, xy: np.ndarray, goal: np.ndarray) -> bool:
+        if self._plan is None or not self._plan.ok or len(self._path) < 2:
+            return True
+        if not math.isfinite(time) or time - self._plan_time >= 1.0 / self.config.follow.replan_rate:
+            return True
+        if time < self._plan_time:  # clock went backwards (a new episode)
+            return True
+        if np.hypot(*(goal - self._plan_goal)) > REPLAN_GOAL_SHIFT:
+            return True
+        return project_onto_path(self._path, xy)[3] > REPLAN_PATH_DEVIATION
+
+    def arrived(self, xy: np.ndarray, goal: np.ndarray) -> bool:
+        """Within ``truncate_distance + goal_tolerance`` of the goal with a clear line of sight."""
+        d = float(np.hypot(*(goal - xy)))
+        f = self.config.follow
+        if d > f.truncate_distance + f.goal_tolerance:
+            return False
+        return bool(self.costmap.grid.line_of_sight(xy, goal))
+
+    # ------------------------------------------------------------------ main
+    def compute(
+        self,
+        time: float,
+        odom: Odometry,
+        scan: LaserScan,
+        goal_xy: np.ndarray,
+        omega: float | None = None,
+    ) -> NavOutput:
+        """The command for this control period.
+
+        Parameters
+        ----------
+        time : float
+            Current time, s (drives the replanning rate).
+        odom : Odometry
+            Robot pose in the map frame and body velocity.
+        scan : LaserScan
+            The current scan (sensor at the robot centre); invalid beams are dropped.
+        goal_xy : array-like, shape (2,)
+            The goal (the person's estimated position), m.
+        omega : float, optional
+            Omni only: the heading controller's yaw rate, carried in the command (None: 0).
+
+        Returns
+        -------
+        NavOutput
+            Never raises on bad input: non-finite odometry or goal, or a scan without a valid
+            return, give a zero command and the status.
+        """
+        w_in = 0.0 if omega is None or not math.isfinite(omega) else float(omega)
+        w_in = min(max(w_in, -self.config.robot.max_omega), self.config.robot.max_omega)
+        w_keep = w_in if self.drive == "omni" else 0.0
+        pose = np.array([odom.x, odom.y, odom.theta], dtype=float)
+        vel = np.array([odom.vx, odom.vy, odom.omega], dtype=float)
+        if not (np.isfinite(pose).all() and np.isfinite(vel).all()):
+            return self._stop("invalid_odometry")
+        goal = np.asarray(goal_xy, dtype=float).reshape(-1)
+        if goal.size != 2 or not np.isfinite(goal).all():
+            return self._stop("invalid_goal")
+        pts = scan_points(scan, (pose[0], pose[1], pose[2]))
+        if len(pts) == 0:
+            return self._stop("no_scan")
+        xy = pose[:2]
+        if self.arrived(xy, goal):
+            if self.drive == "diff":
+                err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
+                return NavOutput(self.clamp(Command(0.0, 0.0, ROTATE_GAIN * err)), self._path,
+                                 "arrived", None, self._plan)
+            return self._stop("arrived", w_keep)
+        if self._needs_replan(time, xy, goal):
+            plan = self.planner.plan(xy, goal)
+            self._plan = plan
+            self._plan_time = time if math.isfinite(time) else -math.inf
+            self._plan_goal = goal.copy()
+            if not plan.ok:
+                self._path = np.empty((0, 3))
+                return self._stop(plan.status, w_keep)
+            self._path = truncate_path(plan.path, self.config.follow.truncate_distance, goal)
+        self._path = prune_path(self._path, xy)
+        res = self.dwa.plan(pose, vel, self._path, pts, self.costmap,
+                            omega=w_in if self.drive == "omni" else None)
+        if res.status != "ok":
+            return NavOutput(Command(0.0, 0.0, w_keep), self._path, res.status, res, self._plan)
+        return NavOutput(self.clamp(res.command), self._path, "ok", res, self._plan)
