@@ -7,6 +7,7 @@ view (green rays). North (map +y) is up.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -86,7 +87,7 @@ def top_view(
     step = grid.resolution / scale
     if scenario is not None:
         wp = np.asarray(scenario.person.waypoints, float)
-        for a, b in zip(wp[:-1], wp[1:], strict=True):
+        for a, b in itertools.pairwise(wp):
             _plot(img, *_pixels(grid, _segment(a, b, step), scale), (150, 190, 255))
     _plot(img, *_pixels(grid, _disc((person[0], person[1]), cfg.person.radius, step), scale),
           (220, 40, 40))

@@ -1,0 +1,134 @@
+"""The Gymnasium yaw environment: API contracts, reward, seeding, schedule, termination."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import NamedTuple
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rldwa.rl
+from rldwa.rl.env import PersonFollowYawEnv, yaw_reward
+from rldwa.types import Command
+
+
+class _Out(NamedTuple):
+    command: Command
+
+
+class _Ram:
+    """A navigator that drives straight ahead at full speed (to provoke a collision)."""
+
+    def __init__(self, grid, config, drive) -> None:
+        pass
+
+    def compute(self, time, odom, scan, goal_xy, omega=None) -> _Out:
+        return _Out(Command(0.6, 0.0, 0.0))
+
+
+def test_reward_at_known_points() -> None:
+    assert yaw_reward(0.0, 0.7, 0.7) == pytest.approx(1.0)
+    assert yaw_reward(math.pi, 0.0, 0.0) == pytest.approx(-1.0)
+    assert yaw_reward(-math.pi, 0.0, 0.0) == pytest.approx(-1.0)
+    assert yaw_reward(math.pi / 4, 0.0, 0.0) == pytest.approx(0.0)  # 1 - 2 sqrt(1/4)
+    # smoothness term in rad/s: a full swing from -1.5 to +1.5 costs 3
+    assert yaw_reward(0.0, -1.5, 1.5) == pytest.approx(-2.0)
+    assert yaw_reward(0.3, 0.2, -0.1) == pytest.approx(1 - 2 * math.sqrt(0.3 / math.pi) - 0.3)
+
+
+def test_passes_gymnasium_and_sb3_checkers() -> None:
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        check_env(PersonFollowYawEnv(render_mode="rgb_array"), skip_render_check=False)
+        sb3_check_env(PersonFollowYawEnv(obs="lidar36"), warn=False)
+
+
+def test_registered_and_makeable() -> None:
+    assert rldwa.rl.ENV_ID == "rldwa/PersonFollowYaw-v0"
+    env = gym.make("rldwa/PersonFollowYaw-v0", obs="lidar36")
+    o, info = env.reset(seed=3)
+    assert o.shape == (39,) and o.dtype == np.float32
+    assert env.observation_space.contains(o)
+    assert {"d", "dtheta", "in_view", "collided"} <= set(info)
+    env.close()
+
+
+def _rollout(seed: int, n: int, obs: str = "paper") -> tuple[np.ndarray, np.ndarray]:
+    env = PersonFollowYawEnv(obs=obs)
+    o, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(99)
+    os, rs = [o], []
+    for _ in range(n):
+        o, r, term, trunc, _ = env.step(rng.uniform(-1, 1, 1).astype(np.float32))
+        os.append(o)
+        rs.append(r)
+        assert not term and not trunc
+    return np.array(os), np.array(rs)
+
+
+def test_same_seed_same_episode() -> None:
+    o1, r1 = _rollout(5, 40)
+    o2, r2 = _rollout(5, 40)
+    o3, _ = _rollout(6, 40)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    assert not np.array_equal(o1, o3)
+
+
+def test_observation_reward_and_truncation() -> None:
+    env = PersonFollowYawEnv(episode_steps=25)
+    o, info = env.reset(seed=1)
+    assert o[2] == 0.0 and o[0] == pytest.approx(info["d"], rel=1e-6)
+    prev = 0.0
+    for k in range(25):
+        a = 0.4 if k % 2 else -0.2
+        o, r, term, trunc, info = env.step(np.array([a], np.float32))
+        omega = 1.5 * a
+        assert o[2] == pytest.approx(omega)
+        assert o[1] == pytest.approx(info["dtheta"], abs=1e-6)
+        assert r == pytest.approx(yaw_reward(info["dtheta"], prev, omega), abs=1e-6)
+        prev = omega
+        assert not term
+        assert trunc == (k == 24)
+
+
+def test_world_and_start_change_on_schedule() -> None:
+    env = PersonFollowYawEnv(episode_steps=1, start_every=2)
+    starts, grids = [], []
+    env.reset(seed=0)
+    for _ in range(5):
+        starts.append(env.task.sim.robot_pose)
+        grids.append(id(env.task.scenario))
+        env.step(np.zeros(1, np.float32))
+        env.reset()
+    assert starts[0] == starts[1] and grids[0] == grids[1]
+    assert starts[1] != starts[2] and grids[1] != grids[2]
+    assert starts[2] == starts[3] and starts[3] != starts[4]
+
+
+def test_collision_terminates() -> None:
+    env = PersonFollowYawEnv(scenario="s1-u-path", navigator_factory=_Ram, start_every=1)
+    env.reset(seed=0)
+    for _ in range(400):
+        _, _, term, trunc, info = env.step(np.zeros(1, np.float32))
+        if term or trunc:
+            break
+    assert term and info["collided"]
+
+
+def test_render_rgb_array() -> None:
+    env = PersonFollowYawEnv(render_mode="rgb_array")
+    assert env.render() is None  # nothing before the first reset
+    env.reset(seed=2)
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    assert (img == [220, 40, 40]).all(axis=2).any()  # the person
+    assert (img == [60, 110, 230]).all(axis=2).any()  # the robot
+    with pytest.raises(ValueError, match="render_mode"):
+        PersonFollowYawEnv(render_mode="human")
