@@ -23,7 +23,7 @@ from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D, wrap_angle
 from rldwa.sim.lidar import grid_arrays
 from rldwa.world.grid import OccupancyGrid
-from rldwa.world.raycast import _cast_one
+from rldwa.world.raycast import cast_ray_cells
 
 
 @njit(cache=True)
@@ -55,7 +55,7 @@ def _clear_segment(
     length = math.sqrt(dx * dx + dy * dy)
     if length == 0.0:
         return True
-    t = _cast_one(blocked, edt, gx, gy, dx / length, dy / length, length, outside_blocks)
+    t = cast_ray_cells(blocked, edt, gx, gy, dx / length, dy / length, length, outside_blocks)
     return t >= length - 1e-9
 
 

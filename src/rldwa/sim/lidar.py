@@ -29,7 +29,7 @@ from rldwa.config import LidarConfig
 from rldwa.geometry import Pose2D
 from rldwa.types import LaserScan
 from rldwa.world.grid import OccupancyGrid
-from rldwa.world.raycast import _cast_one
+from rldwa.world.raycast import cast_ray_cells
 
 _NO_DISCS = np.zeros((0, 3))
 
@@ -62,7 +62,7 @@ def _scan_kernel(
         a = theta + local_angles[k]
         ux = math.cos(a)
         uy = math.sin(a)
-        r = _cast_one(blocked, edt, gx, gy, ux, uy, max_t, outside_blocks) * resolution
+        r = cast_ray_cells(blocked, edt, gx, gy, ux, uy, max_t, outside_blocks) * resolution
         for m in range(k_discs):
             dx = discs[m, 0] - x
             dy = discs[m, 1] - y
@@ -168,12 +168,7 @@ def grid_arrays(grid: OccupancyGrid) -> tuple[np.ndarray, np.ndarray]:
     Both are the grid's own caches (rebuilt by the grid when it is edited), so the compiled
     kernels read them without copying.
     """
-    cache = grid._cache
-    edt = cache.get("edt_cells")
-    if edt is None:
-        grid.distance_field()
-        edt = cache["edt_cells"]
-    return grid.obstacle_mask, edt
+    return grid.raycast_arrays()
 
 
 def true_ranges_reference(

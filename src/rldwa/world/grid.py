@@ -63,9 +63,19 @@ class OccupancyGrid:
         self.data = data.astype(np.int8, copy=True)
         self.resolution = float(resolution)
         self.origin = (float(origin[0]), float(origin[1]))
-        self.unknown_is_obstacle = bool(unknown_is_obstacle)
+        self._unknown_is_obstacle = bool(unknown_is_obstacle)
         self.lethal_threshold = int(lethal_threshold)
         self._cache: dict[str, np.ndarray] = {}
+
+    @property
+    def unknown_is_obstacle(self) -> bool:
+        """Whether unknown cells (and the outside of the map) block; setting it rebuilds caches."""
+        return self._unknown_is_obstacle
+
+    @unknown_is_obstacle.setter
+    def unknown_is_obstacle(self, value: bool) -> None:
+        self._unknown_is_obstacle = bool(value)
+        self._invalidate()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -226,6 +236,15 @@ class OccupancyGrid:
             self._cache["edt_cells"] = np.ascontiguousarray(np.minimum(edt, 1e6), dtype=np.float64)
             self._cache["edt"] = edt * self.resolution
         return self._cache["edt"]
+
+    def raycast_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arrays compiled ray kernels read: obstacle mask (H, W) bool and the distance
+        field in cells (H, W) float64 (see :func:`rldwa.world.raycast.cast_ray_cells`).
+
+        Both are the grid's caches (rebuilt after an edit), returned without copying.
+        """
+        self.distance_field()
+        return self.obstacle_mask, self._cache["edt_cells"]
 
     def _invalidate(self) -> None:
         self._cache.clear()

@@ -23,7 +23,7 @@ _SQRT2 = math.sqrt(2.0)
 
 
 @njit(cache=True, fastmath=False)
-def _cast_one(
+def cast_ray_cells(
     blocked: np.ndarray,
     edt: np.ndarray,
     gx: float,
@@ -33,7 +33,12 @@ def _cast_one(
     max_t: float,
     outside_blocks: bool,
 ) -> float:
-    """Traverse one ray in cell units; return the hit distance in cells (or ``max_t``)."""
+    """Traverse one ray in cell units; return the hit distance in cells (or ``max_t``).
+
+    The compiled kernel, callable from other numba code (the LiDAR, the camera). ``(gx, gy)`` is
+    the origin in cell coordinates, ``(dx, dy)`` a unit direction, ``blocked``/``edt`` come from
+    :meth:`rldwa.world.grid.OccupancyGrid.raycast_arrays`.
+    """
     h, w = blocked.shape
     # Slab method: the ray leaves the map's box [0, w] x [0, h] (cell units) at t_exit.
     t_exit = math.inf
@@ -120,7 +125,7 @@ def _cast_many(
     n = angles.shape[0]
     out = np.empty(n)
     for k in range(n):
-        out[k] = _cast_one(
+        out[k] = cast_ray_cells(
             blocked,
             edt,
             gx[k],

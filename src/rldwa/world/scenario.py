@@ -462,7 +462,6 @@ def load_scenario(
         scenario = random_apartment(np.random.default_rng(seed), seed=seed)
         if unknown_is_obstacle is not None:
             scenario.grid.unknown_is_obstacle = bool(unknown_is_obstacle)
-            scenario.grid._invalidate()
         return scenario
     names = list_scenarios()
     if isinstance(name_or_path, str) and name_or_path in names:
