@@ -45,6 +45,50 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_results(results, out: Path | None, json_path: Path | None, plots: Path | None) -> None:
+    """Write metrics.json / table.md / trajectory figures for a list of RunResult."""
+    from rldwa.eval.report import write_report
+
+    write_report(results, out=out, json_path=json_path, plots=plots)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from rldwa.eval.metrics import summarise
+    from rldwa.eval.report import format_table
+    from rldwa.eval.runner import evaluate
+
+    results = evaluate(args.scenario, args.controller, args.runs, args.seed, policy=args.policy,
+                       jobs=args.jobs, progress=not args.quiet)
+    print(format_table(summarise([r.metrics for r in results])))
+    _write_results(results, None, args.json, args.plots)
+    return 0
+
+
+PAPER_SCENARIOS = ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall")
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from rldwa.eval.metrics import summarise
+    from rldwa.eval.report import format_table
+    from rldwa.eval.runner import evaluate
+
+    results = evaluate(PAPER_SCENARIOS, ("omni-rl", "diff"), args.runs, args.seed,
+                       policy=args.policy, jobs=args.jobs, progress=not args.quiet)
+    print("dtheta in degrees; 'Paper' columns: Table 1 of the paper (real robot, UWB ground truth)")
+    print(format_table(summarise([r.metrics for r in results])))
+    _write_results(results, args.out, None, None)
+    print(f"wrote {args.out / 'metrics.json'}, {args.out / 'table.md'} and "
+          f"{len(PAPER_SCENARIOS) * 2} trajectory figures in {args.out}")
+    return 0
+
+
+def _jobs(value: str) -> int:
+    n = int(value)
+    if n < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``rldwa`` command."""
     parser = _Parser(prog="rldwa", description=__doc__.splitlines()[0] if __doc__ else None)
@@ -55,6 +99,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="output image (.png, .pdf, .svg)")
     p.add_argument("--seed", type=int, default=0, help="seed for the 'random' scenario")
     p.set_defaults(func=_cmd_show)
+
+    p = sub.add_parser("demo", help="the paper's evaluation: 4 scenarios x {omni-rl, diff}")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--runs", type=int, default=7, help="runs per scenario and controller")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first run")
+    p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
+    p.add_argument("--jobs", type=_jobs, default=2, help="worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("evaluate", help="run scenarios x controllers and report the metrics")
+    p.add_argument("--scenario", nargs="+", required=True, help="scenario names or YAML files")
+    p.add_argument("--controller", nargs="+", default=["omni-rl", "diff"],
+                   help="omni-rl, omni-p, diff")
+    p.add_argument("--runs", type=int, default=7, help="runs per scenario and controller")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first run")
+    p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
+    p.add_argument("--json", type=Path, help="write metrics.json here")
+    p.add_argument("--plots", type=Path, help="write one trajectory figure per run here")
+    p.add_argument("--jobs", type=_jobs, default=1, help="worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("bench", help="measure the speed of the hot paths (medians)")
     p.add_argument("--json", type=Path, help="write the results to this JSON file")

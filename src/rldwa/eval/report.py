@@ -1,4 +1,4 @@
-"""Reports: scenario drawings (``rldwa show``) and the drawing helpers trajectory figures reuse.
+"""Reports: scenario drawings (``rldwa show``), trajectory figures, the paper-style table.
 
 Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas, never through
 ``pyplot``, so nothing here touches global matplotlib state or needs a display.
@@ -9,12 +9,13 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rldwa.config import RobotConfig
+from rldwa.config import Config, RobotConfig
 from rldwa.errors import RldwaError
 
 if TYPE_CHECKING:
@@ -167,3 +168,163 @@ def plot_scenario(scenario: Scenario, out: str | Path) -> Path:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.grid(True, lw=0.3, alpha=0.4)
     return save_figure(fig, out)
+
+
+# ---------------------------------------------------------------------- evaluation reports
+#: The paper's Table 1: dtheta mean, std, RMSE, MAE (deg), averaged over seven real runs.
+PAPER_TABLE1: dict[tuple[str, str], tuple[float, float, float, float]] = {
+    ("s1-u-path", "omni-rl"): (3.36, 10.45, 10.71, 8.57),
+    ("s1-u-path", "diff"): (16.00, 63.41, 68.31, 57.20),
+    ("s2-narrow", "omni-rl"): (-4.35, 8.71, 9.45, 8.08),
+    ("s2-narrow", "diff"): (-15.67, 53.99, 58.48, 50.11),
+    ("s3-clutter", "omni-rl"): (0.35, 8.26, 8.33, 6.61),
+    ("s3-clutter", "diff"): (12.34, 42.19, 45.05, 37.38),
+    ("s4-wall", "omni-rl"): (4.56, 11.28, 13.13, 10.58),
+    ("s4-wall", "diff"): (27.66, 20.95, 35.07, 29.19),
+}
+
+
+def format_table(summary: Sequence[Mapping[str, Any]], with_paper: bool = True) -> str:
+    """The paper-style table (Markdown) of per-(scenario, controller) means, beside Table 1.
+
+    Columns: dtheta mean / std / RMSE / MAE in degrees, the fraction of time the person was in
+    the camera's view, collisions per run, mean robot-person distance; then the paper's four
+    figures where the paper has that cell (its "Omnidir." is ``omni-rl``).
+    """
+    head = ["Scenario", "Controller", "Runs", "Mean", "Std", "RMSE", "MAE", "In view", "Coll.",
+            "Dist. m"]
+    if with_paper:
+        head += ["Paper mean", "Paper std", "Paper RMSE", "Paper MAE"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for row in summary:
+        cells = [
+            str(row["scenario"]), str(row["controller"]), str(row["runs"]),
+            f"{row['dtheta_mean_deg']:.2f}", f"{row['dtheta_std_deg']:.2f}",
+            f"{row['dtheta_rmse_deg']:.2f}", f"{row['dtheta_mae_deg']:.2f}",
+            f"{100 * float(row['in_view_fraction']):.1f} %", f"{row['collisions']:.1f}",
+            f"{row['mean_person_distance_m']:.2f}",
+        ]
+        if with_paper:
+            paper = PAPER_TABLE1.get((str(row["scenario"]), str(row["controller"])))
+            cells += [f"{v:.2f}" for v in paper] if paper else ["-"] * 4
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_trajectory(
+    scenario: Scenario,
+    log: Mapping[str, np.ndarray],
+    out: str | Path,
+    title: str | None = None,
+    arrow_every: float = 2.0,
+    config: Config | None = None,
+) -> Path:
+    """A trajectory figure in the style of the paper's Figure 3.
+
+    The map; the robot's path (orange); the person's path (blue); every ``arrow_every`` seconds a
+    red arrow at the robot's pose with the person's position at the same instant (blue dot) and
+    a thin line joining them; the camera's field of view drawn at the last arrow. Steps where
+    the person was out of view are marked on the robot's path with grey crosses.
+    """
+    cfg = config or Config()
+    t = np.asarray(log["t"], float)
+    robot = np.asarray(log["robot"], float)
+    person = np.asarray(log["person"], float)
+    visible = np.asarray(log["visible"], bool)
+    fig = new_figure(*scenario.grid.size_m)
+    ax = fig.add_subplot(1, 1, 1)
+    draw_grid(ax, scenario.grid)
+    ax.plot(person[:, 0], person[:, 1], color="tab:blue", lw=1.2, alpha=0.7, label="person")
+    ax.plot(robot[:, 0], robot[:, 1], color="tab:orange", lw=2.0, label="robot")
+    hidden = ~visible
+    if hidden.any():
+        ax.plot(robot[hidden, 0], robot[hidden, 1], "x", color="0.45", ms=3, alpha=0.6,
+                label="person out of view")
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.05
+    every = max(1, round(arrow_every / dt))
+    idx = np.arange(0, len(t), every)
+    L = 0.35
+    for k in idx:
+        x, y, th = robot[k]
+        ax.plot([x, person[k, 0]], [y, person[k, 1]], color="0.6", lw=0.5, zorder=3)
+        ax.annotate("", xy=(x + L * np.cos(th), y + L * np.sin(th)), xytext=(x, y),
+                    arrowprops={"arrowstyle": "-|>", "color": "red", "lw": 1.4}, zorder=4)
+        ax.plot(person[k, 0], person[k, 1], "o", color="tab:blue", ms=4, zorder=4)
+    if len(idx):
+        k = idx[-1]
+        x, y, th = robot[k]
+        half = cfg.camera.hfov / 2
+        r = min(cfg.camera.range_max, 2.5)
+        a = np.linspace(th - half, th + half, 20)
+        ax.fill(np.r_[x, x + r * np.cos(a)], np.r_[y, y + r * np.sin(a)], color="red", alpha=0.08,
+                zorder=2)
+    ax.set_title(title or scenario.name, fontsize=10)
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    return save_figure(fig, out)
+
+
+def metrics_document(results: Sequence[Any]) -> dict[str, Any]:
+    """``{"runs": [RUN...], "summary": [SUMMARY...]}`` (DESIGN.md section 5)."""
+    from rldwa.eval.metrics import summarise
+
+    metrics = [r.metrics for r in results]
+    return {"runs": [m.to_dict() for m in metrics], "summary": summarise(metrics)}
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise RldwaError(f"cannot write {path}: {exc.strerror}") from None
+
+
+def write_report(
+    results: Sequence[Any],
+    out: str | Path | None = None,
+    json_path: str | Path | None = None,
+    plots: str | Path | None = None,
+) -> None:
+    """Write an evaluation's outputs.
+
+    ``out``: ``metrics.json``, ``table.md`` and one trajectory figure per scenario and
+    controller (its first run) in that folder. ``json_path``: ``metrics.json`` only.
+    ``plots``: one figure per run. Every file is written atomically.
+    """
+    import json
+
+    from rldwa.eval.metrics import summarise
+    from rldwa.world.scenario import load_scenario
+
+    doc = metrics_document(results)
+    text = json.dumps(doc, indent=2) + "\n"
+    scenarios: dict[str, Scenario] = {}
+
+    def fig(res: Any, path: Path) -> None:
+        m = res.metrics
+        ref = res.scenario or m.scenario
+        if ref not in scenarios:
+            scenarios[ref] = load_scenario(ref)
+        title = (f"{m.scenario} - {m.controller} (seed {m.seed}): |dtheta| {m.dtheta_mae_deg:.1f}"
+                 f" deg, in view {100 * m.in_view_fraction:.0f} %")
+        plot_trajectory(scenarios[ref], res.log, path, title=title)
+
+    if out is not None:
+        out = Path(out)
+        _write_text_atomic(out / "metrics.json", text)
+        _write_text_atomic(out / "table.md", format_table(summarise([r.metrics for r in results])))
+        done: set[tuple[str, str]] = set()
+        for res in results:
+            key = (res.metrics.scenario, res.metrics.controller)
+            if key not in done:
+                done.add(key)
+                fig(res, out / f"{key[0]}_{key[1]}.png")
+    if json_path is not None:
+        _write_text_atomic(Path(json_path), text)
+    if plots is not None:
+        for res in results:
+            m = res.metrics
+            fig(res, Path(plots) / f"{m.scenario}_{m.controller}_seed{m.seed}.png")

@@ -1,0 +1,189 @@
+"""The person follower: one control step from sensors to ``Command(vx, vy, omega)``.
+
+Pipeline of DESIGN.md section 1 (the same object runs in the simulator and in the ROS 2 node)::
+
+    person measurement -> TargetEstimator (held / predicted while unseen)
+    heading controller (SAC | proportional | none) on [d, dtheta, omega_prev]  -> omega
+    Navigator: global path to the person, truncated before them, DWA rollouts with that omega
+                                                                              -> (vx, vy)
+    merge [vx, vy, omega], clamp to the limits; watchdog on stale or invalid inputs
+
+A differential drive cannot decouple heading from motion: its DWA chooses (vx, omega) and the
+heading controller is not used. Modes (``FollowerOutput.mode``):
+
+- ``follow``: navigating toward the person estimate;
+- ``search``: the person has been unseen longer than ``detection_timeout`` (or never seen): stand
+  still and rotate toward the side where they were last seen;
+- ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, NamedTuple
+
+import numpy as np
+
+from rldwa.config import Config
+from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
+from rldwa.control.target import TargetEstimate, TargetEstimator
+from rldwa.geometry import bearing_error
+from rldwa.planning.navigator import Navigator, NavOutput
+from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
+from rldwa.world.grid import OccupancyGrid
+
+Mode = Literal["follow", "search", "stop"]
+
+
+class FollowerInput(NamedTuple):
+    """Sensor data of one control step.
+
+    Attributes
+    ----------
+    time : float
+        Current time, s (the clock the stamps refer to).
+    odom : Odometry or None
+        Robot pose and velocity.
+    scan : LaserScan or None
+        Latest LiDAR scan, robot frame.
+    person : PersonMeasurement or None
+        A new person measurement in the map frame, or ``None`` if not seen this step.
+    """
+
+    time: float
+    odom: Odometry | None
+    scan: LaserScan | None
+    person: PersonMeasurement | None = None
+
+
+class FollowerOutput(NamedTuple):
+    """Result of one control step.
+
+    Attributes
+    ----------
+    command : Command
+        The velocity command to execute (body frame).
+    mode : {"follow", "search", "stop"}
+        What the follower is doing.
+    reason : str
+        Why (empty in normal following).
+    target : TargetEstimate or None
+        The person estimate used as the goal.
+    nav : NavOutput or None
+        The navigator's output (path, DWA record) when it ran.
+    """
+
+    command: Command
+    mode: Mode
+    reason: str = ""
+    target: TargetEstimate | None = None
+    nav: NavOutput | None = None
+
+
+class PersonFollower:
+    """Follow a person with the RL-DWA split (or a differential baseline).
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The static map (map frame).
+    config : Config
+        All parameters; ``follow`` and ``robot`` are used here.
+    drive : {"omni", "diff"}
+        Omnidirectional (DWA gives vx, vy; the heading controller gives omega) or differential
+        (DWA gives vx, omega).
+    heading : HeadingController or None
+        Yaw-rate law for the omni drive (default: the authors' proportional heuristic).
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        config: Config | None = None,
+        drive: Literal["omni", "diff"] = "omni",
+        heading: HeadingController | None = None,
+    ) -> None:
+        self.config = config or Config()
+        self.drive = drive
+        self.heading = heading if heading is not None else ProportionalHeading(
+            max_omega=self.config.robot.max_omega
+        )
+        self.navigator = Navigator(grid, self.config, drive)
+        self.target = TargetEstimator()
+        self.reset()
+
+    def reset(self) -> None:
+        """Start a new run: forget the person, the path and the previous command."""
+        self.target.reset()
+        self.heading.reset()
+        self.navigator.reset()
+        self._last = STOP
+        self._last_side = 1.0
+
+    # ------------------------------------------------------------------ safety
+    def _check_inputs(self, inp: FollowerInput) -> str:
+        stale = self.config.follow.stale_timeout
+        if not math.isfinite(inp.time):
+            return "time is not finite"
+        if inp.odom is None:
+            return "no odometry"
+        o = inp.odom
+        if not all(math.isfinite(v) for v in (o.x, o.y, o.theta, o.stamp)):
+            return "odometry is not finite"
+        if inp.time - o.stamp > stale:
+            return f"odometry is stale ({inp.time - o.stamp:.2f} s old)"
+        if inp.scan is None:
+            return "no scan"
+        if not math.isfinite(inp.scan.stamp) or inp.time - inp.scan.stamp > stale:
+            return "scan is stale"
+        return ""
+
+    def _clamp(self, cmd: Command) -> Command:
+        r = self.config.robot
+        vals = [cmd.vx, cmd.vy, cmd.omega]
+        if not all(math.isfinite(v) for v in vals):
+            return STOP
+        vy = 0.0 if self.drive == "diff" else float(np.clip(cmd.vy, -r.max_vy, r.max_vy))
+        return Command(float(np.clip(cmd.vx, -r.max_vx, r.max_vx)), vy,
+                       float(np.clip(cmd.omega, -r.max_omega, r.max_omega)))
+
+    # ------------------------------------------------------------------ step
+    def step(self, inp: FollowerInput) -> FollowerOutput:
+        """One control step. Never raises on bad sensor data: it stops and says why."""
+        problem = self._check_inputs(inp)
+        if problem:
+            self._last = STOP
+            return FollowerOutput(STOP, "stop", problem)
+        odom: Odometry = inp.odom  # type: ignore[assignment]
+        scan: LaserScan = inp.scan  # type: ignore[assignment]
+        if inp.person is not None:
+            self.target.update(inp.person)
+        est = self.target.estimate(inp.time)
+        pose = (odom.x, odom.y, odom.theta)
+        if est is not None and inp.person is not None:
+            dth = bearing_error(pose, (est.x, est.y))
+            if abs(dth) > 1e-3:
+                self._last_side = math.copysign(1.0, dth)
+        if est is None or est.age > self.config.follow.detection_timeout:
+            omega = self._last_side * self.config.follow.search_omega
+            cmd = self._clamp(Command(0.0, 0.0, omega))
+            self._last = cmd
+            why = "person never seen" if est is None else f"person unseen for {est.age:.1f} s"
+            return FollowerOutput(cmd, "search", why, est)
+
+        omega = None
+        if self.drive == "omni":
+            d = math.hypot(est.x - odom.x, est.y - odom.y)
+            dth = bearing_error(pose, (est.x, est.y))
+            omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan)))
+            if not math.isfinite(omega):
+                omega = 0.0
+            r = self.config.robot
+            omega = float(np.clip(omega, -r.max_omega, r.max_omega))
+        nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
+        cmd = nav.command
+        if self.drive == "omni":
+            cmd = Command(cmd.vx, cmd.vy, omega if omega is not None else 0.0)
+        cmd = self._clamp(cmd)
+        self._last = cmd
+        return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
