@@ -185,9 +185,9 @@ class ObstacleCritic(Critic):
     With ``c_i(t)`` the clearance of pose ``p_i(t)`` (:func:`pose_clearances`) and ``r`` the robot
     radius:
 
-    * infeasible (``inf``, reason ``collision``) if ``min_t c_i(t) < r + margin``. Escape: when
-      the start pose itself is already closer than ``r + margin`` (clearance ``c_0``), only
-      candidates that get closer than ``c_0 - 1 mm`` are infeasible, so a grazing robot may leave.
+    * infeasible (``inf``, reason ``collision``) if ``min_t c_i(t) < min(r + margin, c_0)``,
+      ``c_0`` the clearance of the start pose: a robot already closer than ``r + margin`` (grazing)
+      may move only where its clearance does not shrink, so it can leave but never creep closer.
     * otherwise the Nav2 inflation cost ``C(c) = 252 exp(-k (c - r))`` for ``c <= R_infl`` (0
       beyond) is aggregated over the poses: ``mean_t C(c_i(t))`` (``aggregate="mean"``) or the end
       pose's ``C(c_i(t_T))`` (``"last"``, DWB's default ``sum_scores: false``).
@@ -258,9 +258,7 @@ class ObstacleCritic(Critic):
         c0 = float(pose_clearances(traj.start[None, None, :], ctx.costmap, pts, self.cap)[0, 0])
         c = pose_clearances(traj.poses, ctx.costmap, pts, self.cap)
         self.last_clearances = c
-        limit = self.robot_radius + self.margin
-        if c0 < limit:
-            limit = c0 - 1e-3
+        limit = min(self.robot_radius + self.margin, c0)
         bad = c.min(axis=1) < limit
         cost = self.cost_of(c)
         raw = cost.mean(axis=1) if self.aggregate == "mean" else cost[:, -1]

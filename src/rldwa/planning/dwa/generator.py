@@ -9,7 +9,8 @@ current velocity ``v0`` under the acceleration limits, intersected with the velo
 regular grid -- ``vx_samples x vy_samples`` for an omnidirectional base, whose yaw rate is the one
 the heading controller will execute, or ``vx_samples x vtheta_samples`` for a differential base --
 and every candidate twist is held constant over ``sim_time`` and rolled out in closed form
-(:func:`rldwa.geometry.integrate_twist`) at ``t = sim_step, ..., sim_time``, all at once.
+(:func:`rldwa.geometry.integrate_twist`) at ``t = dt, sim_step, 2 sim_step, ..., sim_time``
+(``dt``, the control period, is where the robot really is at the next cycle), all at once.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ class Trajectories(NamedTuple):
     poses : ndarray, shape (N, T, 3)
         World poses ``[x, y, theta]`` at ``times``, m and rad.
     times : ndarray, shape (T,)
-        Rollout times after now, s.
+        Rollout times after now, s: ``dt``, then multiples of ``sim_step`` up to ``sim_time``.
     start : ndarray, shape (3,)
         The start pose.
     """
@@ -76,8 +77,10 @@ class TrajectoryGenerator:
         self.holonomic = bool(holonomic)
         self.min_vx = (-robot.max_vx if holonomic else 0.0) if min_vx is None else float(min_vx)
         n = max(1, round(dwa.sim_time / dwa.sim_step))
-        self.times = dwa.sim_step * np.arange(1, n + 1, dtype=float)
-        self.times[-1] = dwa.sim_time
+        times = dwa.sim_step * np.arange(1, n + 1, dtype=float)
+        times[-1] = dwa.sim_time
+        # The first control period is where the robot really goes next: check it too.
+        self.times = np.unique(np.concatenate(([min(self.dt, dwa.sim_time)], times)))
 
     # ------------------------------------------------------------------ window
     @staticmethod
