@@ -62,12 +62,12 @@ def bench_lidar(repeats: int = 5) -> dict[str, float]:
 
 
 def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
-    """``sim_steps_per_s``: closed-loop world steps (kinematics, person, LiDAR, camera, log).
+    """``world_steps_per_s``: closed-loop world steps (kinematics, person, LiDAR, camera, log).
 
     Scenario ``s1-u-path`` with a trivial proportional follower (keep 1 m, face the person; no
-    planner yet), ``steps`` steps per timed block (reset when the run ends), median over
-    ``repeats`` blocks. Also ``sim_lidar_scan_us``: one LiDAR scan with the person disc inside
-    the simulator.
+    planner), ``steps`` steps per timed block (reset when the run ends), median over
+    ``repeats`` blocks: the cost of the simulator alone (issue 2's target). Also
+    ``sim_lidar_scan_us``: one LiDAR scan with the person disc inside the simulator.
     """
     import math
 
@@ -99,14 +99,62 @@ def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
         sim.lidar.scan(sim.grid, sim.robot_pose, rng, disc)
 
     return {
-        "sim_steps_per_s": steps / per_block,
+        "world_steps_per_s": steps / per_block,
         "sim_lidar_scan_us": median_time(scan, 500, repeats) * 1e6,
+    }
+
+
+def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
+    """``sim_steps_per_s`` and ``follower_step_ms``: the whole stack in closed loop.
+
+    ``s1-u-path``, omnidirectional drive, the :class:`~rldwa.control.follower.PersonFollower`
+    with the shipped SAC policy (the proportional heuristic if no policy is installed): world
+    step + follower step per simulated step (DESIGN.md section 5). ``follower_step_ms`` is the
+    follower alone (perception estimate, heading, global replan at 1 Hz, DWA) per step.
+    """
+    from rldwa.control.follower import FollowerInput, PersonFollower
+    from rldwa.control.heading import ProportionalHeading, SacHeading
+    from rldwa.sim.simulator import Simulator
+    from rldwa.world.scenario import load_scenario
+
+    sc = load_scenario("s1-u-path")
+    try:
+        heading = SacHeading.load()
+    except RldwaError:
+        heading = ProportionalHeading()
+    follower = PersonFollower(sc.grid, drive="omni", heading=heading)
+    sim = Simulator(sc, rng=np.random.default_rng(0))
+    state = {"obs": sim.reset(), "follower_s": 0.0}
+
+    def block() -> None:
+        for _ in range(steps):
+            if sim.done:
+                state["obs"] = sim.reset()
+                follower.reset()
+            obs = state["obs"]
+            t0 = time.perf_counter()
+            out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
+            state["follower_s"] += time.perf_counter() - t0
+            state["obs"] = sim.step(out.command)
+
+    block()  # warm-up
+    per_step, follower_s = [], []
+    for _ in range(repeats):
+        state["follower_s"] = 0.0
+        t0 = time.perf_counter()
+        block()
+        per_step.append((time.perf_counter() - t0) / steps)
+        follower_s.append(state["follower_s"] / steps)
+    return {
+        "sim_steps_per_s": 1.0 / statistics.median(per_step),
+        "follower_step_ms": statistics.median(follower_s) * 1e3,
     }
 
 
 BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "lidar": bench_lidar,
     "sim": bench_sim,
+    "stack": bench_stack,
 }
 
 
