@@ -20,7 +20,7 @@ from rldwa.planning.dwa.critics import (
     clearances_reference,
     pose_clearances,
 )
-from rldwa.planning.dwa.generator import TrajectoryGenerator, Trajectories
+from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
 from rldwa.planning.dwa.planner import DifferentialDWA, HolonomicDWA
 from rldwa.planning.global_planner import GlobalPlanner
 from rldwa.types import Command

@@ -6,11 +6,11 @@ period (DESIGN.md section 1, stages 3-5)::
     goal (person) --replan at replan_rate Hz, or when the goal moved / the robot left the path-->
         GlobalPlanner.plan --truncate_path(truncate_distance)--> prune_path --> DWA --> clamp
 
-The robot has *arrived* when it is within ``truncate_distance + goal_tolerance`` of the goal with a
-clear line of sight: the linear velocity is then zero. An omnidirectional base always carries the yaw rate passed
-in (the heading controller's; None -> 0). A differential base, whose DWA chooses ``(vx, omega)``,
-turns in place toward the goal once arrived (Nav2's ``RotateToGoal`` toward the truncated path's
-last pose, which faces the person).
+The robot has *arrived* when it is within ``truncate_distance + goal_tolerance`` of the goal with
+a clear line of sight: the linear velocity is then zero. An omnidirectional base always carries the
+yaw rate passed in (the heading controller's; None -> 0). A differential base, whose DWA chooses
+``(vx, omega)``, turns in place toward the goal once arrived (Nav2's ``RotateToGoal`` toward the
+truncated path's last pose, which faces the person).
 """
 
 from __future__ import annotations
@@ -113,7 +113,8 @@ class Navigator:
     def _needs_replan(self, time: float, xy: np.ndarray, goal: np.ndarray) -> bool:
         if self._plan is None or not self._plan.ok or len(self._path) < 2:
             return True
-        if not math.isfinite(time) or time - self._plan_time >= 1.0 / self.config.follow.replan_rate:
+        period = 1.0 / self.config.follow.replan_rate
+        if not math.isfinite(time) or time - self._plan_time >= period:
             return True
         if time < self._plan_time:  # clock went backwards (a new episode)
             return True
