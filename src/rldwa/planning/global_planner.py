@@ -171,9 +171,11 @@ class GlobalPlanner:
             np.isfinite(start).all() and np.isfinite(goal).all()
         ):
             return _fail("invalid_input", "start and goal must be finite (x, y) points")
+        x0, x1, y0, y1 = grid.extent
+        if not (x0 <= start[0] < x1 and y0 <= start[1] < y1):
+            return _fail("start_blocked", f"start {start.tolist()} is outside the map")
+        goal = np.clip(goal, [x0 - 1e3, y0 - 1e3], [x1 + 1e3, y1 + 1e3])
         r0, c0 = (int(v) for v in grid.world_to_cell(start))
-        if not grid.in_bounds(r0, c0):
-            return _fail("start_blocked", f"start {start.round(3).tolist()} is outside the map")
         head = [start]
         if cm.cost[r0, c0] >= INSCRIBED:
             r0, c0 = cm.nearest_free_cell(r0, c0)
