@@ -82,6 +82,24 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from rldwa.rl.train import train
+
+    result = train(args.preset, obs=args.obs, out=args.out, seed=args.seed, resume=args.resume,
+                   device=args.device, steps=args.steps, threads=args.threads,
+                   evaluate=not args.no_eval, progress=not args.quiet)
+    if result.interrupted:
+        print(f"interrupted at step {result.steps}; checkpoint {result.checkpoint} "
+              f"(continue with --resume)")
+        return 130
+    print(f"trained {result.steps} steps in {result.wall_time_s:.0f} s; policy {result.policy}")
+    ev = result.evaluation.get("summary", {})
+    for name, s in ev.items():
+        print(f"  {name:<13s} mean |dtheta| {s['dtheta_mean_deg']:6.2f} deg, "
+              f"mean |delta omega| {s['domega_mean']:.4f} rad/s, collisions {s['collisions']:.1f}")
+    return 0
+
+
 def _jobs(value: str) -> int:
     n = int(value)
     if n < 1:
@@ -121,6 +139,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_jobs, default=1, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("train", help="train the SAC yaw policy (checkpoints, resume, export)")
+    p.add_argument("--preset", choices=("paper", "quick"), default="quick",
+                   help="paper: 3300 episodes x 300 steps; quick: minutes on a CPU")
+    p.add_argument("--obs", choices=("paper", "lidar36"), default="paper",
+                   help="observation: [d, dtheta, omega_prev] or 36 LiDAR sectors + those 3")
+    p.add_argument("--out", type=Path, default=Path("runs/yaw"), help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="seed of torch, env and exploration")
+    p.add_argument("--resume", action="store_true", help="continue from OUT's latest checkpoint")
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
+    p.add_argument("--steps", type=_jobs, help="override the preset's total environment steps")
+    p.add_argument("--threads", type=_jobs, help="override the preset's torch threads")
+    p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("bench", help="measure the speed of the hot paths (medians)")
     p.add_argument("--json", type=Path, help="write the results to this JSON file")

@@ -344,12 +344,22 @@ def train(
         p = dataclasses.replace(preset, **{k: v for k, v in
                                            dict(total_steps=steps, torch_threads=threads,
                                                 **preset_overrides).items() if v is not None})
-    if p.total_steps < 1:
-        raise RldwaError("--steps must be positive")
     out = Path(out)
     state = read_state(out) if resume else None
     if resume and state is None:
         raise RldwaError(f"--resume: no checkpoint in {_ckpt_dir(out)}")
+    if state:
+        # A resumed run keeps the checkpoint's settings; only the step target and threads change.
+        saved = dict(state["preset"])
+        if saved.get("name") != p.name:
+            raise RldwaError(f"--resume: checkpoint was trained with --preset {saved.get('name')}, "
+                             f"not {p.name}")
+        saved["net_arch"] = tuple(saved["net_arch"])
+        keep = {k: v for k, v in dict(total_steps=steps, torch_threads=threads).items()
+                if v is not None}
+        p = dataclasses.replace(TrainPreset(**saved), **keep)
+    if p.total_steps < 1:
+        raise RldwaError("--steps must be positive")
 
     import torch
 

@@ -1,0 +1,111 @@
+"""Training: a tiny run that checkpoints, resumes, exports; errors; the quick preset (slow)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from rldwa.errors import RldwaError
+from rldwa.rl.policy import NumpyPolicy
+from rldwa.rl.sac import EpsilonGreedySAC
+from rldwa.rl.train import PRESETS, get_preset, read_state, train
+
+torch.set_num_threads(1)
+
+TINY = dict(net_arch=(16, 16), learning_starts=50, checkpoint_every=100, episode_steps=60,
+            batch_size=16, buffer_size=2000, eps_decay=0.5, start_every=1)
+
+
+def test_presets() -> None:
+    paper = PRESETS["paper"]
+    assert paper.total_steps == 3300 * 300 and paper.episode_steps == 300
+    assert paper.net_arch == (512, 256, 256) and paper.learning_rate == 2e-4
+    assert (paper.eps0, paper.eps_decay, paper.eps_min, paper.start_every) == (1.0, 0.992, 0.05, 20)
+    quick = get_preset("quick", batch_size=32, total_steps=None)
+    assert quick.batch_size == 32 and quick.total_steps == PRESETS["quick"].total_steps
+    with pytest.raises(AttributeError):
+        quick.batch_size = 1  # type: ignore[misc]
+    with pytest.raises(RldwaError, match="unknown preset 'fast'"):
+        get_preset("fast")
+
+
+def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    r1 = train("quick", out=out, steps=150, threads=1, evaluate=False, progress=False,
+               tensorboard=False, **TINY)
+    assert r1.steps == 150 and not r1.interrupted
+    state = read_state(out)
+    assert state["steps"] == 150 and state["obs"] == "paper"
+    assert sorted(p.name for p in (out / "checkpoints").glob("*.zip")) == [
+        "ckpt_000000100.zip", "ckpt_000000150.zip"]
+    eps1 = state["epsilon"]
+    assert eps1 == pytest.approx(0.5 ** state["episodes"]) and state["episodes"] >= 2
+
+    r2 = train("quick", out=out, steps=260, threads=1, resume=True, evaluate=False,
+               progress=False, tensorboard=False)
+    assert r2.steps == 260
+    state2 = read_state(out)
+    assert state2["steps"] == 260 and state2["episodes"] > state["episodes"]
+    assert state2["epsilon"] < eps1 and state2["wall_time_s"] > state["wall_time_s"]
+    assert len(list((out / "checkpoints").glob("*.zip"))) == 2  # older ones pruned
+
+    pol = NumpyPolicy.load(r2.policy)
+    card = pol.card
+    assert card["training"]["steps"] == 260 and card["training"]["seed"] == 0
+    assert card["training"]["preset"]["name"] == "quick" and card["obs"]["kind"] == "paper"
+    assert pol.net_arch == [16, 16]
+
+    model = EpsilonGreedySAC.load(out / "checkpoints" / state2["model"], device="cpu")
+    rng = np.random.default_rng(0)
+    obs = rng.uniform([0, -np.pi, -1.5], [15, np.pi, 1.5], (64, 3)).astype(np.float32)
+    want, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(pol.action(obs), want, atol=1e-5)
+    np.testing.assert_allclose(pol.act(obs), 1.5 * want[:, 0], atol=1.5e-5)
+
+
+def test_errors(tmp_path: Path) -> None:
+    with pytest.raises(RldwaError, match="no checkpoint"):
+        train("quick", out=tmp_path / "empty", resume=True)
+    with pytest.raises(RldwaError, match="unknown preset"):
+        train("medium", out=tmp_path)
+    with pytest.raises(RldwaError, match="observation"):
+        train("quick", obs="lidar", out=tmp_path)
+    if not torch.cuda.is_available():
+        with pytest.raises(RldwaError, match="CUDA"):
+            train("quick", out=tmp_path, device="cuda")
+    (tmp_path / "bad" / "checkpoints").mkdir(parents=True)
+    (tmp_path / "bad" / "checkpoints" / "state.json").write_text(json.dumps({"model": "x.zip"}))
+    with pytest.raises(RldwaError, match="missing"):
+        train("quick", out=tmp_path / "bad", resume=True)
+
+
+def test_interrupt_saves_a_checkpoint(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from rldwa.rl import env as env_mod
+
+    calls = {"n": 0}
+    real_step = env_mod.PersonFollowYawEnv.step
+
+    def step(self, action):
+        calls["n"] += 1
+        if calls["n"] == 120:
+            raise KeyboardInterrupt
+        return real_step(self, action)
+
+    monkeypatch.setattr(env_mod.PersonFollowYawEnv, "step", step)
+    r = train("quick", out=tmp_path, steps=500, threads=1, evaluate=False, progress=False,
+              tensorboard=False, **TINY)
+    assert r.interrupted and r.policy is None
+    assert read_state(tmp_path)["steps"] == r.steps == 119
+
+
+@pytest.mark.slow
+def test_quick_preset_beats_zero_heading(tmp_path: Path) -> None:
+    r = train("quick", out=tmp_path, progress=False, tensorboard=False)
+    s = r.evaluation["summary"]
+    assert r.evaluation["beats_zero"]
+    assert s["sac"]["dtheta_mean_deg"] < s["zero"]["dtheta_mean_deg"]
+    assert s["sac"]["collisions"] == 0
