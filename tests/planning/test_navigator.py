@@ -106,7 +106,7 @@ def test_nan_goal_and_arrival() -> None:
     o2 = Odometry(2.2, 2.0, 0.0)
     scan2 = _true_scan(nav.costmap.grid, 2.2, 2.0, 0.0)
     nav.reset()
-    out = nav.compute(0.0, o2, scan2, np.array([3.0, 2.0 + 0.0]) + [0.9, 0.0])
+    out = nav.compute(0.0, o2, scan2, np.array([3.9, 2.0]))
     assert out.status != "arrived"
 
 
@@ -118,14 +118,14 @@ def test_replanning_rate_and_goal_jump() -> None:
     goal = np.array([5.0, 3.0])
     first = nav.compute(0.0, o, scan, goal)
     assert first.status == "ok" and first.plan is not None and first.plan.ok
-    again = nav.compute(0.5, o, scan, goal + [0.1, 0.0])  # small shift, within the period
+    again = nav.compute(0.5, o, scan, goal + np.array([0.1, 0.0]))  # small shift, within the period
     assert again.plan is first.plan
-    moved = nav.compute(0.6, o, scan, goal + [0.0, -0.7])  # moved > 0.5 m: replan at once
+    moved = nav.compute(0.6, o, scan, goal + np.array([0.0, -0.7]))  # moved > 0.5 m: replan at once
     assert moved.plan is not first.plan
-    later = nav.compute(1.7, o, scan, goal + [0.0, -0.7])  # 1 Hz
+    later = nav.compute(1.7, o, scan, goal + np.array([0.0, -0.7]))  # 1 Hz
     assert later.plan is not moved.plan
     # truncated 1 m before the goal, and pruned to the robot
-    assert np.hypot(*(later.path[-1, :2] - (goal + [0.0, -0.7]))) >= 1.0 - 1e-9
+    assert np.hypot(*(later.path[-1, :2] - (goal + np.array([0.0, -0.7])))) >= 1.0 - 1e-9
     assert np.hypot(*(later.path[0, :2] - [1.0, 1.0])) < 0.1
 
 
