@@ -50,6 +50,8 @@ def test_costmap_cells(box_world: OccupancyGrid) -> None:
     assert cm.cost_at(np.array([1.2, 2.0])) == 0
     assert cm.cost_at(np.array([-1.0, 2.0])) == LETHAL  # off the map, unknown blocks
     assert cm.free_mask[box_world.world_to_cell(np.array([1.2, 2.0]))]
+    pts = cm.local_obstacles(_scan(np.full(8, 1.0)), (1.2, 2.0, 0.0))
+    np.testing.assert_allclose(np.hypot(pts[:, 0] - 1.2, pts[:, 1] - 2.0), 1.0)
 
 
 def test_nearest_free_cell(box_world: OccupancyGrid) -> None:

@@ -128,6 +128,10 @@ class Costmap:
         """
         return self.grid.clearance(xy)
 
+    def local_obstacles(self, scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray:
+        """The scan's valid returns as map-frame obstacle points (M, 2); see :func:`scan_points`."""
+        return scan_points(scan, pose)
+
     def nearest_free_cell(self, row: int, col: int) -> tuple[int, int]:
         """The free (cost < INSCRIBED) cell nearest to cell ``(row, col)`` (itself if free).
 
