@@ -7,7 +7,8 @@ until the simulator's end of run. This is the quality gate of the trained policy
 evaluation framework (:mod:`rldwa.eval`).
 
 Figures per run: ``dtheta_mean_deg`` (mean |dtheta| over the steps, deg), ``domega_mean``
-(mean |omega_k - omega_{k-1}|, rad/s per step), ``in_view_fraction``, ``collisions``, ``steps``.
+(mean |omega_k - omega_{k-1}|, rad/s per step), ``in_view_fraction``, ``reward_mean`` (the
+training reward per step), ``collisions``, ``steps``.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput
-from rldwa.rl.env import NavigatorFactory, YawTask
+from rldwa.rl.env import NavigatorFactory, YawTask, yaw_reward
 from rldwa.world.scenario import Scenario, load_scenario
 
 PAPER_SCENARIOS = ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall")
@@ -39,7 +40,7 @@ def run_heading(
     task = YawTask(scenario, cfg, np.random.default_rng(seed), navigator_factory)
     s = task.reset(rng=np.random.default_rng(seed))
     controller.reset()
-    dth, dom, view = [], [], []
+    dth, dom, view, rew = [], [], [], []
     collisions = 0
     prev = 0.0
     steps = 0
@@ -50,6 +51,7 @@ def run_heading(
         dth.append(abs(s.dtheta))
         dom.append(abs(omega - prev))
         view.append(s.in_view)
+        rew.append(yaw_reward(s.dtheta, prev, omega))
         collisions += int(s.collided)
         prev = omega
         steps += 1
@@ -57,6 +59,7 @@ def run_heading(
         "dtheta_mean_deg": math.degrees(float(np.mean(dth))) if dth else float("nan"),
         "domega_mean": float(np.mean(dom)) if dom else float("nan"),
         "in_view_fraction": float(np.mean(view)) if view else float("nan"),
+        "reward_mean": float(np.mean(rew)) if rew else float("nan"),
         "collisions": float(collisions),
         "steps": float(steps),
     }
@@ -87,7 +90,8 @@ def evaluate_heading(
                 r = run_heading(ctrl, sc, config, seed, navigator_factory)
                 runs.append({"controller": name, "scenario": sc.name, "seed": seed, **r})
     summary: dict[str, Any] = {}
-    keys = ("dtheta_mean_deg", "domega_mean", "in_view_fraction", "collisions", "steps")
+    keys = ("dtheta_mean_deg", "domega_mean", "in_view_fraction", "reward_mean", "collisions",
+            "steps")
     for name in controllers:
         mine = [r for r in runs if r["controller"] == name]
         summary[name] = {k: float(np.mean([r[k] for r in mine])) for k in keys}
@@ -102,8 +106,8 @@ def evaluate_heading(
 def format_summary(result: Mapping[str, Any]) -> str:
     """A small text table of :func:`evaluate_heading`'s summary."""
     lines = [f"{'controller':<12s} {'|dtheta| deg':>12s} {'|domega|':>9s} {'in view':>8s} "
-             f"{'coll.':>6s}"]
+             f"{'reward':>7s} {'coll.':>6s}"]
     for name, s in result["summary"].items():
         lines.append(f"{name:<12s} {s['dtheta_mean_deg']:12.2f} {s['domega_mean']:9.4f} "
-                     f"{s['in_view_fraction']:8.3f} {s['collisions']:6.1f}")
+                     f"{s['in_view_fraction']:8.3f} {s['reward_mean']:7.3f} {s['collisions']:6.1f}")
     return "\n".join(lines)
