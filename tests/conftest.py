@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import worlds
 from rldwa.world.grid import OccupancyGrid
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
@@ -38,10 +39,4 @@ def small_house(shared_dir: Path) -> OccupancyGrid:
 @pytest.fixture
 def box_world() -> OccupancyGrid:
     """A 6 m x 4 m room with 0.1 m walls and a 1 m square block in the middle."""
-    g = OccupancyGrid.empty((6.0, 4.0), 0.05)
-    g.add_wall((0.05, 0.05), (5.95, 0.05), 0.1)
-    g.add_wall((5.95, 0.05), (5.95, 3.95), 0.1)
-    g.add_wall((5.95, 3.95), (0.05, 3.95), 0.1)
-    g.add_wall((0.05, 3.95), (0.05, 0.05), 0.1)
-    g.add_rect(2.5, 1.5, 3.5, 2.5)
-    return g
+    return worlds.box_world()

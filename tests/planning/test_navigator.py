@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import worlds
 from rldwa.config import Config
 from rldwa.planning.navigator import Navigator
 from rldwa.types import Command, LaserScan, Odometry
@@ -20,13 +21,7 @@ R = CFG.robot
 
 
 def _box() -> OccupancyGrid:
-    g = OccupancyGrid.empty((6.0, 4.0), 0.05)
-    g.add_wall((0.05, 0.05), (5.95, 0.05), 0.1)
-    g.add_wall((5.95, 0.05), (5.95, 3.95), 0.1)
-    g.add_wall((5.95, 3.95), (0.05, 3.95), 0.1)
-    g.add_wall((0.05, 3.95), (0.05, 0.05), 0.1)
-    g.add_rect(2.5, 1.5, 3.5, 2.5)
-    return g
+    return worlds.box_world()
 
 
 @cache

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import worlds
 from rldwa.config import LidarConfig
 from rldwa.geometry import Pose2D
 from rldwa.sim.lidar import Lidar, scan_reference, true_ranges_reference
@@ -18,14 +19,8 @@ CFG = LidarConfig()
 
 
 def _box_world() -> OccupancyGrid:
-    # Same room as the conftest fixture (hypothesis tests cannot take function-scoped fixtures).
-    g = OccupancyGrid.empty((6.0, 4.0), 0.05)
-    g.add_wall((0.05, 0.05), (5.95, 0.05), 0.1)
-    g.add_wall((5.95, 0.05), (5.95, 3.95), 0.1)
-    g.add_wall((5.95, 3.95), (0.05, 3.95), 0.1)
-    g.add_wall((0.05, 3.95), (0.05, 0.05), 0.1)
-    g.add_rect(2.5, 1.5, 3.5, 2.5)
-    return g
+    # hypothesis tests cannot take function-scoped fixtures
+    return worlds.box_world()
 
 
 BOX = _box_world()
