@@ -245,24 +245,28 @@ class SimConfig:
     ----------
     dt : float
         Control period, s (20 Hz).
-    perception : {"ideal"}
+    perception : {"ideal", "keypoints"}
         How the person's position reaches the follower in simulation: ``ideal`` hands the true
-        position plus Gaussian noise while the person is in view. (The ``keypoints`` mode of
-        DESIGN.md, which runs the real perception pipeline on synthetic skeletons, arrives with the
-        perception package.)
+        position plus Gaussian noise while the person is in view; ``keypoints`` projects a
+        synthetic 17-joint skeleton and reads a synthetic depth, then runs the real perception
+        pipeline (:class:`rldwa.perception.pipeline.PersonLocalizer`: box, SORT, C, depth, map
+        frame). The default stays ``ideal`` for now (the existing evaluation figures and tests
+        were made with it).
     ideal_noise : float
         Standard deviation of the position noise of the ``ideal`` perception, m.
     """
 
     dt: float = 0.05
-    perception: Literal["ideal"] = "ideal"
+    perception: Literal["ideal", "keypoints"] = "ideal"
     ideal_noise: float = 0.03
 
     def __post_init__(self) -> None:
         _positive(self, "dt")
         _nonnegative(self, "ideal_noise")
-        if self.perception != "ideal":
-            raise ConfigError(f"sim.perception must be 'ideal', got {self.perception!r}")
+        if self.perception not in ("ideal", "keypoints"):
+            raise ConfigError(
+                f"sim.perception must be 'ideal' or 'keypoints', got {self.perception!r}"
+            )
 
 
 @dataclass(frozen=True)

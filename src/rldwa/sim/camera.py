@@ -10,6 +10,21 @@ when all three hold:
    on the segment, :meth:`rldwa.world.grid.OccupancyGrid.line_of_sight`).
 
 The checks run cheapest first; the line of sight (a single compiled ray) only when 1 and 2 pass.
+
+Synthetic perception (the ``keypoints`` mode of the simulator, DESIGN.md section 3):
+
+- :meth:`Camera.synthetic_keypoints`: the 17 COCO joints of a standing 1.7 m person
+  (:data:`SKELETON`, in the person's body frame, facing its heading) projected through the
+  pinhole (:func:`rldwa.perception.localize.map_to_pixel`) with ``N(0, pixel_noise^2)`` pixel
+  noise per coordinate and independent drop-outs (probability ``keypoint_dropout``); joints behind
+  the camera, outside the image, beyond ``range_max`` or hidden by the map are dropped (score 0,
+  NaN pixel); the others score :data:`JOINT_SCORE`.
+- :meth:`Camera.depth_lookup`: the depth the camera would read at given pixels: the optical-axis
+  distance to the nearest surface among the people's bodies (stacked vertical elliptic cylinders,
+  :data:`BODY_SEGMENTS`; caps ignored), the map's walls (one grid ray per pixel) and the floor;
+  plus ``N(0, (depth_noise d^2)^2)`` noise; 0 (invalid) beyond :data:`MAX_DEPTH`. It is queried
+  only at the pixels the pipeline reads, instead of rendering a full image each step
+  (:meth:`Camera.render_depth` does the full image, for tests and figures).
 """
 
 from __future__ import annotations
@@ -21,9 +36,35 @@ from numba import njit
 
 from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D, wrap_angle
+from rldwa.perception.keypoints import NUM_KEYPOINTS, Keypoints
+from rldwa.perception.localize import DepthLookup, map_to_pixel
 from rldwa.sim.lidar import grid_arrays
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.raycast import cast_ray_cells
+
+#: COCO-17 joints of a standing 1.7 m person in its body frame: (forward, left, up), m.
+SKELETON = np.array([
+    [0.10, 0.0, 1.60],                          # nose
+    [0.08, 0.035, 1.64], [0.08, -0.035, 1.64],  # eyes
+    [0.0, 0.075, 1.62], [0.0, -0.075, 1.62],    # ears
+    [0.0, 0.18, 1.45], [0.0, -0.18, 1.45],      # shoulders
+    [0.0, 0.21, 1.13], [0.0, -0.21, 1.13],      # elbows
+    [0.03, 0.21, 0.84], [0.03, -0.21, 0.84],    # wrists
+    [0.0, 0.12, 0.95], [0.0, -0.12, 0.95],      # hips
+    [0.02, 0.10, 0.50], [0.02, -0.10, 0.50],    # knees
+    [0.0, 0.10, 0.08], [0.0, -0.10, 0.08],      # ankles
+])
+#: Body surface for depth: vertical elliptic cylinders (z_low, z_high, semi-axis forward,
+#: semi-axis lateral), m: legs, torso, head.
+BODY_SEGMENTS = np.array([
+    [0.0, 0.90, 0.10, 0.17],
+    [0.90, 1.50, 0.11, 0.18],
+    [1.50, 1.75, 0.10, 0.08],
+])
+#: Score of a synthetic joint that was detected.
+JOINT_SCORE = 0.9
+#: Beyond this optical depth the synthetic depth reads 0 (invalid), m (D435i ideal range ~10 m).
+MAX_DEPTH = 10.0
 
 
 @njit(cache=True)
@@ -113,3 +154,132 @@ class Camera:
             idx = np.flatnonzero(ok)
             ok[idx] = grid.line_of_sight(poses[idx, :2], targets[idx])
         return ok
+
+    # ------------------------------------------------------------------ synthetic perception
+    @staticmethod
+    def skeleton(person: tuple[float, ...]) -> np.ndarray:
+        """World joints (17, 3) ``(x, y, height)`` m of a person ``(x, y, heading, ...)``."""
+        c, s = math.cos(person[2]), math.sin(person[2])
+        j = SKELETON
+        return np.stack([person[0] + c * j[:, 0] - s * j[:, 1],
+                         person[1] + s * j[:, 0] + c * j[:, 1], j[:, 2]], axis=1)
+
+    def synthetic_keypoints(
+        self,
+        grid: OccupancyGrid | None,
+        pose: Pose2D,
+        person: tuple[float, ...],
+        rng: np.random.Generator,
+    ) -> Keypoints:
+        """The pose estimator's output for one person (see the module docstring).
+
+        Parameters
+        ----------
+        grid : OccupancyGrid or None
+            Map for per-joint occlusion (``None``: no occlusion test).
+        pose : Pose2D
+            Robot (camera) pose, m and rad.
+        person : tuple of float
+            ``(x, y, heading, ...)`` m and rad (a :class:`~rldwa.sim.person.PersonState` fits).
+        rng : numpy.random.Generator
+            Draws, in order: 34 standard normals (pixel noise, (17, 2)), then 17 uniforms
+            (drop-outs), always, whatever is visible.
+
+        Returns
+        -------
+        Keypoints
+            (17, 2) pixels and (17,) scores.
+        """
+        cfg = self.config
+        joints = self.skeleton(person)
+        uv, z = map_to_pixel(joints, cfg, pose)
+        noise = rng.standard_normal((NUM_KEYPOINTS, 2))
+        keep = rng.random(NUM_KEYPOINTS) >= cfg.keypoint_dropout
+        uv = uv + cfg.pixel_noise * noise
+        ok = keep & (z > 0) & (z <= cfg.range_max) & np.isfinite(uv).all(axis=1)
+        ok &= (uv[:, 0] >= 0) & (uv[:, 0] < cfg.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cfg.height)
+        if grid is not None and ok.any():
+            d = joints[ok, :2] - np.array([pose[0], pose[1]])
+            dist = np.hypot(d[:, 0], d[:, 1])
+            free = grid.cast_rays(pose[0], pose[1], np.arctan2(d[:, 1], d[:, 0]), dist)
+            ok[np.flatnonzero(ok)] = free >= dist - 1e-6
+        uv[~ok] = np.nan
+        return Keypoints(uv, np.where(ok, JOINT_SCORE, 0.0))
+
+    def depth_lookup(
+        self,
+        grid: OccupancyGrid | None,
+        pose: Pose2D,
+        people: np.ndarray,
+        rng: np.random.Generator | None,
+    ) -> DepthLookup:
+        """A depth source for the pipeline: ``lookup(cols, rows) -> depths`` (m, 0 invalid).
+
+        Parameters
+        ----------
+        grid : OccupancyGrid or None
+            Walls seen behind the people (``None``: only the people and the floor).
+        pose : Pose2D
+            Robot (camera) pose, m and rad.
+        people : numpy.ndarray
+            (K, >=3) ``(x, y, heading)`` of every person in the scene, m and rad.
+        rng : numpy.random.Generator or None
+            One standard normal per queried pixel, per call, in query order (``None``: no noise).
+        """
+        cfg = self.config
+        ppl = np.asarray(people, dtype=float).reshape(-1, np.shape(people)[-1])[:, :3]
+        h = cfg.mount_height
+        ox, oy, th = float(pose[0]), float(pose[1]), float(pose[2])
+        ct, st = math.cos(th), math.sin(th)
+        seg = BODY_SEGMENTS
+
+        def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            u = np.asarray(cols, dtype=float).ravel() + 0.5  # pixel centres
+            v = np.asarray(rows, dtype=float).ravel() + 0.5
+            xn = (u - cfg.cx) / cfg.fx
+            yn = (v - cfg.cy) / cfg.fy
+            # horizontal ray direction per unit optical depth (world), height z(t) = h - t yn
+            dwx = ct + st * xn
+            dwy = st - ct * xn
+            t = np.full(u.shape, np.inf)
+            down = yn > 0
+            t[down] = h / yn[down]
+            if grid is not None:
+                hor = np.sqrt(1.0 + xn * xn)
+                walls = grid.cast_rays(ox, oy, np.arctan2(dwy, dwx), MAX_DEPTH * hor)
+                t = np.minimum(t, walls / hor)
+            for px, py, ph in ppl:
+                c, s = math.cos(ph), math.sin(ph)
+                q0f, q0l = c * (ox - px) + s * (oy - py), -s * (ox - px) + c * (oy - py)
+                qdf, qdl = c * dwx + s * dwy, -s * dwx + c * dwy
+                a = seg[:, 2][:, None]
+                b = seg[:, 3][:, None]
+                qa = (qdf / a) ** 2 + (qdl / b) ** 2
+                qb = 2.0 * (q0f * qdf / a**2 + q0l * qdl / b**2)
+                qc = (q0f / a) ** 2 + (q0l / b) ** 2 - 1.0
+                disc = qb * qb - 4.0 * qa * qc
+                with np.errstate(invalid="ignore"):
+                    t1 = (-qb - np.sqrt(disc)) / (2.0 * qa)
+                z = h - t1 * yn
+                hit = (disc >= 0) & (t1 > 0) & (z >= seg[:, 0][:, None]) & (z <= seg[:, 1][:, None])
+                t = np.minimum(t, np.where(hit, t1, np.inf).min(axis=0))
+            if rng is not None:
+                n = rng.standard_normal(u.shape)
+                fin = np.isfinite(t)
+                t[fin] += cfg.depth_noise * t[fin] ** 2 * n[fin]
+            return np.where(np.isfinite(t) & (t > 0) & (t <= MAX_DEPTH), t, 0.0)
+
+        return lookup
+
+    def render_depth(
+        self,
+        grid: OccupancyGrid | None,
+        pose: Pose2D,
+        people: np.ndarray,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """Full (height, width) depth image, m (0 invalid): :meth:`depth_lookup` at every pixel."""
+        cfg = self.config
+        rows, cols = np.mgrid[0:cfg.height, 0:cfg.width]
+        lookup = self.depth_lookup(grid, pose, people, rng)
+        return lookup(cols.ravel(), rows.ravel()).reshape(cfg.height, cfg.width)

@@ -15,15 +15,23 @@ One :meth:`Simulator.step` advances the world by ``config.sim.dt`` (0.05 s, 20 H
    per cell, so "contact" is resolved to about half a cell (0.025 m at 0.05 m/cell); after a
    collision the robot restarts from rest and may creep that much closer;
 4. the sensors read the new state: the LiDAR scan (walls, furniture and the person as a disc),
-   the camera's "in view" flag, and the ``ideal`` perception (true person position plus
-   ``N(0, ideal_noise^2)`` per axis while in view, else ``None``).
+   the camera's "in view" flag, and the person measurement, by ``config.sim.perception``:
+
+   - ``ideal``: true person position plus ``N(0, ideal_noise^2)`` per axis while in view, else
+     ``None``;
+   - ``keypoints``: while in view, the person's synthetic keypoints and depth
+     (:meth:`~rldwa.sim.camera.Camera.synthetic_keypoints`,
+     :meth:`~rldwa.sim.camera.Camera.depth_lookup`) go through the real
+     :class:`~rldwa.perception.pipeline.PersonLocalizer`; out of view it gets an empty frame
+     (SORT ages its tracks). The measurement is its output (``None`` when it has none).
 
 The run is :attr:`~Simulator.done` when ``time >= scenario.duration``, or when the person has
 finished its route and the robot has been nearly still (``|(vx, vy)| < 0.05`` m/s) for 2 s.
 
-Random draws, in order per step: ``beams`` standard normals (LiDAR), then 2 normals (perception,
-only while visible). All come from the Generator passed in, so the same seed gives bitwise
-identical logs.
+Random draws, in order per step: ``beams`` standard normals (LiDAR), then, only while visible,
+``ideal``: 2 normals; ``keypoints``: 34 normals (pixel noise) and 17 uniforms (drop-outs), then
+one normal per depth pixel the pipeline reads (the window around C, at most 25 per person it
+locates). All come from the Generator passed in, so the same seed gives bitwise identical logs.
 """
 
 from __future__ import annotations
@@ -36,6 +44,7 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.geometry import Pose2D
+from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.camera import Camera
 from rldwa.sim.kinematics import make_kinematics
 from rldwa.sim.lidar import Lidar, grid_arrays
@@ -63,7 +72,7 @@ class Observation(NamedTuple):
     person_visible : bool
         Whether the person is in the camera's view (FOV, range, line of sight).
     person : PersonMeasurement or None
-        ``ideal`` perception: noisy true position while visible, else ``None``.
+        The perception's measurement (see the module docstring), else ``None``.
     collided : bool
         Whether this step collided (see the module docstring).
     """
@@ -176,6 +185,9 @@ class Simulator:
         self.kinematics = make_kinematics(drive, self.config.robot)  # type: ignore[arg-type]
         self.lidar = Lidar(self.config.lidar)
         self.camera = Camera(self.config.camera)
+        self.localizer: PersonLocalizer | None = None
+        if self.config.sim.perception == "keypoints":
+            self.localizer = PersonLocalizer(self.config.camera)
         self.person = WalkingPerson(scenario.person, self.config.person.radius)
         self.grid = scenario.grid
         self._rng = rng if rng is not None else np.random.default_rng()
@@ -287,6 +299,8 @@ class Simulator:
         self._still_time = 0.0
         self._person = self.person.state(0.0)
         self.log.clear()
+        if self.localizer is not None:
+            self.localizer.reset()
         self._obs = self._sense(Command(0.0, 0.0, 0.0), False)
         return self._obs
 
@@ -322,7 +336,9 @@ class Simulator:
         scan = self.lidar.scan(self.grid, pose, self._rng, disc, t)
         visible = self.camera.sees(self.grid, pose, (person[0], person[1]))
         meas = None
-        if visible:
+        if self.localizer is not None:
+            meas = self._keypoints_measurement(visible)
+        elif visible:
             sigma = self.config.sim.ideal_noise
             n = self._rng.standard_normal(2)
             meas = PersonMeasurement(
@@ -331,6 +347,16 @@ class Simulator:
         self.log.append(t, pose, vel, person, cmd, visible, collided)
         odom = Odometry(pose[0], pose[1], pose[2], vel[0], vel[1], vel[2], t)
         return Observation(t, odom, scan, visible, meas, collided)
+
+    def _keypoints_measurement(self, visible: bool) -> PersonMeasurement | None:
+        """The ``keypoints`` perception: synthetic frame -> :class:`PersonLocalizer`."""
+        assert self.localizer is not None
+        pose, person, t = self._pose, self._person, self._time
+        if not visible:
+            return self.localizer.update([], None, pose, t)
+        kp = self.camera.synthetic_keypoints(self.grid, pose, person, self._rng)
+        depth = self.camera.depth_lookup(self.grid, pose, np.array([person[:3]]), self._rng)
+        return self.localizer.update([kp], depth, pose, t)
 
 
 __all__ = ["Observation", "SimLog", "Simulator"]

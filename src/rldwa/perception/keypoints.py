@@ -1,0 +1,128 @@
+"""COCO-17 body keypoints, the person box they span and the paper's centre point C.
+
+PoseNet (the paper), MoveNet and most pose estimators report the 17 COCO joints, in this order:
+nose, left/right eye, left/right ear, left/right shoulder (5, 6), left/right elbow, left/right
+wrist, left/right hip (11, 12), left/right knee, left/right ankle. A joint counts as detected when
+its score is at least ``min_score``.
+
+- Box (the paper: "key points ... translated into a bounding box"): the extent of the detected
+  joints, grown by ``margin`` of its width and height on every side (joints sit inside the body
+  outline: the head top is above the eyes, the feet below the ankles), at least ``min_margin`` px.
+- Centre C (the paper: "the average of shoulders or hip joints"): the mean of the two shoulders if
+  both are detected, else the mean of the two hips, else none.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+NOSE = 0
+LEFT_EYE, RIGHT_EYE = 1, 2
+LEFT_EAR, RIGHT_EAR = 3, 4
+LEFT_SHOULDER, RIGHT_SHOULDER = 5, 6
+LEFT_ELBOW, RIGHT_ELBOW = 7, 8
+LEFT_WRIST, RIGHT_WRIST = 9, 10
+LEFT_HIP, RIGHT_HIP = 11, 12
+LEFT_KNEE, RIGHT_KNEE = 13, 14
+LEFT_ANKLE, RIGHT_ANKLE = 15, 16
+#: Number of COCO keypoints.
+NUM_KEYPOINTS = 17
+#: COCO-17 joint names, in index order.
+KEYPOINT_NAMES: tuple[str, ...] = (
+    "nose", "left_eye", "right_eye", "left_ear", "right_ear",
+    "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
+    "left_wrist", "right_wrist", "left_hip", "right_hip",
+    "left_knee", "right_knee", "left_ankle", "right_ankle",
+)
+#: Default detection threshold on a joint score.
+MIN_SCORE = 0.3
+
+
+class Keypoints(NamedTuple):
+    """One person's 17 COCO keypoints in an image.
+
+    Attributes
+    ----------
+    xy : numpy.ndarray
+        (17, 2) pixel coordinates ``(u, v)`` (u right, v down), px; undefined (e.g. NaN) for
+        joints that were not detected.
+    score : numpy.ndarray
+        (17,) confidence in [0, 1]; 0 for a joint that was not detected.
+    """
+
+    xy: np.ndarray
+    score: np.ndarray
+
+    def detected(self, min_score: float = MIN_SCORE) -> np.ndarray:
+        """(17,) bool: joints with ``score >= min_score`` and finite pixel coordinates."""
+        return (np.asarray(self.score) >= min_score) & np.isfinite(self.xy).all(axis=1)
+
+
+def bbox_from_keypoints(
+    kp: Keypoints,
+    min_score: float = MIN_SCORE,
+    margin: float = 0.1,
+    min_margin: float = 2.0,
+) -> tuple[float, float, float, float] | None:
+    """The person box spanned by the detected joints.
+
+    Parameters
+    ----------
+    kp : Keypoints
+        The person's keypoints.
+    min_score : float
+        Joint detection threshold.
+    margin : float
+        Growth on every side as a fraction of the joints' extent (width for x, height for y).
+    min_margin : float
+        Minimum growth on every side, px (keeps the box of a single column of joints non-empty).
+
+    Returns
+    -------
+    tuple of float or None
+        ``(x1, y1, x2, y2)`` px, or ``None`` with fewer than two detected joints.
+    """
+    ok = kp.detected(min_score)
+    if ok.sum() < 2:
+        return None
+    xy = np.asarray(kp.xy, dtype=float)[ok]
+    lo = xy.min(axis=0)
+    hi = xy.max(axis=0)
+    grow = np.maximum(margin * (hi - lo), min_margin)
+    x1, y1 = lo - grow
+    x2, y2 = hi + grow
+    return float(x1), float(y1), float(x2), float(y2)
+
+
+def centre_point(kp: Keypoints, min_score: float = MIN_SCORE) -> np.ndarray | None:
+    """The paper's centre point C, px.
+
+    Parameters
+    ----------
+    kp : Keypoints
+        The person's keypoints.
+    min_score : float
+        Joint detection threshold.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        (2,) ``(u, v)``: mean of the shoulders if both are detected, else mean of the hips if
+        both are detected, else ``None``.
+    """
+    ok = kp.detected(min_score)
+    xy = np.asarray(kp.xy, dtype=float)
+    for a, b in ((LEFT_SHOULDER, RIGHT_SHOULDER), (LEFT_HIP, RIGHT_HIP)):
+        if ok[a] and ok[b]:
+            return 0.5 * (xy[a] + xy[b])
+    return None
+
+
+__all__ = [
+    "KEYPOINT_NAMES", "LEFT_ANKLE", "LEFT_EAR", "LEFT_ELBOW", "LEFT_EYE", "LEFT_HIP",
+    "LEFT_KNEE", "LEFT_SHOULDER", "LEFT_WRIST", "MIN_SCORE", "NOSE", "NUM_KEYPOINTS",
+    "RIGHT_ANKLE", "RIGHT_EAR", "RIGHT_ELBOW", "RIGHT_EYE", "RIGHT_HIP", "RIGHT_KNEE",
+    "RIGHT_SHOULDER", "RIGHT_WRIST", "Keypoints", "bbox_from_keypoints", "centre_point",
+]

@@ -1,0 +1,216 @@
+"""The paper's perception pipeline: keypoints -> box -> SORT -> C -> depth -> (x_P, y_P).
+
+:class:`PersonLocalizer` runs once per camera frame:
+
+1. every detected person's COCO-17 keypoints give a box
+   (:func:`~rldwa.perception.keypoints.bbox_from_keypoints`, clipped to the image; score = mean
+   detected-joint score);
+2. the boxes go through :class:`~rldwa.perception.sort.SortTracker` (called every frame, also with
+   no boxes, so tracks age);
+3. the followed person is one track id, the **lock**:
+
+   - at start the reported track whose box centre is nearest the image centre column (the robot
+     is started facing the person it must follow);
+   - while the locked track lives (reported, or coasting up to SORT's ``max_age``) nothing else
+     is considered; a coasting frame gives no measurement;
+   - once SORT deletes it, the lock goes to the reported track whose measured position is
+     nearest the last locked position, within ``reacquire_gate + max_person_speed * elapsed``
+     (m); none within that gate: no measurement, try again next frame;
+
+4. the locked person's centre C (:func:`~rldwa.perception.keypoints.centre_point`), its depth
+   (median over a small window, :func:`~rldwa.perception.localize.depth_at`) and the camera model
+   give the body-surface point in the map frame; readings outside the camera range
+   ``[range_min, range_max]`` are rejected;
+5. the surface point is pushed ``surface_offset`` m further along the horizontal viewing ray to
+   the body axis (half a chest depth; 0 gives the paper's raw surface point).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from rldwa.config import CameraConfig
+from rldwa.perception.keypoints import MIN_SCORE, Keypoints, bbox_from_keypoints, centre_point
+from rldwa.perception.localize import DepthLookup, depth_at, image_lookup, pixel_to_map
+from rldwa.perception.sort import SortTracker
+from rldwa.types import PersonMeasurement
+
+#: Default distance from the chest surface seen at C to the body axis, m (half a chest depth).
+SURFACE_OFFSET = 0.11
+
+
+class PersonLocalizer:
+    """Localise the followed person in the map frame from per-frame keypoints and depth.
+
+    Parameters
+    ----------
+    camera : CameraConfig
+        Intrinsics, image size, depth range and mount height.
+    min_score : float
+        Joint detection threshold.
+    max_age, min_hits, iou_threshold
+        :class:`~rldwa.perception.sort.SortTracker` parameters (the SORT defaults).
+    depth_window : int
+        Half-size of the depth window around C, px.
+    surface_offset : float
+        Body-surface to body-axis distance added along the viewing ray, m.
+    reacquire_gate : float
+        Base radius around the last locked position in which a new track can take the lock, m.
+    max_person_speed : float
+        Growth rate of that radius while the person is unseen, m/s.
+    """
+
+    def __init__(
+        self,
+        camera: CameraConfig,
+        *,
+        min_score: float = MIN_SCORE,
+        max_age: int = 1,
+        min_hits: int = 3,
+        iou_threshold: float = 0.3,
+        depth_window: int = 2,
+        surface_offset: float = SURFACE_OFFSET,
+        reacquire_gate: float = 0.75,
+        max_person_speed: float = 1.5,
+    ) -> None:
+        self.camera = camera
+        self.min_score = float(min_score)
+        self.depth_window = int(depth_window)
+        self.surface_offset = float(surface_offset)
+        self.reacquire_gate = float(reacquire_gate)
+        self.max_person_speed = float(max_person_speed)
+        self.tracker = SortTracker(max_age, min_hits, iou_threshold)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the tracks, the lock and the last position."""
+        self.tracker.reset()
+        self._locked: int | None = None
+        self._last_xy: np.ndarray | None = None
+        self._last_stamp = -math.inf
+
+    @property
+    def locked_id(self) -> int | None:
+        """Track id of the followed person, or ``None`` before the first lock / after a loss."""
+        return self._locked
+
+    def locate(
+        self,
+        kp: Keypoints,
+        depth: np.ndarray | DepthLookup,
+        robot_pose: tuple[float, float, float],
+    ) -> np.ndarray | None:
+        """One person's body-axis position in the map frame from its C and the depth.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            (2,) ``(x, y)`` m; ``None`` without C or without a valid depth inside the camera range.
+        """
+        c = centre_point(kp, self.min_score)
+        if c is None:
+            return None
+        cam = self.camera
+        d = depth_at(depth, float(c[0]), float(c[1]), cam, self.depth_window)
+        if not (cam.range_min <= d <= cam.range_max):  # also False for NaN
+            return None
+        p = pixel_to_map(c[0], c[1], d, cam, robot_pose)[0, :2]
+        ray = p - np.array([robot_pose[0], robot_pose[1]], dtype=float)
+        n = math.hypot(ray[0], ray[1])
+        if n > 0:
+            p = p + self.surface_offset * ray / n
+        return p
+
+    def update(
+        self,
+        keypoints: Sequence[Keypoints],
+        depth: np.ndarray | DepthLookup | None,
+        robot_pose: tuple[float, float, float],
+        stamp: float,
+    ) -> PersonMeasurement | None:
+        """Process one frame (see the module docstring).
+
+        Parameters
+        ----------
+        keypoints : sequence of Keypoints
+            One entry per person the pose estimator found (may be empty).
+        depth : numpy.ndarray or DepthLookup or None
+            Depth image (H, W) in m (0 or NaN invalid) aligned with the keypoints' image, or a
+            callable ``lookup(cols, rows) -> depths``; ``None`` only when there are no keypoints.
+        robot_pose : tuple of float
+            Robot pose ``(x, y, theta)`` in the map frame at the frame's time, m and rad.
+        stamp : float
+            Frame time, s.
+
+        Returns
+        -------
+        PersonMeasurement or None
+            The followed person's map position with its track id, or ``None``.
+        """
+        owners: list[int] = []
+        rows: list[tuple[float, ...]] = []
+        for i, kp in enumerate(keypoints):
+            box = bbox_from_keypoints(kp, self.min_score)
+            if box is None:
+                continue
+            sc = np.asarray(kp.score, dtype=float)
+            w, h = self.camera.width, self.camera.height
+            x1, y1, x2, y2 = min(max(box[0], 0.0), w), min(max(box[1], 0.0), h), \
+                min(max(box[2], 0.0), w), min(max(box[3], 0.0), h)
+            rows.append((x1, y1, x2, y2, float(sc[sc >= self.min_score].mean())))
+            owners.append(i)
+        dets = np.array(rows, dtype=float).reshape(-1, 5)
+        tracks = self.tracker.update(dets)
+        det_rows = self.tracker.last_detections
+        ids = tracks[:, 4].astype(int)
+        if len(ids) and depth is not None and isinstance(depth, np.ndarray):
+            depth = image_lookup(depth)
+
+        def measure(j: int) -> np.ndarray | None:
+            if depth is None:
+                return None
+            return self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
+
+        if self._locked is not None:
+            hit = np.flatnonzero(ids == self._locked)
+            if len(hit):
+                return self._emit(measure(int(hit[0])), self._locked, stamp)
+            if np.any(self.tracker.track_ids == self._locked):
+                return None  # coasting: SORT may still re-associate it
+            self._locked = None
+        if len(ids) == 0:
+            return None
+        if self._last_xy is None:
+            order = np.argsort(np.abs(0.5 * (tracks[:, 0] + tracks[:, 2]) - self.camera.cx))
+            for j in order:
+                p = measure(int(j))
+                if p is not None:
+                    self._locked = int(ids[j])
+                    return self._emit(p, self._locked, stamp)
+            return None
+        gate = self.reacquire_gate + self.max_person_speed * max(stamp - self._last_stamp, 0.0)
+        best, best_d, best_p = -1, math.inf, None
+        for j in range(len(ids)):
+            p = measure(j)
+            if p is None:
+                continue
+            dist = float(np.hypot(*(p - self._last_xy)))
+            if dist <= gate and dist < best_d:
+                best, best_d, best_p = j, dist, p
+        if best < 0:
+            return None
+        self._locked = int(ids[best])
+        return self._emit(best_p, self._locked, stamp)
+
+    def _emit(self, p: np.ndarray | None, track_id: int, stamp: float) -> PersonMeasurement | None:
+        if p is None:
+            return None
+        self._last_xy = p
+        self._last_stamp = float(stamp)
+        return PersonMeasurement(float(p[0]), float(p[1]), float(stamp), int(track_id))
+
+
+__all__ = ["SURFACE_OFFSET", "PersonLocalizer"]

@@ -1,0 +1,273 @@
+"""SORT: Simple Online and Realtime Tracking (Bewley et al., ICIP 2016).
+
+Each track is a Kalman filter with the paper's constant-velocity model on the box
+``z = [u, v, s, r]`` (centre px, area px^2, aspect ratio w/h) with state
+``x = [u, v, s, r, u', v', s']`` (the aspect ratio is taken as constant)::
+
+    x_k+1 = F x_k + w,   F = [[I4, B], [0, I3]],  B = [[1,0,0],[0,1,0],[0,0,1],[0,0,0]]
+    z_k   = H x_k + n,   H = [I4, 0]
+
+with filterpy's defaults tuned as the reference implementation does: ``R = diag(1, 1, 10, 10)``,
+``P0 = 10 diag(1, 1, 1, 1, 1000, 1000, 1000)``, ``Q = diag(1, 1, 1, 1, 0.01, 0.01, 0.0001)``.
+The filter is written here in NumPy and batched over tracks:
+
+- predict: ``x = F x``, ``P = F P F^T + Q`` (the area rate is zeroed first when it would make the
+  area non-positive);
+- update (Joseph form, as filterpy): ``S = H P H^T + R``, ``K = P H^T S^-1``,
+  ``x = x + K (z - H x)``, ``P = (I - K H) P (I - K H)^T + K R K^T``.
+
+One :meth:`SortTracker.update` per frame (also with no boxes):
+
+1. predict every track; drop tracks whose predicted box is not finite;
+2. associate detections to predicted boxes on IoU: when every detection and every track has at
+   most one IoU above the threshold the pairs are taken directly, otherwise the assignment
+   maximising total IoU (:func:`scipy.optimize.linear_sum_assignment` on ``-IoU``); pairs with
+   ``IoU < iou_threshold`` are discarded;
+3. matched tracks are updated, every unmatched detection starts a new track;
+4. a track is reported when it was updated this frame and it is confirmed
+   (``hit_streak >= min_hits``) or the tracker is in its first ``min_hits`` frames; tracks not
+   updated for more than ``max_age`` frames are deleted.
+
+Deviation from the reference (not reachable on valid input): rows with a non-finite value or a
+non-positive width or height are dropped before association (the reference would divide by zero).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+#: Constant-velocity transition on [u, v, s, r, u', v', s'] (unit frame period).
+F = np.eye(7)
+F[0, 4] = F[1, 5] = F[2, 6] = 1.0
+#: Measurement matrix: the filter observes [u, v, s, r].
+H = np.eye(4, 7)
+#: Measurement noise (filterpy identity, area and ratio x10).
+R = np.diag([1.0, 1.0, 10.0, 10.0])
+#: Process noise (filterpy identity, velocities x0.01, area rate x0.0001).
+Q = np.diag([1.0, 1.0, 1.0, 1.0, 0.01, 0.01, 0.0001])
+#: Initial covariance (velocities unobserved: x1000, then all x10).
+P0 = np.diag([10.0, 10.0, 10.0, 10.0, 10000.0, 10000.0, 10000.0])
+
+
+def box_to_z(boxes: np.ndarray) -> np.ndarray:
+    """Corner boxes (N, >=4) ``[x1, y1, x2, y2]`` px -> (N, 4) ``[u, v, s, r]``."""
+    b = np.asarray(boxes, dtype=float)
+    w = b[:, 2] - b[:, 0]
+    h = b[:, 3] - b[:, 1]
+    return np.stack([b[:, 0] + 0.5 * w, b[:, 1] + 0.5 * h, w * h, w / h], axis=1)
+
+
+def x_to_box(x: np.ndarray) -> np.ndarray:
+    """States (N, >=4) -> (N, 4) corner boxes; NaN where ``s r < 0``."""
+    with np.errstate(invalid="ignore"):
+        w = np.sqrt(x[:, 2] * x[:, 3])
+        h = x[:, 2] / w
+    return np.stack(
+        [x[:, 0] - 0.5 * w, x[:, 1] - 0.5 * h, x[:, 0] + 0.5 * w, x[:, 1] + 0.5 * h], axis=1
+    )
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Intersection over union of corner boxes ``a`` (N, >=4) and ``b`` (M, >=4) -> (N, M)."""
+    a = np.asarray(a, dtype=float)[:, None, :4]
+    b = np.asarray(b, dtype=float)[None, :, :4]
+    iw = np.maximum(0.0, np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]))
+    ih = np.maximum(0.0, np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]))
+    inter = iw * ih
+    area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
+    area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
+    return inter / (area_a + area_b - inter)
+
+
+def associate(
+    dets: np.ndarray, trks: np.ndarray, iou_threshold: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Match detections to predicted track boxes on IoU (step 2 of the module docstring).
+
+    Parameters
+    ----------
+    dets : numpy.ndarray
+        (N, >=4) detection boxes, px.
+    trks : numpy.ndarray
+        (M, >=4) predicted track boxes, px.
+    iou_threshold : float
+        Minimum IoU of a kept match.
+
+    Returns
+    -------
+    matches : numpy.ndarray
+        (K, 2) int pairs ``[detection, track]``.
+    unmatched_dets, unmatched_trks : numpy.ndarray
+        Indices of the detections and tracks left unmatched.
+    """
+    n, m = len(dets), len(trks)
+    if n == 0 or m == 0:
+        return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
+    iou = iou_matrix(dets, trks)
+    above = iou > iou_threshold
+    if above.sum(1).max() == 1 and above.sum(0).max() == 1:
+        pairs = np.argwhere(above)
+    else:
+        rows, cols = linear_sum_assignment(-iou)
+        pairs = np.stack([rows, cols], axis=1)
+    keep = iou[pairs[:, 0], pairs[:, 1]] >= iou_threshold
+    matches = pairs[keep]
+    det_free = np.ones(n, dtype=bool)
+    det_free[matches[:, 0]] = False
+    trk_free = np.ones(m, dtype=bool)
+    trk_free[matches[:, 1]] = False
+    return matches, np.flatnonzero(det_free), np.flatnonzero(trk_free)
+
+
+class SortTracker:
+    """Multi-object box tracker, faithful to the SORT reference (see the module docstring).
+
+    Parameters
+    ----------
+    max_age : int
+        Frames a track survives without a matched detection.
+    min_hits : int
+        Consecutive matched frames before a track is reported.
+    iou_threshold : float
+        Minimum IoU for a detection-track match.
+
+    Attributes
+    ----------
+    frame_count : int
+        Frames processed since construction or :meth:`reset`.
+    last_detections : numpy.ndarray
+        (M,) int: for each row of the last :meth:`update` output, the index of the input
+        detection row that updated that track this frame.
+
+    Examples
+    --------
+    >>> t = SortTracker()
+    >>> t.update(np.array([[10.0, 20.0, 50.0, 120.0, 0.9]]))
+    array([[ 10.,  20.,  50., 120.,   1.]])
+    """
+
+    def __init__(self, max_age: int = 1, min_hits: int = 3, iou_threshold: float = 0.3) -> None:
+        if max_age < 0 or min_hits < 0:
+            raise ValueError("max_age and min_hits must be non-negative")
+        self.max_age = int(max_age)
+        self.min_hits = int(min_hits)
+        self.iou_threshold = float(iou_threshold)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track; ids restart at 1."""
+        self.frame_count = 0
+        self._next_id = 1
+        self._x = np.empty((0, 7))
+        self._p = np.empty((0, 7, 7))
+        self._ids = np.empty(0, dtype=int)
+        self._tsu = np.empty(0, dtype=int)  # time since update, frames
+        self._hits = np.empty(0, dtype=int)
+        self._streak = np.empty(0, dtype=int)
+        self._age = np.empty(0, dtype=int)
+        self.last_detections = np.empty(0, dtype=int)
+
+    @property
+    def track_ids(self) -> np.ndarray:
+        """Ids of every live track (reported or not), in creation order."""
+        return self._ids.copy()
+
+    def __len__(self) -> int:
+        return len(self._ids)
+
+    # ------------------------------------------------------------------ Kalman filter
+    def _predict(self) -> np.ndarray:
+        x, p = self._x, self._p
+        x[x[:, 6] + x[:, 2] <= 0, 6] = 0.0
+        self._x = x @ F.T
+        self._p = F @ p @ F.T + Q
+        self._age += 1
+        self._streak[self._tsu > 0] = 0
+        self._tsu += 1
+        return x_to_box(self._x)
+
+    def _kf_update(self, idx: np.ndarray, z: np.ndarray) -> None:
+        x, p = self._x[idx], self._p[idx]
+        y = z - x[:, :4]
+        pht = p[:, :, :4]  # P H^T
+        s = pht[:, :4, :] + R  # H P H^T + R
+        k = pht @ np.linalg.inv(s)
+        x = x + np.einsum("nij,nj->ni", k, y)
+        ikh = np.eye(7) - k @ H
+        p = ikh @ p @ ikh.transpose(0, 2, 1) + k @ R @ k.transpose(0, 2, 1)
+        self._x[idx] = x
+        self._p[idx] = p
+        self._tsu[idx] = 0
+        self._hits[idx] += 1
+        self._streak[idx] += 1
+
+    def _keep(self, mask: np.ndarray) -> None:
+        self._x, self._p = self._x[mask], self._p[mask]
+        self._ids, self._tsu = self._ids[mask], self._tsu[mask]
+        self._hits, self._streak, self._age = self._hits[mask], self._streak[mask], self._age[mask]
+
+    # ------------------------------------------------------------------ one frame
+    def update(self, dets: np.ndarray | None = None) -> np.ndarray:
+        """Process one frame of detections.
+
+        Parameters
+        ----------
+        dets : numpy.ndarray, optional
+            (N, 5) ``[x1, y1, x2, y2, score]`` px (N may be 0; ``None`` means no boxes). Rows
+            with a non-finite value or ``x2 <= x1`` or ``y2 <= y1`` are ignored.
+
+        Returns
+        -------
+        numpy.ndarray
+            (M, 5) ``[x1, y1, x2, y2, id]`` of the reported tracks (their filtered boxes), px;
+            ids are positive integers, unique per tracker. Row order follows the reference
+            (newest track first).
+        """
+        self.frame_count += 1
+        d = np.empty((0, 5)) if dets is None else np.asarray(dets, dtype=float).reshape(-1, 5)
+        ok = np.isfinite(d).all(axis=1) & (d[:, 2] > d[:, 0]) & (d[:, 3] > d[:, 1])
+        rows = np.flatnonzero(ok)
+        d = d[ok]
+
+        pred = self._predict()
+        finite = np.isfinite(pred).all(axis=1)
+        if not finite.all():
+            self._keep(finite)
+            pred = pred[finite]
+
+        matches, new_dets, _ = associate(d, pred, self.iou_threshold)
+        det_of = np.full(len(self._ids), -1, dtype=int)
+        if len(matches):
+            self._kf_update(matches[:, 1], box_to_z(d[matches[:, 0]]))
+            det_of[matches[:, 1]] = rows[matches[:, 0]]
+        if len(new_dets):
+            k = len(new_dets)
+            x = np.zeros((k, 7))
+            x[:, :4] = box_to_z(d[new_dets])
+            self._x = np.concatenate([self._x, x])
+            self._p = np.concatenate([self._p, np.broadcast_to(P0, (k, 7, 7))])
+            self._ids = np.concatenate([self._ids, self._next_id + np.arange(k)])
+            self._next_id += k
+            zeros = np.zeros(k, dtype=int)
+            self._tsu = np.concatenate([self._tsu, zeros])
+            self._hits = np.concatenate([self._hits, zeros])
+            self._streak = np.concatenate([self._streak, zeros])
+            self._age = np.concatenate([self._age, zeros])
+            det_of = np.concatenate([det_of, rows[new_dets]])
+
+        report = (self._tsu < 1) & (
+            (self._streak >= self.min_hits) | (self.frame_count <= self.min_hits)
+        )
+        idx = np.flatnonzero(report)[::-1]
+        out = np.empty((len(idx), 5))
+        out[:, :4] = x_to_box(self._x[idx])
+        out[:, 4] = self._ids[idx]
+        self.last_detections = det_of[idx]
+        alive = self._tsu <= self.max_age
+        if not alive.all():
+            self._keep(alive)
+        return out
+
+
+__all__ = ["SortTracker", "associate", "box_to_z", "iou_matrix", "x_to_box"]
