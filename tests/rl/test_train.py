@@ -10,14 +10,15 @@ import pytest
 import torch
 
 from rldwa.errors import RldwaError
-from rldwa.rl.policy import NumpyPolicy
+from rldwa.rl.policy import NumpyPolicy, from_sb3
 from rldwa.rl.sac import EpsilonGreedySAC
 from rldwa.rl.train import PRESETS, get_preset, read_state, train
 
 torch.set_num_threads(1)
 
 TINY = dict(net_arch=(16, 16), learning_starts=50, checkpoint_every=100, episode_steps=60,
-            batch_size=16, buffer_size=2000, eps_decay=0.5, start_every=1)
+            batch_size=16, buffer_size=2000, eps_decay=0.5, start_every=1, val_every=100,
+            val_worlds=1, val_steps=30)
 
 
 def test_presets() -> None:
@@ -58,13 +59,22 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     assert card["training"]["steps"] == 260 and card["training"]["seed"] == 0
     assert card["training"]["preset"]["name"] == "quick" and card["obs"]["kind"] == "paper"
     assert pol.net_arch == [16, 16]
+    sel = card["selection"]
+    assert [h[0] for h in sel["history"]] == [100, 150, 200, 260]  # resumed history kept
+    assert sel["reward"] == max(h[1] for h in sel["history"])
+    assert sel["step"] in (100, 150, 200, 260)
 
+    # The final weights, exported without selection, equal the torch deterministic action.
     model = EpsilonGreedySAC.load(out / "checkpoints" / state2["model"], device="cpu")
+    final = from_sb3(model, card)
     rng = np.random.default_rng(0)
     obs = rng.uniform([0, -np.pi, -1.5], [15, np.pi, 1.5], (64, 3)).astype(np.float32)
     want, _ = model.predict(obs, deterministic=True)
-    np.testing.assert_allclose(pol.action(obs), want, atol=1e-5)
-    np.testing.assert_allclose(pol.act(obs), 1.5 * want[:, 0], atol=1.5e-5)
+    final = NumpyPolicy.load(final.save(tmp_path / "final.npz"))
+    np.testing.assert_allclose(final.action(obs), want, atol=1e-5)
+    np.testing.assert_allclose(final.act(obs), 1.5 * want[:, 0], atol=1.5e-5)
+    if sel["step"] == 260:
+        np.testing.assert_array_equal(pol.act(obs), final.act(obs))
 
 
 def test_errors(tmp_path: Path) -> None:

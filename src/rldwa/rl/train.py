@@ -79,6 +79,13 @@ class TrainPreset:
         ``torch.set_num_threads``.
     checkpoint_every : int
         Steps between checkpoints.
+    val_every : int
+        Steps between validations (0: none). A validation runs the deterministic policy for
+        ``val_steps`` steps on ``val_worlds`` procedural apartments fixed by the seed (not the
+        paper scenarios) and scores the mean training reward per step; the exported policy is
+        the best-scoring one (SAC's greedy policy fluctuates between updates).
+    val_worlds, val_steps : int
+        Size of the validation.
     note : str
         Why these settings.
     """
@@ -101,6 +108,9 @@ class TrainPreset:
     tau: float = 0.005
     torch_threads: int = 2
     checkpoint_every: int = 10_000
+    val_every: int = 0
+    val_worlds: int = 3
+    val_steps: int = 600
     note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
@@ -248,12 +258,21 @@ def _make_env(obs: str, preset: TrainPreset, seed: int, navigator_factory: Any =
     return Monitor(env)
 
 
-def _callbacks(model_target: int, checkpoint: Callable[[], None], every: int, bar: bool) -> Any:
+def _callbacks(
+    model_target: int,
+    checkpoint: Callable[[], None],
+    every: int,
+    bar: bool,
+    validate: Callable[[], None] | None = None,
+    val_every: int = 0,
+) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
 
     class _Cb(BaseCallback):
         def _on_training_start(self) -> None:
             self._next = (self.model.num_timesteps // every + 1) * every
+            self._next_val = ((self.model.num_timesteps // val_every + 1) * val_every
+                              if val_every > 0 and validate is not None else None)
             self._bar = None
             if bar:
                 from tqdm.auto import tqdm
@@ -267,6 +286,9 @@ def _callbacks(model_target: int, checkpoint: Callable[[], None], every: int, ba
                 self._bar.update(n - self._bar.n)
                 if n % 200 == 0:
                     self._bar.set_postfix(eps=f"{self.model.epsilon:.2f}", refresh=False)
+            if self._next_val is not None and n >= self._next_val:
+                validate()  # before the checkpoint, so the checkpoint records the best so far
+                self._next_val += val_every
             if n >= self._next:
                 checkpoint()
                 self._next += every
@@ -397,33 +419,49 @@ def train(
         return wall_before + time.perf_counter() - t0
 
     last_ckpt: list[Path | None] = [None]
+    best: dict[str, Any] = dict(state.get("best", {})) if state else {}
+    history: list[list[float]] = list(state.get("val_history", [])) if state else []
+    val_worlds = validation_worlds(seed, p.val_worlds) if p.val_every > 0 else []
+    best_path = _ckpt_dir(out) / "best_policy.npz"
 
     def checkpoint() -> None:
-        last_ckpt[0] = save_checkpoint(model, out, {**base_state, "wall_time_s": wall()})
+        last_ckpt[0] = save_checkpoint(model, out, {**base_state, "wall_time_s": wall(),
+                                                    "best": best, "val_history": history})
+
+    def validate() -> None:
+        from rldwa.rl.policy import from_sb3
+
+        pol = from_sb3(model, {"obs": _obs_card(obs, env)})
+        score = validation_reward(pol, val_worlds, p.val_steps, navigator_factory)
+        history.append([int(model.num_timesteps), round(score, 5)])
+        if not best or score > best["reward"]:
+            best.update(step=int(model.num_timesteps), reward=score)
+            pol.save(best_path)
 
     remaining = p.total_steps - int(model.num_timesteps)
     interrupted = False
     if remaining > 0:
-        cb = _callbacks(p.total_steps, checkpoint, p.checkpoint_every, progress)
+        cb = _callbacks(p.total_steps, checkpoint, p.checkpoint_every, progress, validate,
+                        p.val_every)
         try:
             model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=False,
                         tb_log_name="sac", log_interval=1)
         except KeyboardInterrupt:
             interrupted = True
+        if not interrupted and p.val_every > 0 and (not history or
+                                                    history[-1][0] != model.num_timesteps):
+            validate()  # the final weights compete too
         checkpoint()
     result = TrainResult(out, int(model.num_timesteps), wall(), interrupted, last_ckpt[0])
     if interrupted:
         return result
 
-    from rldwa.rl.policy import from_sb3
+    from rldwa.rl.policy import NumpyPolicy, from_sb3
 
-    spec = obs_spec(obs, env.unwrapped.config.lidar.range_max)
     card = {
         "name": POLICY_STEM,
         "description": "SAC yaw-rate policy of RL-DWA (omnidirectional person following)",
-        "obs": {"kind": obs, "size": spec.size, "names": list(spec.names),
-                "low": spec.low.tolist(), "high": spec.high.tolist(),
-                "units": "d m, dtheta rad, omega_prev rad/s, sectors m"},
+        "obs": _obs_card(obs, env),
         "reward": "(1 - 2 sqrt(|dtheta/pi|)) - |omega_prev - omega|, omega in rad/s",
         "training": {
             "preset": p.to_dict(), "seed": seed, "steps": int(model.num_timesteps),
@@ -432,15 +470,51 @@ def train(
             "stable_baselines3": _sb3_version(), "env": "rldwa/PersonFollowYaw-v0",
             "final_epsilon": float(model.epsilon),
         },
+        "selection": {"rule": "final weights"},
         "evaluation": {},
     }
     policy = from_sb3(model, card)
+    if best and best_path.is_file():
+        policy = NumpyPolicy.load(best_path)
+        policy.card = {}
+        card["selection"] = {
+            "rule": f"best mean validation reward per step ({p.val_worlds} procedural apartments, "
+                    f"{p.val_steps} steps each, every {p.val_every} steps)",
+            "step": best["step"], "reward": round(best["reward"], 5), "history": history,
+        }
     if evaluate:
         card["evaluation"] = evaluate_policy_card(policy, eval_scenarios, navigator_factory)
     result.policy = policy.save(out / f"{POLICY_STEM}.npz", card)
     result.evaluation = card["evaluation"]
     env.close()
     return result
+
+
+def _obs_card(obs: str, env: Any) -> dict[str, Any]:
+    spec = obs_spec(obs, env.unwrapped.config.lidar.range_max)
+    return {"kind": obs, "size": spec.size, "names": list(spec.names),
+            "low": spec.low.tolist(), "high": spec.high.tolist(),
+            "units": "d m, dtheta rad, omega_prev rad/s, sectors m"}
+
+
+def validation_worlds(seed: int, n: int) -> list[Any]:
+    """``n`` procedural apartments fixed by ``seed`` (drawn apart from the training stream)."""
+    import numpy as np
+
+    from rldwa.world.apartment import random_apartment
+
+    return [random_apartment(np.random.default_rng([seed, 0xA11DA7E, i])) for i in range(n)]
+
+
+def validation_reward(policy: Any, worlds: list[Any], steps: int,
+                      navigator_factory: Any = None) -> float:
+    """Mean training reward per step of the deterministic ``policy`` on ``worlds``."""
+    from rldwa.control.heading import SacHeading
+    from rldwa.rl.evaluate_heading import run_heading
+
+    runs = [run_heading(SacHeading(policy), w, seed=i, navigator_factory=navigator_factory,
+                        max_steps=steps) for i, w in enumerate(worlds)]
+    return float(sum(r["reward_mean"] for r in runs) / len(runs))
 
 
 def _sb3_version() -> str:
