@@ -28,8 +28,9 @@ One :meth:`SortTracker.update` per frame (also with no boxes):
    (``hit_streak >= min_hits``) or the tracker is in its first ``min_hits`` frames; tracks not
    updated for more than ``max_age`` frames are deleted.
 
-Deviation from the reference (not reachable on valid input): rows with a non-finite value or a
-non-positive width or height are dropped before association (the reference would divide by zero).
+Deviation from the reference (not reachable on valid input): rows that are not valid boxes
+(:func:`valid_rows`: a non-finite value, a side below :data:`MIN_SIDE`, an area that overflows)
+are dropped before association (the reference would divide by zero or propagate NaN).
 """
 
 from __future__ import annotations
@@ -48,6 +49,18 @@ R = np.diag([1.0, 1.0, 10.0, 10.0])
 Q = np.diag([1.0, 1.0, 1.0, 1.0, 0.01, 0.01, 0.0001])
 #: Initial covariance (velocities unobserved: x1000, then all x10).
 P0 = np.diag([10.0, 10.0, 10.0, 10.0, 10000.0, 10000.0, 10000.0])
+#: Smallest box side accepted as a detection, px.
+MIN_SIDE = 1e-6
+
+
+def valid_rows(dets: np.ndarray) -> np.ndarray:
+    """(N,) bool: rows of (N, >=4) boxes that are finite with both sides >= :data:`MIN_SIDE`."""
+    d = np.asarray(dets, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        w = d[:, 2] - d[:, 0]
+        h = d[:, 3] - d[:, 1]
+        area = w * h
+    return np.isfinite(d).all(axis=1) & (w >= MIN_SIDE) & (h >= MIN_SIDE) & np.isfinite(area)
 
 
 def box_to_z(boxes: np.ndarray) -> np.ndarray:
@@ -215,7 +228,7 @@ class SortTracker:
         ----------
         dets : numpy.ndarray, optional
             (N, 5) ``[x1, y1, x2, y2, score]`` px (N may be 0; ``None`` means no boxes). Rows
-            with a non-finite value or ``x2 <= x1`` or ``y2 <= y1`` are ignored.
+            that are not valid boxes (:func:`valid_rows`) are ignored.
 
         Returns
         -------
@@ -226,7 +239,7 @@ class SortTracker:
         """
         self.frame_count += 1
         d = np.empty((0, 5)) if dets is None else np.asarray(dets, dtype=float).reshape(-1, 5)
-        ok = np.isfinite(d).all(axis=1) & (d[:, 2] > d[:, 0]) & (d[:, 3] > d[:, 1])
+        ok = valid_rows(d)
         rows = np.flatnonzero(ok)
         d = d[ok]
 
@@ -270,4 +283,5 @@ class SortTracker:
         return out
 
 
-__all__ = ["SortTracker", "associate", "box_to_z", "iou_matrix", "x_to_box"]
+__all__ = ["MIN_SIDE", "SortTracker", "associate", "box_to_z", "iou_matrix", "valid_rows",
+           "x_to_box"]

@@ -1,0 +1,143 @@
+"""PersonLocalizer on synthetic frames: accuracy, lock, distractors, depth validity."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rldwa.config import CameraConfig
+from rldwa.geometry import Pose2D
+from rldwa.perception.keypoints import Keypoints
+from rldwa.perception.pipeline import PersonLocalizer
+from rldwa.sim.camera import Camera
+
+CAM = Camera(CameraConfig())
+
+
+def _frame(pose, people, rng, grid=None):
+    """Keypoints of every person and the depth source of the scene."""
+    kps = [CAM.synthetic_keypoints(grid, pose, p, rng) for p in people]
+    return kps, CAM.depth_lookup(grid, pose, np.array(people), rng)
+
+
+@pytest.mark.parametrize("dist", [2.0, 3.0, 4.0, 5.0])
+@pytest.mark.parametrize("facing", [0.0, math.pi])  # toward / away from the robot
+def test_localises_within_a_few_cm(rng, dist, facing):
+    pose = Pose2D(1.0, -2.0, 0.7)
+    bearing = pose.theta - 0.3
+    target = (pose.x + dist * math.cos(bearing), pose.y + dist * math.sin(bearing),
+              bearing + math.pi + facing)
+    loc = PersonLocalizer(CAM.config)
+    errs = []
+    for k in range(20):
+        m = loc.update(*_frame(pose, [target], rng), pose, 0.05 * k)
+        if m is not None:
+            assert m.stamp == pytest.approx(0.05 * k) and m.track_id == 1
+            errs.append(math.hypot(m.x - target[0], m.y - target[1]))
+    assert len(errs) >= 15
+    assert np.mean(errs) < 0.04 and max(errs) < 0.08
+
+
+def test_side_view_error_stays_small(rng):
+    pose = Pose2D(0.0, 0.0, 0.0)
+    target = (3.0, 0.2, math.pi / 2)
+    loc = PersonLocalizer(CAM.config)
+    ms = [loc.update(*_frame(pose, [target], rng), pose, 0.05 * k) for k in range(10)]
+    errs = [math.hypot(m.x - 3.0, m.y - 0.2) for m in ms if m is not None]
+    assert len(errs) >= 8 and max(errs) < 0.1
+
+
+def test_walking_person_is_tracked_with_one_id(rng):
+    pose = Pose2D(0.0, 0.0, 0.0)
+    loc = PersonLocalizer(CAM.config)
+    ids, errs = set(), []
+    for k in range(60):
+        target = (3.0 + 0.025 * k, 0.5 - 0.01 * k, 0.0)  # 0.5 m/s away, drifting sideways
+        m = loc.update(*_frame(pose, [target], rng), pose, 0.05 * k)
+        if m is not None:
+            ids.add(m.track_id)
+            errs.append(math.hypot(m.x - target[0], m.y - target[1]))
+    assert ids == {1} and len(errs) >= 55 and np.mean(errs) < 0.04
+
+
+def test_depth_image_input_with_holes(rng):
+    pose = Pose2D(0.0, 0.0, 0.0)
+    target = (3.5, -0.3, math.pi)
+    img = CAM.render_depth(None, pose, np.array([target]), rng)
+    img[rng.random(img.shape) < 0.3] = 0.0  # 30 % holes
+    loc = PersonLocalizer(CAM.config)
+    for k in range(3):
+        kp = CAM.synthetic_keypoints(None, pose, target, rng)
+        m = loc.update([kp], img, pose, 0.05 * k)
+        assert m is not None and math.hypot(m.x - 3.5, m.y + 0.3) < 0.05
+
+
+def test_depth_outside_camera_range_is_rejected(rng):
+    pose = Pose2D(0.0, 0.0, 0.0)
+    kp = CAM.synthetic_keypoints(None, pose, (3.0, 0.0, math.pi), rng)
+    for bad in (9.0, 0.1, 0.0, np.nan):
+        loc = PersonLocalizer(CAM.config)
+        img = np.full((CAM.config.height, CAM.config.width), bad)
+        assert all(loc.update([kp], img, pose, 0.05 * k) is None for k in range(3))
+    loc = PersonLocalizer(CAM.config)
+    assert loc.update([kp], np.full((480, 640), 3.0), pose, 0.0) is not None
+
+
+def test_no_centre_no_measurement(rng):
+    pose = Pose2D(0.0, 0.0, 0.0)
+    kp = CAM.synthetic_keypoints(None, pose, (3.0, 0.0, math.pi), rng)
+    score = kp.score.copy()
+    score[[5, 11]] = 0.0  # one shoulder and one hip missing
+    depth = CAM.depth_lookup(None, pose, np.array([(3.0, 0.0, math.pi)]), None)
+    loc = PersonLocalizer(CAM.config)
+    assert loc.update([Keypoints(kp.xy, score)], depth, pose, 0.0) is None
+    assert loc.update([], None, pose, 0.05) is None
+
+
+def test_distractor_does_not_steal_the_lock(rng):
+    """A closer, off-centre second person walks beside the target: the lock stays."""
+    pose = Pose2D(0.0, 0.0, 0.0)
+    loc = PersonLocalizer(CAM.config)
+    ids = set()
+    for k in range(60):
+        target = (3.5 + 0.02 * k, 0.0, 0.0)
+        other = (2.5 + 0.01 * k, 1.0 - 0.01 * k, -0.3)  # closer, drifting toward the centre
+        m = loc.update(*_frame(pose, [other, target], rng), pose, 0.05 * k)
+        if m is not None:
+            ids.add(m.track_id)
+            assert math.hypot(m.x - target[0], m.y - target[1]) < 0.1
+    assert len(ids) == 1 and loc.locked_id in ids
+
+
+def test_reacquires_the_target_not_the_distractor(rng):
+    """The target disappears for 0.5 s (its track dies); the distractor stays in view."""
+    pose = Pose2D(0.0, 0.0, 0.0)
+    loc = PersonLocalizer(CAM.config)
+    other = (3.0, 1.1, math.pi)
+    first_id = None
+    got_after = 0
+    for k in range(50):
+        target = (3.0, -0.9 + 0.01 * k, math.pi)
+        people = [other] if 10 <= k < 20 else [target, other]
+        m = loc.update(*_frame(pose, people, rng), pose, 0.05 * k)
+        if k < 10 and m is not None:
+            first_id = m.track_id
+        if 10 <= k < 20:
+            assert m is None  # nothing but the distractor: no measurement
+        if m is not None:
+            assert math.hypot(m.x - target[0], m.y - target[1]) < 0.1
+            got_after += k >= 20
+    assert first_id is not None and got_after >= 25
+    assert loc.locked_id is not None and loc.locked_id != first_id  # a new track, re-acquired
+
+
+def test_reset_forgets_the_lock(rng):
+    pose = Pose2D(0.0, 0.0, 0.0)
+    loc = PersonLocalizer(CAM.config)
+    for k in range(5):
+        loc.update(*_frame(pose, [(3.0, 0.0, math.pi)], rng), pose, 0.05 * k)
+    assert loc.locked_id == 1
+    loc.reset()
+    assert loc.locked_id is None and len(loc.tracker) == 0

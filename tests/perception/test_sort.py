@@ -1,0 +1,174 @@
+"""SORT: the reference figures on MOT15, identity through gaps, degenerate input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from rldwa.perception.sort import (
+    SortTracker,
+    associate,
+    box_to_z,
+    iou_matrix,
+    valid_rows,
+    x_to_box,
+)
+
+SEQUENCES = ["ADL-Rundle-6", "ADL-Rundle-8", "ETH-Bahnhof", "ETH-Pedcross2", "ETH-Sunnyday",
+             "KITTI-13", "KITTI-17", "PETS09-S2L1", "TUD-Campus", "TUD-Stadtmitte", "Venice-2"]
+
+
+def _run_sequence(path: Path) -> tuple[int, int]:
+    """Boxes and distinct ids the tracker reports on one MOT15 det.txt (reference protocol)."""
+    det = np.loadtxt(path, delimiter=",")
+    tracker = SortTracker(max_age=1, min_hits=3, iou_threshold=0.3)
+    boxes, ids = 0, set()
+    for frame in range(1, int(det[:, 0].max()) + 1):
+        d = det[det[:, 0] == frame, 2:7].copy()
+        d[:, 2:4] += d[:, 0:2]  # [x, y, w, h] -> [x1, y1, x2, y2]
+        out = tracker.update(d)
+        assert out.shape[1] == 5
+        boxes += len(out)
+        ids.update(out[:, 4].astype(int).tolist())
+    return boxes, len(ids)
+
+
+@pytest.fixture
+def mot15(shared_dir: Path) -> Path:
+    path = shared_dir / "mot15"
+    if not (path / "TUD-Campus.det.txt").exists():
+        pytest.skip("MOT15 detections are absent")
+    return path
+
+
+@pytest.mark.parametrize(("seq", "boxes", "ids"),
+                         [("ADL-Rundle-6", 3779, 104), ("TUD-Campus", 261, 15)])
+def test_mot15_sequences_match_reference(mot15, seq, boxes, ids):
+    assert _run_sequence(mot15 / f"{seq}.det.txt") == (boxes, ids)
+
+
+def test_mot15_totals_match_reference(mot15):
+    figures = [_run_sequence(mot15 / f"{s}.det.txt") for s in SEQUENCES]
+    assert sum(b for b, _ in figures) == 28203
+    assert sum(i for _, i in figures) == 1106
+
+
+def _box(k: int) -> np.ndarray:
+    """A 40 x 100 px box moving 3 px right per frame."""
+    return np.array([[100.0 + 3 * k, 50.0, 140.0 + 3 * k, 150.0, 0.9]])
+
+
+@pytest.mark.parametrize(("max_age", "same_id"), [(5, True), (1, False)])
+def test_track_keeps_id_through_short_gap(max_age, same_id):
+    t = SortTracker(max_age=max_age, min_hits=3)
+    first = None
+    for k in range(30):
+        gap = 10 <= k < 13  # 3 frames without the box
+        out = t.update(np.empty((0, 5)) if gap else _box(k))
+        if gap:
+            assert len(out) == 0  # a coasting track is not reported
+            continue
+        if first is None:
+            first = int(out[0, 4])
+        if k >= 16:  # confirmed again after the gap (min_hits matched frames)
+            assert len(out) == 1
+            assert (int(out[0, 4]) == first) == same_id
+    assert first == 1
+
+
+def test_ids_start_at_one_per_tracker_and_reset():
+    a, b = SortTracker(), SortTracker()
+    assert a.update(_box(0))[0, 4] == 1
+    assert b.update(_box(0))[0, 4] == 1
+    a.update(np.array([[400.0, 50, 440, 150, 0.9]]))
+    assert sorted(a.track_ids.tolist()) == [1, 2]
+    a.reset()
+    assert len(a) == 0 and a.update(_box(0))[0, 4] == 1
+
+
+def test_confirmed_rule_and_last_detections():
+    t = SortTracker(max_age=1, min_hits=3)
+    for k in range(5):
+        t.update(_box(k))
+    # a box appearing at frame 6 is reported once it has 3 matches after its creation
+    far = np.array([[400.0, 50.0, 440.0, 150.0, 0.8]])
+    for k, expect in zip(range(5, 10), (1, 1, 1, 2, 2), strict=True):
+        out = t.update(np.concatenate([far, _box(k)]))
+        assert len(out) == expect
+        # last_detections points each reported row to the input row that updated it
+        for row, det in zip(out, t.last_detections, strict=True):
+            src = np.concatenate([far, _box(k)])[det]
+            assert iou_matrix(row[None, :4], src[None, :4])[0, 0] > 0.8
+
+
+def test_filter_converges_to_constant_velocity():
+    t = SortTracker()
+    for k in range(40):
+        t.update(_box(k))
+    np.testing.assert_allclose(t._x[0, 4:7], [3.0, 0.0, 0.0], atol=0.05)
+    out = t.update(_box(40))
+    np.testing.assert_allclose(out[0, :4], _box(40)[0, :4], atol=0.5)
+
+
+def test_box_state_round_trip_and_iou():
+    b = np.array([[10.0, 20.0, 50.0, 120.0], [0.0, 0.0, 1.0, 2.0]])
+    z = box_to_z(b)
+    np.testing.assert_allclose(z[0], [30.0, 70.0, 4000.0, 0.4])
+    np.testing.assert_allclose(x_to_box(z), b)
+    iou = iou_matrix(np.array([[0.0, 0, 2, 2]]), np.array([[1.0, 0, 3, 2], [5.0, 5, 6, 6]]))
+    np.testing.assert_allclose(iou, [[1 / 3, 0.0]])
+
+
+def test_association_prefers_the_best_total_iou():
+    trks = np.array([[0.0, 0, 10, 10], [8.0, 0, 18, 10]])
+    dets = np.array([[7.0, 0, 17, 10], [1.0, 0, 11, 10]])
+    m, ud, ut = associate(dets, trks, 0.3)
+    assert sorted(map(tuple, m.tolist())) == [(0, 1), (1, 0)]
+    assert len(ud) == 0 and len(ut) == 0
+    m, ud, ut = associate(dets[:1], trks[:1], 0.5)  # IoU 3/17 < 0.5: no match
+    assert len(m) == 0 and ud.tolist() == [0] and ut.tolist() == [0]
+
+
+_coord = st.floats(0.0, 600.0, allow_nan=False)
+_frames = st.lists(
+    st.lists(st.tuples(_coord, _coord, st.floats(0.0, 80.0), st.floats(0.0, 160.0),
+                       st.sampled_from([0.0, 1.0, np.nan])), max_size=5),
+    min_size=1, max_size=12,
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_frames)
+def test_degenerate_boxes_are_dropped(frames):
+    """Zero-area and NaN rows change nothing: same output as feeding only the valid rows."""
+    a, b = SortTracker(max_age=2), SortTracker(max_age=2)
+    for rows in frames:
+        d = np.array([[x, y, x + w, y + h, 0.9] for x, y, w, h, _ in rows]).reshape(-1, 5)
+        bad = np.array([f for *_, f in rows], dtype=float).reshape(-1)
+        d[np.isnan(bad), 1] = np.nan  # some rows get a NaN coordinate
+        valid = valid_rows(d)
+        degenerate = np.isnan(bad) | (d[:, 2] == d[:, 0]) | (d[:, 3] == d[:, 1])
+        assert not np.any(valid & degenerate)
+        out = a.update(d)
+        ref = b.update(d[valid])
+        np.testing.assert_array_equal(out, ref)
+        assert np.isfinite(out).all()
+        assert np.all(out[:, 4] >= 1)
+        assert np.all(valid[a.last_detections])
+
+
+@settings(max_examples=30, deadline=None)
+@given(hnp.arrays(float, st.tuples(st.integers(0, 6), st.just(5)),
+                  elements=st.one_of(st.floats(-1e4, 1e4),
+                                    st.sampled_from([np.nan, np.inf, -np.inf]))))
+def test_arbitrary_rows_never_raise(dets):
+    t = SortTracker()
+    for _ in range(3):
+        out = t.update(dets)
+        assert out.shape[1] == 5 and np.isfinite(out).all()
+    assert t.update(None).shape == (0, 5)
