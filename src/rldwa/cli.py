@@ -100,6 +100,58 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    import time
+    from collections import Counter
+
+    from rldwa.eval.runner import check_controller
+    from rldwa.ros2.node import extent_grid, load_map, make_follower
+    from rldwa.ros2.replay import (
+        MAP_MARGIN,
+        read_bag,
+        records_to_csv,
+        replay_messages,
+        write_records,
+    )
+
+    check_controller(args.controller)
+    grid = load_map(args.map)
+    messages = read_bag(args.bag, restamp=args.restamp)
+    if grid is None:
+        grid = extent_grid(messages.positions(), margin=MAP_MARGIN)
+    follower = make_follower(grid, args.controller, args.policy, args.params)
+    t0 = time.perf_counter()
+    records = replay_messages(messages, follower)
+    wall = time.perf_counter() - t0
+    if args.out is None:
+        sys.stdout.write(records_to_csv(records))
+        return 0
+    meta = {"bag": str(args.bag), "controller": args.controller, "rate_hz": 20.0,
+            "map": str(args.map) if args.map else None, "restamp": bool(args.restamp),
+            "messages": messages.counts}
+    write_records(records, args.out, meta)
+    modes = Counter(r.mode for r in records)
+    print(f"replayed {len(records)} ticks ({messages.end - messages.start:.1f} s of bag, "
+          f"{messages.counts}) in {wall:.2f} s ({len(records) / max(wall, 1e-9):.0f} ticks/s): "
+          + ", ".join(f"{m} {modes.get(m, 0)}" for m in ("follow", "search", "stop")))
+    reasons = Counter(r.reason.split(" (")[0] for r in records if r.mode == "stop")
+    for reason, n in reasons.most_common(3):
+        print(f"  stop: {reason} ({n} ticks)")
+    if not args.restamp and abs(messages.stamp_lag) > 0.5:
+        print(f"  note: odometry stamps lag the bag clock by {messages.stamp_lag:.2f} s; if they "
+              f"are on another clock (simulation time), use --restamp")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_ros2(args: argparse.Namespace) -> int:
+    from rldwa.ros2.node import import_rclpy, run_node
+
+    import_rclpy()  # fail first, in one line, without ROS
+    ros_args = ["--ros-args", *args.ros_args] if args.ros_args else []
+    return run_node(args.map, args.controller, args.policy, args.params, ros_args)
+
+
 def _jobs(value: str) -> int:
     n = int(value)
     if n < 1:
@@ -154,6 +206,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("replay", help="replay a rosbag2 through the follower (commands out)")
+    p.add_argument("bag", type=Path, help="rosbag2 folder or file (sqlite3 or mcap) with "
+                   "/scan, /odom, /person")
+    p.add_argument("--map", type=Path, help="map_server YAML (default: free space around the "
+                   "odometry; the DWA avoids the scan's obstacles)")
+    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, diff")
+    p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
+    p.add_argument("--params", type=Path, help="rldwa parameter YAML (config overrides)")
+    p.add_argument("--out", type=Path, help="write the commands here (.csv or .json); "
+                   "default: CSV on stdout")
+    p.add_argument("--restamp", action="store_true",
+                   help="use the recording times as stamps (headers on another clock)")
+    p.set_defaults(func=_cmd_replay)
+
+    p = sub.add_parser("ros2", help="run the follower as a ROS 2 node (needs rclpy)")
+    p.add_argument("--map", type=Path, help="map_server YAML (default: free space)")
+    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, diff")
+    p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
+    p.add_argument("--params", type=Path, help="rldwa parameter YAML (config overrides)")
+    p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                   help="everything after it goes to rclpy (-p name:=value, -r from:=to)")
+    p.set_defaults(func=_cmd_ros2)
 
     p = sub.add_parser("bench", help="measure the speed of the hot paths (medians)")
     p.add_argument("--json", type=Path, help="write the results to this JSON file")

@@ -101,10 +101,12 @@ def write_bag(
     scan_every: int = 2,
     topics: tuple[str, ...] = ("/scan", "/odom", "/person"),
     t_offset: float = 0.0,
+    clock_offset: float = 0.0,
 ) -> Path:
     """Write ``rec`` as a rosbag2: scans every ``scan_every`` steps (10 Hz), odometry at 20 Hz
     except inside ``odom_gap`` (s), person points when seen; recording time = stamp + 2 ms.
-    ``t_offset`` shifts every stamp (s), e.g. to epoch-like times."""
+    ``t_offset`` shifts stamps and recording times (s), e.g. to epoch-like times;
+    ``clock_offset`` shifts the recording times only (headers on another clock)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -117,7 +119,7 @@ def write_bag(
 
         def put(topic: str, stamp: float, msg) -> None:
             if topic in conns:
-                t_ns = round((stamp + LATENCY) * 1e9)
+                t_ns = round((stamp + clock_offset + LATENCY) * 1e9)
                 w.write(conns[topic], t_ns, ts.serialize_cdr(msg, types[topic]))
 
         for k, t in enumerate(rec.times):

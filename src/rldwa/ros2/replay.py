@@ -161,7 +161,7 @@ def read_bag(
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
     except Exception as exc:
-        raise RldwaError(f"cannot read bag {path}: {_first_line(exc)}") from None
+        raise RldwaError(f"cannot read {path} as a rosbag2: {_first_line(exc)}") from None
     try:
         found = {c.topic: c for c in reader.connections}
         for topic, kind in wanted.items():
