@@ -119,3 +119,14 @@ def test_quick_preset_beats_zero_heading(tmp_path: Path) -> None:
     assert r.evaluation["beats_zero"]
     assert s["sac"]["dtheta_mean_deg"] < s["zero"]["dtheta_mean_deg"]
     assert s["sac"]["collisions"] == 0
+
+
+def test_lidar36_run_exports_a_39_input_policy(tmp_path: Path) -> None:
+    tiny = {**TINY, "val_every": 0}
+    r = train("quick", obs="lidar36", out=tmp_path, steps=70, threads=1, evaluate=False,
+              progress=False, tensorboard=False, **tiny)
+    pol = NumpyPolicy.load(r.policy, obs_size=39)
+    assert pol.card["obs"]["kind"] == "lidar36" and pol.card["selection"]["rule"] == "final weights"
+    from rldwa.control.heading import SacHeading
+
+    assert SacHeading(pol).range_max == 12.0

@@ -129,9 +129,9 @@ PRESETS: dict[str, TrainPreset] = {
     ),
     "quick": TrainPreset(
         name="quick",
-        total_steps=12_000,
-        batch_size=64,
-        train_freq=2,
+        total_steps=9000,
+        batch_size=256,
+        train_freq=1,
         gradient_steps=1,
         learning_starts=1000,
         buffer_size=100_000,
@@ -139,11 +139,16 @@ PRESETS: dict[str, TrainPreset] = {
         eps_decay=0.85,
         eps_min=0.05,
         start_every=2,
-        checkpoint_every=2000,
-        note="minutes on 2 CPU cores: batch 64 and one update every two steps (~1/4 of the "
-        "paper's update cost per step), 40 episodes with eps 1.0 x0.85 per episode (floor after "
-        "~18 episodes), a new apartment every 2 episodes for variety (20 would give only 2 "
-        "worlds)",
+        torch_threads=1,
+        checkpoint_every=1000,
+        val_every=1000,
+        note="measured on this 2-core CPU (see DESIGN/README): one update per step at batch 256 "
+        "reached a better policy per wall-second than batch 64/128 or one update every two "
+        "steps; the greedy policy fluctuates between updates, so it is validated every 1000 "
+        "steps on 3 fixed apartments and the best is exported; eps 1.0 x0.85 per episode (the "
+        "paper's x0.992 would still be ~0.8 after 30 episodes); a new apartment every 2 "
+        "episodes (20 would give 2 worlds); 1 torch thread (2 threads collapse when another "
+        "process shares the cores)",
     ),
 }
 
