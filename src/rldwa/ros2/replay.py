@@ -155,6 +155,8 @@ def read_bag(
     if not path.exists():
         raise RldwaError(f"bag not found: {path}")
     wanted = {getattr(topics, kind): kind for kind in MSGTYPES}
+    if len(wanted) != len(MSGTYPES):
+        raise RldwaError(f"scan, odom and person need three different topics, got {tuple(topics)}")
     events: list[tuple[float, str, Any]] = []
     lags: list[float] = []
     try:
