@@ -220,6 +220,8 @@ def test_node_follows_stops_when_stale_and_on_shutdown(monkeypatch, controller) 
         seen["moving"] = len(node.pubs["cmd_vel"].sent)
         node.clock_ns += 2_000_000_000  # sensors went quiet
         timer()
+        node.clock_ns += 50_000_000
+        timer()
         raise KeyboardInterrupt
 
     state = _fake_ros(monkeypatch, spin)
@@ -232,13 +234,13 @@ def test_node_follows_stops_when_stale_and_on_shutdown(monkeypatch, controller) 
     assert node.core.follower.drive == ("diff" if controller == "diff" else "omni")
     sent = np.array(node.pubs["cmd_vel"].sent)
     n = seen["moving"]
-    assert n == len(rec.times) and len(sent) == n + 2
+    assert n == len(rec.times) and len(sent) == n + 3
     assert np.isfinite(sent).all() and (sent[:, [2, 3, 4]] == 0.0).all()
     assert np.mean(sent[10:n, 0] > 0.0) > 0.9            # drives toward the person
     if controller == "diff":
         assert (sent[:, 1] == 0.0).all()
-    assert (sent[n] == 0.0).all()                        # stale -> zero
-    assert (sent[n + 1] == 0.0).all()                    # shutdown -> zero
-    assert any("stale" in line for line in node.logs)
+    assert (sent[n:n + 2] == 0.0).all()                  # stale -> zero
+    assert (sent[n + 2] == 0.0).all()                    # shutdown -> zero
+    assert sum("stale" in line for line in node.logs) == 1   # logged once, not every tick
     assert node.destroyed and state.shut
     assert state.init_args == ["rldwa", "--ros-args", "-p", "x:=1"]

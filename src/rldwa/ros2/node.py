@@ -27,6 +27,7 @@ tested without ROS. rclpy is imported only when :class:`FollowerNode` is first u
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -279,10 +280,11 @@ def _node_class() -> type:
                 self.publish_stop()
                 raise
             self.publish(out.command)
-            key = f"{out.mode}: {out.reason}" if out.reason else out.mode
+            text = f"{out.mode}: {out.reason}" if out.reason else out.mode
+            key = re.sub(r"[-+]?\d+(\.\d+)?", "#", text)  # "stale (0.55 s old)": log once
             if key != self._mode:
                 self._mode = key
-                self.get_logger().info(key)
+                self.get_logger().info(text)
 
     _NODE_CLASS = FollowerNode
     return FollowerNode
