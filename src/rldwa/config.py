@@ -250,14 +250,14 @@ class SimConfig:
         position plus Gaussian noise while the person is in view; ``keypoints`` projects a
         synthetic 17-joint skeleton and reads a synthetic depth, then runs the real perception
         pipeline (:class:`rldwa.perception.pipeline.PersonLocalizer`: box, SORT, C, depth, map
-        frame). The default stays ``ideal`` for now: the existing evaluation figures and
-        simulator tests were made with it, and ``keypoints`` costs ~0.5 ms per step.
+        frame), as DESIGN.md asks for evaluation. Training the yaw policy uses ground truth
+        and runs its simulator with ``ideal`` (cheaper by ~0.5 ms per step).
     ideal_noise : float
         Standard deviation of the position noise of the ``ideal`` perception, m.
     """
 
     dt: float = 0.05
-    perception: Literal["ideal", "keypoints"] = "ideal"
+    perception: Literal["ideal", "keypoints"] = "keypoints"
     ideal_noise: float = 0.03
 
     def __post_init__(self) -> None:

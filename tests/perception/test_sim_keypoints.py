@@ -43,7 +43,7 @@ def _run(grid, seed):
 
 def test_config_accepts_keypoints_and_rejects_others():
     assert KP_CFG.sim.perception == "keypoints"
-    assert Config().sim.perception == "ideal"
+    assert Config().sim.perception == "keypoints"  # DESIGN.md: the default in simulation
     with pytest.raises(ConfigError, match=r"sim\.perception"):
         merge_config(Config(), {"sim": {"perception": "oracle"}})
 

@@ -117,7 +117,8 @@ def test_same_seed_identical_logs_different_seed_different_noise(box_world, tmp_
 
 def test_log_contents_and_observation(box_world):
     sc = _open_scenario(box_world)
-    sim = Simulator(sc, rng=np.random.default_rng(1))
+    ideal = merge_config(Config(), {"sim": {"perception": "ideal"}})
+    sim = Simulator(sc, ideal, rng=np.random.default_rng(1))
     obs0 = sim.reset()
     assert obs0.time == 0.0 and not obs0.collided
     cmds = [Command(0.1 * (k % 3), 0.05, 0.2) for k in range(40)]

@@ -39,6 +39,7 @@ episode sequence).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any, ClassVar, NamedTuple
@@ -142,7 +143,9 @@ class YawTask:
         self.scenario = scenario
         self.config = config
         self._factory = navigator_factory or default_navigator
-        self.sim = Simulator(scenario, config, drive="omni", rng=rng)
+        # The task reads the person's true position: no perception pipeline is needed.
+        ideal = dataclasses.replace(config, sim=dataclasses.replace(config.sim, perception="ideal"))
+        self.sim = Simulator(scenario, ideal, drive="omni", rng=rng)
         self.navigator = self._factory(scenario.grid, config, "omni")
         self.state: TaskState | None = None
 
