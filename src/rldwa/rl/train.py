@@ -10,8 +10,14 @@ Presets (:data:`PRESETS`, frozen :class:`TrainPreset`)
 ``quick``
     What reached a good policy fastest here (measured, see the preset's ``note``). The yaw task
     is small (DESIGN.md section 6: SAC beats the heuristic after ~5k steps), so the quick preset
-    trains ~1/80 of the paper's steps with a smaller batch, one update every two steps and a
-    faster epsilon decay (the paper's x0.992 per episode would leave eps ~ 0.8 after 30 episodes).
+    trains 9000 steps (~1/110 of the paper's) with the paper's batch 256 and one update per
+    step, 1 torch thread, a faster epsilon decay (the paper's x0.992 per episode would leave
+    eps ~ 0.8 after 30 episodes) and validation-based selection of the exported weights.
+    Measured here (seed 0, mean |dtheta| on the four paper scenarios, training-only wall time):
+    batch 64 / one update every 2 steps: 12k steps, 143 s, 1.2-1.4 deg, noisy between
+    checkpoints; batch 128 / every step: 0.7-2.7 deg over 9k-15k steps; batch 256 / every
+    step: 0.65 deg after 6k steps (~270 s for the whole preset including 9 validations);
+    gamma 0.95 or 0.9, or a lower target entropy / fixed entropy coefficient: no better.
 
 Output directory layout::
 
