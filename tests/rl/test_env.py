@@ -57,6 +57,8 @@ def test_registered_and_makeable() -> None:
     assert env.observation_space.contains(o)
     assert {"d", "dtheta", "in_view", "collided"} <= set(info)
     env.close()
+    prefixed = gym.make("rldwa.rl:rldwa/PersonFollowYaw-v0")
+    assert prefixed.observation_space.shape == (3,)
 
 
 def _rollout(seed: int, n: int, obs: str = "paper") -> tuple[np.ndarray, np.ndarray]:

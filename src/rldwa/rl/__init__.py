@@ -6,6 +6,10 @@ Importing this package registers the environment ``rldwa/PersonFollowYaw-v0`` wi
     import gymnasium as gym
     import rldwa.rl  # noqa: F401
     env = gym.make("rldwa/PersonFollowYaw-v0", obs="lidar36")
+
+Without the import, Gymnasium's module prefix does it:
+``gym.make("rldwa.rl:rldwa/PersonFollowYaw-v0")`` (Gymnasium has no plugin auto-discovery, so a
+bare ``gym.make`` needs one of the two).
 """
 
 from __future__ import annotations
