@@ -60,18 +60,27 @@ def test_stale_missing_or_nan_inputs_stop(room: OccupancyGrid) -> None:
         assert out.command == STOP and out.mode == "stop" and out.reason
 
 
-def test_search_after_detection_timeout_toward_last_side(room: OccupancyGrid) -> None:
+def test_search_at_the_last_seen_place_rotates_toward_last_side(room: OccupancyGrid) -> None:
     cfg = Config()
     f = PersonFollower(room, cfg, "omni")
-    f.step(_inp(0.0, (3.0, 5.0)))  # seen to the left
+    f.step(_inp(0.0, (2.3, 3.8)))  # seen to the left, within the truncate distance
     t = cfg.follow.detection_timeout + 0.1
     out = f.step(_inp(t, None))
     assert out.mode == "search"
     assert out.command.vx == 0.0 and out.command.vy == 0.0
     assert out.command.omega == pytest.approx(cfg.follow.search_omega)
     f.reset()
-    f.step(_inp(0.0, (3.0, 1.0)))  # seen to the right
+    f.step(_inp(0.0, (2.3, 2.2)))  # seen to the right
     assert f.step(_inp(t, None)).command.omega == pytest.approx(-cfg.follow.search_omega)
+
+
+def test_lost_person_far_away_is_searched_where_last_seen(room: OccupancyGrid) -> None:
+    cfg = Config()
+    f = PersonFollower(room, cfg, "diff")
+    f.step(_inp(0.0, (6.5, 3.0)))  # 4.5 m ahead, then gone
+    out = f.step(_inp(cfg.follow.detection_timeout + 0.5, None))
+    assert out.mode == "search" and "last seen" in out.reason
+    assert out.command.vx > 0.0
 
 
 def test_briefly_unseen_person_is_still_followed(room: OccupancyGrid) -> None:

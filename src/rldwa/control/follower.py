@@ -12,8 +12,9 @@ A differential drive cannot decouple heading from motion: its DWA chooses (vx, o
 heading controller is not used. Modes (``FollowerOutput.mode``):
 
 - ``follow``: navigating toward the person estimate;
-- ``search``: the person has been unseen longer than ``detection_timeout`` (or never seen): stand
-  still and rotate toward the side where they were last seen;
+- ``search``: the person has been unseen longer than ``detection_timeout``: first go on to where
+  they were last seen (the held estimate), then, once there or if it cannot be reached, stand
+  and rotate toward the side where they were last seen (also when they were never seen);
 - ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command.
 """
 
@@ -164,12 +165,9 @@ class PersonFollower:
             dth = bearing_error(pose, (est.x, est.y))
             if abs(dth) > 1e-3:
                 self._last_side = math.copysign(1.0, dth)
-        if est is None or est.age > self.config.follow.detection_timeout:
-            omega = self._last_side * self.config.follow.search_omega
-            cmd = self._clamp(Command(0.0, 0.0, omega))
-            self._last = cmd
-            why = "person never seen" if est is None else f"person unseen for {est.age:.1f} s"
-            return FollowerOutput(cmd, "search", why, est)
+        if est is None:
+            return self._rotate("person never seen", est)
+        lost = est.age > self.config.follow.detection_timeout
 
         omega = None
         if self.drive == "omni":
@@ -181,9 +179,21 @@ class PersonFollower:
             r = self.config.robot
             omega = float(np.clip(omega, -r.max_omega, r.max_omega))
         nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
+        if lost and nav.status != "ok":  # at the last seen place (or unreachable): look around
+            return self._rotate(f"person unseen for {est.age:.1f} s ({nav.status})", est, nav)
         cmd = nav.command
         if self.drive == "omni":
             cmd = Command(cmd.vx, cmd.vy, omega if omega is not None else 0.0)
         cmd = self._clamp(cmd)
         self._last = cmd
+        if lost:
+            why = f"person unseen for {est.age:.1f} s: going to where they were last seen"
+            return FollowerOutput(cmd, "search", why, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
+
+    def _rotate(self, why: str, est: TargetEstimate | None, nav: NavOutput | None = None
+                ) -> FollowerOutput:
+        """Stand and turn toward the side where the person was last seen."""
+        cmd = self._clamp(Command(0.0, 0.0, self._last_side * self.config.follow.search_omega))
+        self._last = cmd
+        return FollowerOutput(cmd, "search", why, est, nav)

@@ -6,7 +6,13 @@
    (:func:`~rldwa.perception.keypoints.bbox_from_keypoints`, clipped to the image; score = mean
    detected-joint score);
 2. the boxes go through :class:`~rldwa.perception.sort.SortTracker` (called every frame, also with
-   no boxes, so tracks age);
+   no boxes, so tracks age) in **yaw-stabilised** image coordinates. SORT's constant-velocity
+   model assumes a still camera; a robot turning at omega shifts every box by about
+   ``fx * omega * dt`` px per frame (25 px at 0.8 rad/s and 20 Hz: more than half the width of a
+   person 6 m away, so IoU association fails while the robot searches by rotating). A column
+   ``u`` is seen at bearing ``beta = atan((cx - u) / fx)`` (left positive); with the robot's
+   unwrapped heading ``psi`` the column ``u_s = -fx (psi + beta)`` depends only on the world
+   azimuth, so rotation no longer moves the boxes SORT sees;
 3. the followed person is one track id, the **lock**:
 
    - at start the reported track whose box centre is nearest the image centre column (the robot
@@ -88,6 +94,7 @@ class PersonLocalizer:
     def reset(self) -> None:
         """Forget the tracks, the lock and the last position."""
         self.tracker.reset()
+        self._psi: float | None = None  # unwrapped robot heading, rad
         self._locked: int | None = None
         self._last_xy: np.ndarray | None = None
         self._last_stamp = -math.inf
@@ -123,6 +130,11 @@ class PersonLocalizer:
         if n > 0:
             p = p + self.surface_offset * ray / n
         return p
+
+    def _stabilise(self, x: np.ndarray, psi: float) -> np.ndarray:
+        """Map image columns ``x`` (px) to yaw-stabilised columns ``-fx (psi + beta)``."""
+        cam = self.camera
+        return -cam.fx * (psi + np.arctan((cam.cx - x) / cam.fx))
 
     def update(
         self,
@@ -163,6 +175,17 @@ class PersonLocalizer:
             rows.append((x1, y1, x2, y2, float(sc[sc >= self.min_score].mean())))
             owners.append(i)
         dets = np.array(rows, dtype=float).reshape(-1, 5)
+        theta = float(robot_pose[2])
+        if math.isfinite(theta):
+            # unwrap the heading so the stabilised columns never jump by 2 pi fx
+            psi = theta if self._psi is None else (
+                self._psi + math.remainder(theta - self._psi, 2.0 * math.pi))
+            self._psi = psi
+            dets[:, 0] = self._stabilise(dets[:, 0], psi)
+            dets[:, 2] = self._stabilise(dets[:, 2], psi)
+            centre_col = -self.camera.fx * psi  # where the image centre column lies now
+        else:
+            centre_col = self.camera.cx
         tracks = self.tracker.update(dets)
         det_rows = self.tracker.last_detections
         ids = tracks[:, 4].astype(int)
@@ -184,7 +207,7 @@ class PersonLocalizer:
         if len(ids) == 0:
             return None
         if self._last_xy is None:
-            order = np.argsort(np.abs(0.5 * (tracks[:, 0] + tracks[:, 2]) - self.camera.cx))
+            order = np.argsort(np.abs(0.5 * (tracks[:, 0] + tracks[:, 2]) - centre_col))
             for j in order:
                 p = measure(int(j))
                 if p is not None:
