@@ -141,3 +141,29 @@ def test_reset_forgets_the_lock(rng):
     assert loc.locked_id == 1
     loc.reset()
     assert loc.locked_id is None and len(loc.tracker) == 0
+
+
+def test_rotating_robot_keeps_the_track(rng):
+    """A robot turning at its top rate (1.5 rad/s) past a person 6 m away keeps one track.
+
+    Each frame shifts the person's box by ~46 px, more than its width: without the
+    yaw-stabilised columns SORT's IoU association fails (measured: 2 of 12 frames measured).
+    """
+    target = (6.0, 0.0, math.pi)
+    loc = PersonLocalizer(CAM.config)
+    hfov = CAM.config.hfov
+    frames, measured, ids = 0, 0, set()
+    for k in range(40):
+        yaw = -0.45 * hfov + 1.5 * 0.05 * k  # sweeps the person across the whole image
+        if yaw > 0.45 * hfov:
+            break
+        pose = Pose2D(0.0, 0.0, yaw)
+        m = loc.update(*_frame(pose, [target], rng), pose, 0.05 * k)
+        frames += 1
+        if m is not None:
+            measured += 1
+            ids.add(m.track_id)
+            assert math.hypot(m.x - 6.0, m.y) < 0.3
+    assert frames >= 10
+    assert measured >= frames - 1
+    assert ids == {1}
