@@ -128,7 +128,7 @@ def make_sac(
     arch = [int(n) for n in net_arch]
     policy_kwargs = dict(net_arch=dict(pi=arch, qf=arch))
     policy_kwargs.update(sac_kwargs.pop("policy_kwargs", {}) or {})
-    return EpsilonGreedySAC(
+    model = EpsilonGreedySAC(
         "MlpPolicy",
         env,
         learning_rate=learning_rate,
@@ -140,6 +140,20 @@ def make_sac(
         device=device,
         **sac_kwargs,
     )
+    return quiet_logger_unless_logging(model)
+
+
+def quiet_logger_unless_logging(model: SAC) -> SAC:
+    """Give ``model`` a logger that writes nothing when it has no TensorBoard folder.
+
+    Without one, SB3's ``learn()`` configures a default logger that creates an empty
+    ``SB3-<date>`` folder in the system temporary directory on every call.
+    """
+    if getattr(model, "tensorboard_log", None) is None and getattr(model, "verbose", 0) == 0:
+        from stable_baselines3.common.logger import Logger
+
+        model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def count_parameters(model: SAC) -> dict[str, int]:

@@ -400,7 +400,7 @@ def train(
         raise RldwaError("--device cuda: CUDA is not available on this machine")
     torch.set_num_threads(max(1, int(p.torch_threads)))
 
-    from rldwa.rl.sac import EpsilonGreedySAC, make_sac
+    from rldwa.rl.sac import EpsilonGreedySAC, make_sac, quiet_logger_unless_logging
 
     done_before = int(state["steps"]) if state else 0
     wall_before = float(state.get("wall_time_s", 0.0)) if state else 0.0
@@ -415,6 +415,7 @@ def train(
         model = EpsilonGreedySAC.load(d / state["model"], env=env, device=device)
         model.load_replay_buffer(d / state["replay"])
         model.tensorboard_log = tb
+        quiet_logger_unless_logging(model)
     else:
         model = make_sac(
             env, net_arch=p.net_arch, learning_rate=p.learning_rate, eps0=p.eps0,
