@@ -13,6 +13,7 @@ import statistics
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -65,33 +66,24 @@ def bench_lidar(repeats: int = 5) -> dict[str, float]:
 def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
     """``world_steps_per_s``: closed-loop world steps (kinematics, person, LiDAR, camera, log).
 
-    Scenario ``s1-u-path`` with a trivial proportional follower (keep 1 m, face the person; no
-    planner), ``steps`` steps per timed block (reset when the run ends), median over
-    ``repeats`` blocks: the cost of the simulator alone (issue 2's target). Also
-    ``sim_lidar_scan_us``: one LiDAR scan with the person disc inside the simulator.
+    Scenario ``s1-u-path`` with a trivial follower (keep 1 m, face the person; no planner),
+    ``steps`` steps per timed block (reset when the run ends), median over ``repeats`` blocks:
+    the cost of the simulator alone (issue 2's target), with the ``ideal`` perception (camera
+    visibility: FOV, range, line of sight). ``world_steps_per_s_keypoints``: the same with the
+    ``keypoints`` perception (synthetic skeleton and depth, then the real box -> SORT -> C ->
+    depth pipeline on every visible step). ``sim_lidar_scan_us``: one LiDAR scan with the
+    person disc inside the simulator.
     """
-    import math
-
+    from rldwa.config import Config, merge_config
     from rldwa.sim.simulator import Simulator
-    from rldwa.types import Command
     from rldwa.world.scenario import load_scenario
 
-    sim = Simulator(load_scenario("s1-u-path"), rng=np.random.default_rng(0))
-
-    def follow() -> Command:
-        p, r = sim.person_state, sim.robot_pose
-        dx, dy = p[0] - r[0], p[1] - r[1]
-        b = (math.atan2(dy, dx) - r[2] + math.pi) % (2.0 * math.pi) - math.pi
-        k = 0.8 * (math.hypot(dx, dy) - 1.0)
-        return Command(k * math.cos(b), k * math.sin(b), 1.3 * b)
-
-    def block() -> None:
-        for _ in range(steps):
-            if sim.done:
-                sim.reset()
-            sim.step(follow())
-
-    per_block = median_time(block, 1, repeats)
+    scenario = load_scenario("s1-u-path")
+    figures: dict[str, float] = {}
+    for key, mode in (("world_steps_per_s", "ideal"), ("world_steps_per_s_keypoints", "keypoints")):
+        cfg = merge_config(Config(), {"sim": {"perception": mode}})
+        sim = Simulator(scenario, cfg, rng=np.random.default_rng(0))
+        figures[key] = steps / median_time(lambda s=sim: _drive(s, steps), 1, repeats)
     sim.reset()
     disc = np.array([[sim.person_state[0], sim.person_state[1], sim.config.person.radius]])
     rng = np.random.default_rng(1)
@@ -99,10 +91,24 @@ def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
     def scan() -> None:
         sim.lidar.scan(sim.grid, sim.robot_pose, rng, disc)
 
-    return {
-        "world_steps_per_s": steps / per_block,
-        "sim_lidar_scan_us": median_time(scan, 500, repeats) * 1e6,
-    }
+    figures["sim_lidar_scan_us"] = median_time(scan, 500, repeats) * 1e6
+    return figures
+
+
+def _drive(sim: Any, steps: int) -> None:
+    """``steps`` world steps under a trivial follower (keep 1 m, face the person)."""
+    import math
+
+    from rldwa.types import Command
+
+    for _ in range(steps):
+        if sim.done:
+            sim.reset()
+        p, r = sim.person_state, sim.robot_pose
+        dx, dy = p[0] - r[0], p[1] - r[1]
+        b = (math.atan2(dy, dx) - r[2] + math.pi) % (2.0 * math.pi) - math.pi
+        k = 0.8 * (math.hypot(dx, dy) - 1.0)
+        sim.step(Command(k * math.cos(b), k * math.sin(b), 1.3 * b))
 
 
 def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:

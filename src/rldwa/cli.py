@@ -38,7 +38,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     results = run_benchmarks(only=args.only, repeats=args.repeats)
     for key, value in results.items():
-        print(f"{key:>22s}: {value:.4g}" if isinstance(value, float) else f"{key:>22s}: {value}")
+        print(f"{key:>28s}: {value:.4g}" if isinstance(value, float) else f"{key:>28s}: {value}")
     if args.json:
         write_json(results, args.json)
         print(f"wrote {args.json}")

@@ -1,0 +1,44 @@
+"""rldwa bench: every figure of DESIGN.md section 5 is produced, positive and finite."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from rldwa.bench import BENCHMARKS, bench_sim, run_benchmarks, write_json
+from rldwa.cli import main
+
+
+def test_lidar_and_world_step_figures() -> None:
+    figs = {**run_benchmarks(only=["lidar"], repeats=1), **bench_sim(repeats=1, steps=40)}
+    for key in ("lidar_scan_us", "world_steps_per_s", "world_steps_per_s_keypoints",
+                "sim_lidar_scan_us"):
+        assert math.isfinite(figs[key]) and figs[key] > 0
+
+
+def test_design_keys_are_all_registered() -> None:
+    import inspect
+
+    source = "".join(inspect.getsource(fn) for fn in BENCHMARKS.values())
+    for key in ("sim_steps_per_s", "dwa_plan_ms", "global_plan_ms", "lidar_scan_us",
+                "policy_us", "sort_update_us", "follower_step_ms", "sac_updates_per_s"):
+        assert f'"{key}"' in source, key
+
+
+def test_write_json_is_atomic_and_reports_bad_paths(tmp_path: Path) -> None:
+    out = tmp_path / "b.json"
+    write_json({"lidar_scan_us": 1.0}, out)
+    assert json.loads(out.read_text()) == {"lidar_scan_us": 1.0}
+    assert not list(tmp_path.glob("*.tmp"))
+    with pytest.raises(Exception, match="cannot write"):
+        write_json({"a": 1.0}, tmp_path / "missing" / "b.json")
+
+
+def test_bench_cli_writes_json(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--only", "lidar", "--repeats", "1", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["lidar_scan_us"] > 0
+    assert "lidar_scan_us" in capsys.readouterr().out
