@@ -80,3 +80,13 @@ def test_cli_errors_are_one_line_exit_2(argv: list[str], needle: str, capsys) ->
     assert code == 2
     assert needle in err and len(err.strip().splitlines()) == 1
     assert "Traceback" not in err
+
+
+def test_shipped_policy_beats_the_heuristic_in_closed_loop() -> None:
+    """RL-DWA with the shipped SAC policy, real perception pipeline, measured on ground truth."""
+    sc = load_scenario("s2-narrow")
+    rl = run_episode(sc, "omni-rl", seed=1).metrics
+    p = run_episode(sc, "omni-p", seed=1).metrics
+    assert rl.collisions == 0
+    assert rl.dtheta_mae_deg < p.dtheta_mae_deg
+    assert rl.in_view_fraction >= 0.99
