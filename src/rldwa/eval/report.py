@@ -7,14 +7,13 @@ Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas, neve
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rldwa.atomic import atomic_open, atomic_write_text
 from rldwa.config import Config, RobotConfig
 from rldwa.errors import RldwaError
 
@@ -123,21 +122,8 @@ def save_figure(fig: Figure, out: str | Path) -> Path:
     """
     out = Path(out)
     ext = figure_format(out)
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=ext)
-    except OSError as exc:
-        raise RldwaError(f"cannot write figure {out}: {exc.strerror}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=ext[1:], bbox_inches="tight")
-        os.replace(tmp, out)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise RldwaError(f"cannot write figure {out}: {exc.strerror}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(out, "wb", what="figure") as fh:
+        fig.savefig(fh, format=ext[1:], bbox_inches="tight")
     return out
 
 
@@ -271,17 +257,6 @@ def metrics_document(results: Sequence[Any]) -> dict[str, Any]:
     return {"runs": [m.to_dict() for m in metrics], "summary": summarise(metrics)}
 
 
-def _write_text_atomic(path: Path, text: str) -> None:
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise RldwaError(f"cannot write {path}: {exc.strerror}") from None
-
-
 def write_report(
     results: Sequence[Any],
     out: str | Path | None = None,
@@ -314,8 +289,8 @@ def write_report(
 
     if out is not None:
         out = Path(out)
-        _write_text_atomic(out / "metrics.json", text)
-        _write_text_atomic(out / "table.md", format_table(summarise([r.metrics for r in results])))
+        atomic_write_text(out / "metrics.json", text)
+        atomic_write_text(out / "table.md", format_table(summarise([r.metrics for r in results])))
         done: set[tuple[str, str]] = set()
         for res in results:
             key = (res.metrics.scenario, res.metrics.controller)
@@ -323,7 +298,7 @@ def write_report(
                 done.add(key)
                 fig(res, out / f"{key[0]}_{key[1]}.png")
     if json_path is not None:
-        _write_text_atomic(Path(json_path), text)
+        atomic_write_text(Path(json_path), text)
     if plots is not None:
         for res in results:
             m = res.metrics

@@ -26,14 +26,13 @@ import csv
 import io
 import json
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from rldwa.atomic import atomic_write_text
 from rldwa.config import Config
 from rldwa.control.follower import PersonFollower
 from rldwa.errors import RldwaError
@@ -315,17 +314,4 @@ def write_records(
         text = records_to_json(records, meta)
     else:
         raise RldwaError(f"--out must end in .csv or .json, got {path}")
-    folder = path.parent if str(path.parent) else Path(".")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    except OSError as exc:
-        raise RldwaError(f"cannot write {path}: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise RldwaError(f"cannot write {path}: {exc.strerror or exc}") from None
-    return path
+    return atomic_write_text(path, text)

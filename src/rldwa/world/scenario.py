@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -39,6 +38,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from rldwa.atomic import atomic_write_text
 from rldwa.config import PersonConfig, RobotConfig, suggest
 from rldwa.errors import MapError, ScenarioError
 from rldwa.geometry import Pose2D
@@ -522,12 +522,4 @@ def save_scenario(scenario: Scenario, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     map_path = scenario.grid.to_yaml(path.with_name(f"{path.stem}_map.yaml"))
     text = yaml.safe_dump(scenario_to_dict(scenario, map_path.name), sort_keys=False)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_text(path, text)

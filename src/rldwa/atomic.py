@@ -1,0 +1,72 @@
+"""Atomic file output: write to a temporary file beside the target, then rename.
+
+A reader never sees a half-written file, and an error (or Ctrl-C) leaves the previous file, or
+nothing, behind. The result gets the permissions an ordinary ``open(path, "w")`` would give
+(``0o666`` less the umask), not the private ``0o600`` of :func:`tempfile.mkstemp`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from rldwa.errors import RldwaError
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def atomic_open(
+    path: str | Path, mode: str = "w", what: str = "", **kwargs: Any
+) -> Iterator[IO[Any]]:
+    """Open a temporary file for writing that replaces ``path`` when the block succeeds.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file; its parent folders are created.
+    mode : {"w", "wb"}
+        Text or binary.
+    what : str
+        What is written, for the error message (``"figure"`` -> "cannot write figure PATH").
+    **kwargs
+        Passed to :func:`os.fdopen` (``encoding``, ``newline``).
+
+    Raises
+    ------
+    RldwaError
+        The folder or file cannot be written (one line naming the path).
+    """
+    path = Path(path)
+    label = f"{what} " if what else ""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise RldwaError(f"cannot write {label}{path}: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, mode, **kwargs) as fh:
+            yield fh
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise RldwaError(f"cannot write {label}{path}: {exc.strerror or exc}") from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (UTF-8); returns the path."""
+    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
+    return Path(path)
