@@ -189,6 +189,23 @@ def cast_rays(
     return (t * resolution).reshape(angles.shape)
 
 
+def _crossings(g: float, d: float, max_t: float, n_cells: int) -> list[float]:
+    """Ray parameters ``t in (0, max_t]`` where ``g + t d`` crosses an integer (a grid line)."""
+    if d == 0:
+        return []
+    step = 1 if d > 0 else -1
+    line = math.floor(g) + (1 if d > 0 else 0)  # first grid line ahead
+    out = []
+    for _ in range(n_cells + 3):
+        t = (line - g) / d
+        if t > max_t:
+            break
+        if t > 0:
+            out.append(t)
+        line += step
+    return out
+
+
 def cast_rays_reference(
     blocked: np.ndarray,
     origin_xy: tuple[float, float],
@@ -213,27 +230,7 @@ def cast_rays_reference(
     for k, a in enumerate(np.asarray(angles, dtype=float)):
         dx, dy = math.cos(a), math.sin(a)
         # Parameters t at which the ray crosses grid lines x = integer and y = integer.
-        ts = [0.0]
-        if dx != 0:
-            first = math.floor(gx) + (1 if dx > 0 else 0)
-            n = 0
-            while True:
-                t = (first + (n if dx > 0 else -n) - gx) / dx
-                if t > max_t or n > w + 2:
-                    break
-                if t > 0:
-                    ts.append(t)
-                n += 1
-        if dy != 0:
-            first = math.floor(gy) + (1 if dy > 0 else 0)
-            n = 0
-            while True:
-                t = (first + (n if dy > 0 else -n) - gy) / dy
-                if t > max_t or n > h + 2:
-                    break
-                if t > 0:
-                    ts.append(t)
-                n += 1
+        ts = [0.0, *_crossings(gx, dx, max_t, w), *_crossings(gy, dy, max_t, h)]
         hit = max_t
         for t0, t1 in zip(sorted(ts), [*sorted(ts)[1:], max_t], strict=True):
             tm = 0.5 * (t0 + t1)  # a point strictly inside the segment's cell
