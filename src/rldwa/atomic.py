@@ -65,6 +65,24 @@ def atomic_open(
         raise
 
 
+def check_writable_dir(folder: str | Path) -> Path:
+    """Create ``folder`` if needed and check a file can be written there, before long work.
+
+    Raises
+    ------
+    RldwaError
+        The folder cannot be created or written (one line naming it).
+    """
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise RldwaError(f"cannot write to {folder}: {exc.strerror or exc}") from None
+    return folder
+
+
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (UTF-8); returns the path."""
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:

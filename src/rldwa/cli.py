@@ -53,10 +53,14 @@ def _write_results(results, out: Path | None, json_path: Path | None, plots: Pat
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from rldwa.atomic import check_writable_dir
     from rldwa.eval.metrics import summarise
     from rldwa.eval.report import format_table
     from rldwa.eval.runner import evaluate
 
+    for folder in (args.json.parent if args.json else None, args.plots):
+        if folder is not None:
+            check_writable_dir(folder)  # fail before the runs, not after
     results = evaluate(args.scenario, args.controller, args.runs, args.seed, policy=args.policy,
                        jobs=args.jobs, progress=not args.quiet)
     print(format_table(summarise([r.metrics for r in results])))
@@ -68,10 +72,12 @@ PAPER_SCENARIOS = ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from rldwa.atomic import check_writable_dir
     from rldwa.eval.metrics import summarise
     from rldwa.eval.report import format_table
     from rldwa.eval.runner import evaluate
 
+    check_writable_dir(args.out)  # fail before the runs, not after
     results = evaluate(PAPER_SCENARIOS, ("omni-rl", "diff"), args.runs, args.seed,
                        policy=args.policy, jobs=args.jobs, progress=not args.quiet)
     print("dtheta in degrees; 'Paper' columns: Table 1 of the paper (real robot, UWB ground truth)")

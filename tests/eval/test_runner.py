@@ -69,6 +69,9 @@ def test_evaluate_cli_writes_metrics_json_and_plots(tmp_path: Path, capsys) -> N
         (["evaluate", "--scenario", "s1-u-path", "--runs", "x"], "invalid int"),
         (["bench", "--only", "warp"], "unknown benchmark"),
         (["demo", "--jobs", "0"], "--jobs"),
+        (["demo", "--out", "/proc/rldwa-cannot-exist", "--runs", "1"], "cannot write to"),
+        (["evaluate", "--scenario", "s1-u-path", "--runs", "1", "--json", "/proc/x/m.json"],
+         "cannot write to"),
     ],
 )
 def test_cli_errors_are_one_line_exit_2(argv: list[str], needle: str, capsys) -> None:
