@@ -167,7 +167,11 @@ def _jobs(value: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``rldwa`` command."""
-    parser = _Parser(prog="rldwa", description=__doc__.splitlines()[0] if __doc__ else None)
+    from rldwa import __version__
+
+    parser = _Parser(prog="rldwa", description="Person following with an omnidirectional robot "
+                     "(RL-DWA): evaluation, training, tools.")
+    parser.add_argument("--version", action="version", version=f"rldwa {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("show", help="draw a scenario (map, person route, robot start) to a PNG")
