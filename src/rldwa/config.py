@@ -181,7 +181,13 @@ class FollowConfig:
     replan_rate : float
         Global replanning rate, Hz.
     detection_timeout : float
-        After this long unseen the follower stops and searches, s.
+        After this long unseen the follower searches: it goes to the predicted position, then
+        rotates, s.
+    predict_horizon : float
+        While unseen, the person estimate is extrapolated with its last velocity for this long,
+        then held, s. 3 s carries the goal around the corner a person vanished behind (measured:
+        the differential baseline keeps the person in view 70 % of s2-narrow instead of 32 %
+        with 1 s).
     search_omega : float
         Yaw rate of the search rotation toward the last seen side, rad/s.
     stale_timeout : float
@@ -195,13 +201,15 @@ class FollowConfig:
     truncate_distance: float = 1.0
     replan_rate: float = 1.0
     detection_timeout: float = 2.0
+    predict_horizon: float = 3.0
     search_omega: float = 0.8
     stale_timeout: float = 0.5
     goal_tolerance: float = 0.1
 
     def __post_init__(self) -> None:
         _positive(self, "replan_rate", "detection_timeout", "stale_timeout")
-        _nonnegative(self, "truncate_distance", "search_omega", "goal_tolerance")
+        _nonnegative(self, "truncate_distance", "search_omega", "goal_tolerance",
+                     "predict_horizon")
 
 
 @dataclass(frozen=True)

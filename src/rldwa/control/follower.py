@@ -2,7 +2,7 @@
 
 Pipeline of DESIGN.md section 1 (the same object runs in the simulator and in the ROS 2 node)::
 
-    person measurement -> TargetEstimator (held / predicted while unseen)
+    person measurement -> TargetEstimator (predicted ``predict_horizon`` s while unseen, then held)
     heading controller (SAC | proportional | none) on [d, dtheta, omega_prev]  -> omega
     Navigator: global path to the person, truncated before them, DWA rollouts with that omega
                                                                               -> (vx, vy)
@@ -13,8 +13,9 @@ heading controller is not used. Modes (``FollowerOutput.mode``):
 
 - ``follow``: navigating toward the person estimate;
 - ``search``: the person has been unseen longer than ``detection_timeout``: first go on to where
-  they were last seen (the held estimate), then, once there or if it cannot be reached, stand
-  and rotate toward the side where they were last seen (also when they were never seen);
+  they are predicted to be (their last velocity carried ``predict_horizon`` s past the last
+  sighting), then, once there or if it cannot be reached, stand and rotate toward the side
+  where they were last seen (also when they were never seen);
 - ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command.
 """
 
@@ -110,7 +111,7 @@ class PersonFollower:
             max_omega=self.config.robot.max_omega
         )
         self.navigator = Navigator(grid, self.config, drive)
-        self.target = TargetEstimator()
+        self.target = TargetEstimator(predict_horizon=self.config.follow.predict_horizon)
         self.reset()
 
     def reset(self) -> None:
@@ -187,7 +188,7 @@ class PersonFollower:
         cmd = self._clamp(cmd)
         self._last = cmd
         if lost:
-            why = f"person unseen for {est.age:.1f} s: going to where they were last seen"
+            why = f"person unseen for {est.age:.1f} s: going on from where they were last seen"
             return FollowerOutput(cmd, "search", why, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
 

@@ -59,7 +59,7 @@ class TargetEstimator:
         self,
         alpha: float = 0.5,
         beta: float = 0.1,
-        predict_horizon: float = 1.0,
+        predict_horizon: float = 3.0,
         max_speed: float = 1.5,
         gate: float = 1.5,
     ) -> None:
