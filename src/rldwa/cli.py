@@ -192,7 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="run scenarios x controllers and report the metrics")
     p.add_argument("--scenario", nargs="+", required=True, help="scenario names or YAML files")
     p.add_argument("--controller", nargs="+", default=["omni-rl", "diff"],
-                   help="omni-rl, omni-p, diff")
+                   help="omni-rl, omni-p, omni-dwa, diff")
     p.add_argument("--runs", type=int, default=7, help="runs per scenario and controller")
     p.add_argument("--seed", type=int, default=0, help="seed of the first run")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
@@ -222,7 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "/scan, /odom, /person")
     p.add_argument("--map", type=Path, help="map_server YAML (default: free space around the "
                    "odometry; the DWA avoids the scan's obstacles)")
-    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, diff")
+    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, omni-dwa, diff")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--params", type=Path, help="rldwa parameter YAML (config overrides)")
     p.add_argument("--out", type=Path, help="write the commands here (.csv or .json); "
@@ -233,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("ros2", help="run the follower as a ROS 2 node (needs rclpy)")
     p.add_argument("--map", type=Path, help="map_server YAML (default: free space)")
-    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, diff")
+    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, omni-dwa, diff")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--params", type=Path, help="rldwa parameter YAML (config overrides)")
     p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],

@@ -61,6 +61,20 @@ def test_evaluate_cli_writes_metrics_json_and_plots(tmp_path: Path, capsys) -> N
     assert "| s4-wall | diff |" in capsys.readouterr().out
 
 
+def test_omni_dwa_follows_through_s1_from_the_cli(tmp_path: Path, capsys) -> None:
+    js = tmp_path / "m.json"
+    code = main(["evaluate", "--scenario", "s1-u-path", "--controller", "omni-dwa", "--runs", "1",
+                 "--seed", "0", "--json", str(js), "--quiet"])
+    assert code == 0
+    run = json.loads(js.read_text())["runs"][0]
+    assert run["controller"] == "omni-dwa" and run["seed"] == 0
+    assert run["collisions"] == 0
+    assert run["min_person_distance_m"] > 0.47
+    assert run["mean_person_distance_m"] < 3.5  # it keeps up with the person
+    assert run["in_view_fraction"] > 0.0
+    assert "| s1-u-path | omni-dwa |" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [

@@ -13,6 +13,7 @@ from rldwa.geometry import integrate_twist, wrap_angle
 from rldwa.planning.costmap import Costmap
 from rldwa.planning.dwa.critics import (
     CriticContext,
+    GoalAlignCritic,
     GoalDistCritic,
     ObstacleCritic,
     PathAlignCritic,
@@ -21,7 +22,7 @@ from rldwa.planning.dwa.critics import (
     pose_clearances,
 )
 from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
-from rldwa.planning.dwa.planner import DifferentialDWA, HolonomicDWA
+from rldwa.planning.dwa.planner import DifferentialDWA, HolonomicDWA, OmniDWA
 from rldwa.planning.global_planner import GlobalPlanner
 from rldwa.types import Command
 from rldwa.world.grid import OccupancyGrid
@@ -54,6 +55,23 @@ def test_window_and_samples() -> None:
     assert tw.shape == (DWA.vx_samples * DWA.vtheta_samples, 3)
     assert np.all(tw[:, 1] == 0) and tw[:, 0].min() == 0.0  # no reverse for a diff base
     assert tw[:, 2].min() == pytest.approx(-0.15) and tw[:, 2].max() == pytest.approx(0.15)
+
+
+def test_sample_omega_covers_the_whole_window() -> None:
+    gen = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic=True, sample_omega=True)
+    v = np.array([0.3, -0.59, 1.49])
+    win = gen.window(v)
+    tw = gen.samples(v, omega=-1.0)  # the external omega is ignored
+    assert tw.shape == (DWA.vx_samples * DWA.vy_samples * DWA.vtheta_samples, 3) == (2000, 3)
+    for axis, n in enumerate((DWA.vx_samples, DWA.vy_samples, DWA.vtheta_samples)):
+        assert tw[:, axis].min() == pytest.approx(win[axis, 0])
+        assert tw[:, axis].max() == pytest.approx(win[axis, 1])
+        assert len(np.unique(tw[:, axis])) == n
+    assert len(np.unique(tw, axis=0)) == len(tw)  # a full grid, no repeats
+    np.testing.assert_allclose(tw[:, 2].min(), 1.49 - 0.15)
+    # a differential generator ignores the flag (it samples omega anyway, vy = 0)
+    diff = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic=False, sample_omega=True)
+    assert diff.samples(v).shape == (DWA.vx_samples * DWA.vtheta_samples, 3)
 
 
 def test_rollout_matches_stepwise_integration() -> None:
@@ -162,6 +180,32 @@ def test_path_align_diff_and_omni() -> None:
     assert np.all(PathAlignCritic(1.0).score(omni, short) == 0.0)
 
 
+def test_heading_align_critics_face_forward_along_the_path() -> None:
+    path = np.column_stack((np.linspace(0, 3, 61), np.zeros(61)))  # along +x
+    ctx = CriticContext(path, np.empty((0, 2)), None)
+    # same motion along the path, headings 0 (forward), pi/2 (across), pi (back): the end pose
+    # keeps the start heading (omega = 0), so only the heading differs between the three
+    starts = [(0.0, 0.0, 0.0), (0.0, 0.0, math.pi / 2), (0.0, 0.0, math.pi)]
+    moves = [[0.3, 0.0, 0.0], [0.0, -0.3, 0.0], [-0.3, 0.0, 0.0]]
+    trajs = [_traj([m], start=st) for m, st in zip(moves, starts, strict=True)]
+    ends = [t.poses[0, -1, :2] for t in trajs]
+    np.testing.assert_allclose(ends[0], ends[1], atol=1e-9)
+    np.testing.assert_allclose(ends[0], ends[2], atol=1e-9)
+    align = PathAlignCritic(1.0, holonomic=True, heading=True)
+    goal = GoalAlignCritic(1.0)
+    pa = [float(align.score(t, ctx)[0]) for t in trajs]
+    ga = [float(goal.score(t, ctx)[0]) for t in trajs]
+    assert pa[0] < 0.03 and pa[1] == pytest.approx(0.325, abs=0.03)
+    assert pa[2] < 0.03  # PathAlign alone cannot tell back from forward ...
+    assert ga[0] < ga[1] < ga[2]  # ... GoalAlign can
+    assert ga[2] - ga[0] == pytest.approx(2 * 0.325, abs=0.06)
+    # the motion-direction variant (the default for an omni base) ignores the heading
+    motion = PathAlignCritic(1.0, holonomic=True)
+    assert np.ptp([motion.score(t, ctx)[0] for t in trajs]) < 1e-9
+    short = CriticContext(path[:3], np.empty((0, 2)), None)
+    assert np.all(goal.score(trajs[2], short) == 0.0)
+
+
 # ---------------------------------------------------------------------------- planner
 def test_no_admissible_gives_zero_and_reason() -> None:
     dwa = HolonomicDWA()
@@ -199,10 +243,22 @@ def test_holonomic_moves_along_path_diff_turns_toward_it() -> None:
     assert diff.command.omega > 0.0 and diff.command.vy == 0.0
 
 
+def test_omni_dwa_chooses_omega_and_turns_toward_the_path() -> None:
+    path = np.column_stack((np.zeros(41), np.linspace(0, 2, 41)))  # along +y, robot faces +x
+    res = OmniDWA().plan((0, 0, 0), (0, 0.3, 0), path, None, None, omega=-1.0)
+    assert res.status == "ok" and len(res.twists) == 2000
+    assert res.command.omega > 0.1  # its own choice, not the ignored -1.0
+    assert res.command.vy > 0.2  # and it moves along the path meanwhile
+    np.testing.assert_allclose(tuple(res.command), res.twists[res.best_index])
+    facing = OmniDWA().plan((0, 0, math.pi / 2), (0.3, 0, 0), path, None, None)
+    assert abs(facing.command.omega) < abs(res.command.omega)
+
+
 def _reference_plan(planner, pose, vel, path, pts, cm, omega):
     """Slow per-candidate reference: plain loops for the window, rollouts and every critic."""
     r, d, dt = planner.robot, planner.dwa, planner.generator.dt
     hol = planner.holonomic
+    omega_sampled = planner.sample_omega
 
     def window(v0, acc, lo, hi):
         return min(max(v0 - acc * dt, lo), hi), max(min(v0 + acc * dt, hi), lo)
@@ -214,7 +270,13 @@ def _reference_plan(planner, pose, vel, path, pts, cm, omega):
     wx = window(vel[0], r.acc_lin, min_vx, r.max_vx)
     ww = window(vel[2], r.acc_ang, -r.max_omega, r.max_omega)
     cands = []
-    if hol:
+    if omega_sampled:
+        wy = window(vel[1], r.acc_lin, -r.max_vy, r.max_vy)
+        for vx in lin(*wx, d.vx_samples):
+            for vy in lin(*wy, d.vy_samples):
+                for w in lin(*ww, d.vtheta_samples):
+                    cands.append((vx, vy, w))
+    elif hol:
         wy = window(vel[1], r.acc_lin, -r.max_vy, r.max_vy)
         w_exec = min(max(0.0 if omega is None else omega, ww[0]), ww[1])
         for vx in lin(*wx, d.vx_samples):
@@ -262,7 +324,7 @@ def _reference_plan(planner, pose, vel, path, pts, cm, omega):
         total += planner.critics[2].scale * (s[-1] - s[je] + remaining)
         align = planner.critics[3]
         if len(local) >= 2 and s[-1] + remaining >= align.forward_point_distance:
-            if hol:
+            if hol and not omega_sampled:
                 mx, my = e[0] - poses[-2][0], e[1] - poses[-2][1]
                 n = math.hypot(mx, my)
                 u = (mx / n, my / n) if n > 1e-6 else (0.0, 0.0)
@@ -271,14 +333,16 @@ def _reference_plan(planner, pose, vel, path, pts, cm, omega):
             f = (e[0] + align.forward_point_distance * u[0],
                  e[1] + align.forward_point_distance * u[1])
             total += align.scale * nearest(f)[0]
+            if omega_sampled:  # GoalAlign: the forward point's distance to go
+                total += planner.critics[4].scale * (s[-1] - s[nearest(f)[1]] + remaining)
         totals.append(total)
     best = int(np.argmin(totals))
     return np.array(cands[best]), totals[best], np.array(totals)
 
 
-@pytest.mark.parametrize("cls", [HolonomicDWA, DifferentialDWA])
+@pytest.mark.parametrize("cls", [HolonomicDWA, DifferentialDWA, OmniDWA])
 def test_vectorised_equals_reference(cls, box_world: OccupancyGrid) -> None:
-    rng = np.random.default_rng(7 if cls is HolonomicDWA else 8)
+    rng = np.random.default_rng({HolonomicDWA: 7, DifferentialDWA: 8, OmniDWA: 9}[cls])
     cm = Costmap.from_grid(box_world, ROBOT, CostmapConfig())
     gp = GlobalPlanner(cm)
     small = DwaConfig(vx_samples=6, vy_samples=4, vtheta_samples=5)
@@ -291,7 +355,7 @@ def test_vectorised_equals_reference(cls, box_world: OccupancyGrid) -> None:
         if not plan.ok or cm.clearance_at(start) < 0.3:
             continue
         pose = (float(start[0]), float(start[1]), float(rng.uniform(-np.pi, np.pi)))
-        vel = tuple(rng.uniform(-1, 1, 3) * [0.6, 0.6 if cls is HolonomicDWA else 0.0, 1.5])
+        vel = tuple(rng.uniform(-1, 1, 3) * [0.6, 0.0 if cls is DifferentialDWA else 0.6, 1.5])
         vel = (abs(vel[0]) if cls is DifferentialDWA else vel[0], vel[1], vel[2])
         pts = start + rng.normal(0, 0.6, (30, 2))
         omega = float(rng.uniform(-1.5, 1.5))

@@ -56,7 +56,7 @@ scans = st.one_of(
 )
 
 
-@pytest.mark.parametrize("drive", ["omni", "diff"])
+@pytest.mark.parametrize("drive", ["omni", "omni-dwa", "diff"])
 @settings(max_examples=60, deadline=None)
 @given(ranges=scans, use_true=st.booleans(), odom=st.tuples(*[bad_float] * 6),
        good_pose=st.booleans(), omega=st.one_of(st.none(), bad_float))
@@ -103,6 +103,22 @@ def test_nan_goal_and_arrival() -> None:
     nav.reset()
     out = nav.compute(0.0, o2, scan2, np.array([3.9, 2.0]))
     assert out.status != "arrived"
+
+
+def test_omni_dwa_drive_uses_the_dwa_omega() -> None:
+    nav = _nav("omni-dwa")
+    nav.reset()
+    o = Odometry(1.0, 1.0, 0.0, 0.2, 0.0, 0.0)
+    scan = _true_scan(nav.costmap.grid, 1.0, 1.0, 0.0)
+    out = nav.compute(0.0, o, scan, np.array([1.0, 3.5]), omega=-1.2)  # goal to the left
+    assert out.status == "ok" and out.dwa is not None
+    assert out.command == Command(*out.dwa.twists[out.dwa.best_index])  # vx, vy, omega: the DWA's
+    assert out.command.omega > 0.0  # turns toward the path, not the ignored -1.2
+    nav.reset()
+    out = nav.compute(0.0, o, scan, np.array([1.0, 1.9]), omega=-1.2)  # arrived, person left
+    assert out.status == "arrived" and out.command.vx == 0.0 and out.command.omega > 0.0
+    with pytest.raises(ValueError, match="omni-dwa"):
+        Navigator(_box(), CFG, "tank")
 
 
 def test_replanning_rate_and_goal_jump() -> None:

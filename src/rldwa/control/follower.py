@@ -9,7 +9,9 @@ Pipeline of DESIGN.md section 1 (the same object runs in the simulator and in th
     merge [vx, vy, omega], clamp to the limits; watchdog on stale or invalid inputs
 
 A differential drive cannot decouple heading from motion: its DWA chooses (vx, omega) and the
-heading controller is not used. Modes (``FollowerOutput.mode``):
+heading controller is not used. Drive ``omni-dwa`` is the naive omnidirectional baseline (plain
+Nav2 DWB on a holonomic base): its DWA chooses (vx, vy, omega) and the heading controller is not
+used either. Modes (``FollowerOutput.mode``):
 
 - ``follow``: navigating toward the person estimate;
 - ``search``: the person has been unseen longer than ``detection_timeout``: first go on to where
@@ -91,18 +93,19 @@ class PersonFollower:
         The static map (map frame).
     config : Config
         All parameters; ``follow`` and ``robot`` are used here.
-    drive : {"omni", "diff"}
-        Omnidirectional (DWA gives vx, vy; the heading controller gives omega) or differential
+    drive : {"omni", "omni-dwa", "diff"}
+        Omnidirectional (DWA gives vx, vy; the heading controller gives omega), omnidirectional
+        with the DWA choosing omega too (``omni-dwa``: DWA gives vx, vy, omega) or differential
         (DWA gives vx, omega).
     heading : HeadingController or None
-        Yaw-rate law for the omni drive (default: the authors' proportional heuristic).
+        Yaw-rate law for the ``omni`` drive (default: the authors' proportional heuristic).
     """
 
     def __init__(
         self,
         grid: OccupancyGrid,
         config: Config | None = None,
-        drive: Literal["omni", "diff"] = "omni",
+        drive: Literal["omni", "omni-dwa", "diff"] = "omni",
         heading: HeadingController | None = None,
     ) -> None:
         self.config = config or Config()

@@ -5,7 +5,13 @@ Controllers (DESIGN.md section 5):
 - ``omni-rl``: omnidirectional base, DWA for (vx, vy), the shipped SAC policy for omega (RL-DWA);
 - ``omni-p``: omnidirectional base, DWA for (vx, vy), the authors' heuristic
   ``omega = clip(1.3 dtheta, +-1.5)``;
+- ``omni-dwa``: omnidirectional base, the DWA samples (vx, vy, omega) and its path-alignment
+  critic on the heading turns the robot (plain Nav2 DWB on a holonomic base, no heading
+  controller): the naive omnidirectional baseline RL-DWA's decoupled yaw is judged against;
 - ``diff``: the standard differential drive baseline, DWA for (vx, omega), vy = 0.
+
+:data:`CONTROLLERS` maps each name to the follower's drive; the simulated base is ``diff`` for
+``diff`` and ``omni`` otherwise (:func:`sim_drive`).
 
 The person's measured position (``ideal`` perception: true position plus noise while in view)
 is the follower's goal; the metrics use ground truth, as the paper's UWB system did. Run ``k`` of
@@ -33,6 +39,7 @@ from rldwa.world.scenario import Scenario, load_scenario
 CONTROLLERS: dict[str, str] = {
     "omni-rl": "omni",
     "omni-p": "omni",
+    "omni-dwa": "omni-dwa",
     "diff": "diff",
 }
 
@@ -71,6 +78,11 @@ def check_controller(name: str) -> str:
     return CONTROLLERS[name]
 
 
+def sim_drive(drive: str) -> str:
+    """The simulator's kinematics for a follower drive: ``diff`` stays, the rest are ``omni``."""
+    return "diff" if drive == "diff" else "omni"
+
+
 def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     """The run-to-run variation: the person's speed scaled by U(1 - j, 1 + j)."""
     factor = float(rng.uniform(1.0 - SPEED_JITTER, 1.0 + SPEED_JITTER))
@@ -96,7 +108,7 @@ def run_episode(
         scenario = vary_scenario(scenario, rng)
     heading = make_heading(controller, config, policy) if drive == "omni" else None
     follower = PersonFollower(scenario.grid, config, drive, heading)  # type: ignore[arg-type]
-    sim = Simulator(scenario, config, drive, rng=rng)
+    sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
     obs = sim.reset()
     while not sim.done:
         out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))

@@ -7,10 +7,12 @@ period (DESIGN.md section 1, stages 3-5)::
         GlobalPlanner.plan --truncate_path(truncate_distance)--> prune_path --> DWA --> clamp
 
 The robot has *arrived* when it is within ``truncate_distance + goal_tolerance`` of the goal with
-a clear line of sight: the linear velocity is then zero. An omnidirectional base always carries the
-yaw rate passed in (the heading controller's; None -> 0). A differential base, whose DWA chooses
-``(vx, omega)``, turns in place toward the goal once arrived (Nav2's ``RotateToGoal`` toward the
-truncated path's last pose, which faces the person).
+a clear line of sight: the linear velocity is then zero. An omnidirectional base (``omni``) always
+carries the yaw rate passed in (the heading controller's; None -> 0). A differential base
+(``diff``), whose DWA chooses ``(vx, omega)``, and an omnidirectional base whose DWA chooses
+``(vx, vy, omega)`` (``omni-dwa``, plain DWB, no heading controller) turn in place toward the goal
+once arrived (Nav2's ``RotateToGoal`` toward the truncated path's last pose, which faces the
+person).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 from rldwa.config import Config
 from rldwa.geometry import bearing_error
 from rldwa.planning.costmap import Costmap, scan_points
-from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA
+from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA, OmniDWA
 from rldwa.planning.global_planner import GlobalPlanner, PlanResult
 from rldwa.planning.path import project_onto_path, prune_path, truncate_path
 from rldwa.types import Command, LaserScan, Odometry
@@ -33,6 +35,8 @@ from rldwa.world.grid import OccupancyGrid
 REPLAN_GOAL_SHIFT = 0.5
 #: Replan at once when the robot is farther than this from the path, m.
 REPLAN_PATH_DEVIATION = 0.5
+#: The drives and their DWA planners.
+DRIVES = {"omni": HolonomicDWA, "omni-dwa": OmniDWA, "diff": DifferentialDWA}
 #: Proportional gain of the differential base's rotation toward the goal once arrived, 1/s.
 ROTATE_GAIN = 1.3
 
@@ -72,21 +76,22 @@ class Navigator:
         The static map.
     config : Config, optional
         Parameters (robot, costmap, follow, dwa, sim.dt).
-    drive : {"omni", "diff"}
-        ``omni``: :class:`HolonomicDWA` over (vx, vy); ``diff``: :class:`DifferentialDWA`.
+    drive : {"omni", "omni-dwa", "diff"}
+        ``omni``: :class:`HolonomicDWA` over (vx, vy), the yaw rate from outside; ``omni-dwa``:
+        :class:`OmniDWA` over (vx, vy, omega); ``diff``: :class:`DifferentialDWA` over
+        (vx, omega).
     """
 
     def __init__(self, grid: OccupancyGrid, config: Config | None = None,
                  drive: str = "omni") -> None:
-        if drive not in ("omni", "diff"):
-            raise ValueError(f"drive must be 'omni' or 'diff', got {drive!r}")
+        if drive not in DRIVES:
+            raise ValueError(f"drive must be one of {', '.join(DRIVES)}, got {drive!r}")
         self.config = config or Config()
         self.drive = drive
         c = self.config
         self.costmap = Costmap.from_grid(grid, c.robot, c.costmap)
         self.planner = GlobalPlanner(self.costmap)
-        cls = HolonomicDWA if drive == "omni" else DifferentialDWA
-        self.dwa = cls(c.robot, c.dwa, c.costmap, dt=c.sim.dt)
+        self.dwa = DRIVES[drive](c.robot, c.dwa, c.costmap, dt=c.sim.dt)
         self.reset()
 
     def reset(self) -> None:
@@ -106,7 +111,7 @@ class Navigator:
         lo_x = self.dwa.generator.min_vx
         vals = [0.0 if not math.isfinite(v) else float(v) for v in cmd]
         vx = min(max(vals[0], lo_x), r.max_vx)
-        vy = min(max(vals[1], -r.max_vy), r.max_vy) if self.drive == "omni" else 0.0
+        vy = min(max(vals[1], -r.max_vy), r.max_vy) if self.drive != "diff" else 0.0
         w = min(max(vals[2], -r.max_omega), r.max_omega)
         return Command(vx, vy, w)
 
@@ -152,7 +157,8 @@ class Navigator:
         goal_xy : array-like, shape (2,)
             The goal (the person's estimated position), m.
         omega : float, optional
-            Omni only: the heading controller's yaw rate, carried in the command (None: 0).
+            ``omni`` only: the heading controller's yaw rate, carried in the command (None: 0);
+            ignored by the drives whose DWA chooses omega.
 
         Returns
         -------
@@ -175,7 +181,7 @@ class Navigator:
             return self._stop("no_scan")
         xy = pose[:2]
         if self.arrived(xy, goal):
-            if self.drive == "diff":
+            if self.drive != "omni":
                 err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
                 return NavOutput(self.clamp(Command(0.0, 0.0, ROTATE_GAIN * err)), self._path,
                                  "arrived", None, self._plan)

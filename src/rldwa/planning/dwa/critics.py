@@ -58,21 +58,26 @@ class CriticContext:
         self.path_remaining = float(path_remaining)
         self._cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
 
-    def nearest_vertex(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def nearest_vertex(self, q: np.ndarray, cache: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """For points (N, 2): index ``j*`` (N,) of the nearest path vertex and its distance (N,).
 
-        The last query is cached by memory address, shape and strides (the path critics query
-        views of the same end points). Needs a non-empty path.
+        With ``cache`` the last query is cached by memory address, shape and strides (the path
+        critics query views of the same end points, which live as long as the trajectories); pass
+        ``cache=False`` for temporary arrays, whose memory may be reused by a later query. Needs a
+        non-empty path.
         """
         key = (q.__array_interface__["data"][0], q.shape, q.strides)
-        if self._cache is not None and self._cache[0] == key:
+        if not cache:
+            key = ()
+        elif self._cache is not None and self._cache[0] == key:
             return self._cache[1], self._cache[2]
         dx = q[:, None, 0] - self.path[None, :, 0]
         dy = q[:, None, 1] - self.path[None, :, 1]
         d2 = dx * dx + dy * dy
         j = np.argmin(d2, axis=1)
         d = np.sqrt(d2[np.arange(len(q)), j])
-        self._cache = (key, j, d)
+        if cache:
+            self._cache = (key, j, d)
         return j, d
 
 
@@ -307,11 +312,20 @@ class GoalDistCritic(Critic):
 class PathAlignCritic(Critic):
     """Alignment with the path (DWB ``PathAlign``): distance of a point ahead of the end to it.
 
-    ``f_i = e_i + d_f u_i`` with ``u_i`` the end heading ``(cos theta, sin theta)`` for a
-    differential base, or the unit direction of motion over the last rollout step for an
-    omnidirectional one (whose heading belongs to the heading controller; ``u_i = 0`` when it does
-    not move); raw score ``min_j |f_i - v_j|``, m. As in DWB it is switched off (zeros) when the
-    path left is shorter than ``d_f`` or empty.
+    ``f_i = e_i + d_f u_i`` with ``u_i`` either
+
+    * the end heading ``(cos theta_i(t_T), sin theta_i(t_T))`` (``heading=True``; the default for
+      a differential base, and DWB's choice for any base): the critic then aligns the *robot's
+      heading* with the path -- on an omnidirectional base whose DWA samples omega too
+      (:class:`~rldwa.planning.dwa.planner.OmniDWA`) this is what turns the robot, so it faces
+      along the path toward the person; or
+    * the unit direction of motion over the last rollout step, ``(e_i - p_i(t_{T-1})) / |.|``
+      (``heading=False``; the default for an omnidirectional base whose heading belongs to the
+      heading controller; ``u_i = 0`` when it does not move): it aligns the *motion* instead.
+
+    Raw score ``min_j |f_i - v_j|``, m: 0 when the forward point is on the path, up to about
+    ``d_f`` when ``u_i`` points across or back along the (pruned) path. As in DWB it is switched
+    off (zeros) when the path left is shorter than ``d_f`` or empty.
 
     Parameters
     ----------
@@ -320,32 +334,69 @@ class PathAlignCritic(Critic):
     forward_point_distance : float
         ``d_f``, m (Nav2 default 0.325).
     holonomic : bool
-        Which ``u_i`` to use.
+        Which ``u_i`` to use by default: motion direction if ``True``, heading if ``False``.
+    heading : bool, optional
+        Force the heading (``True``) or the motion direction (``False``); default
+        ``not holonomic``.
     """
 
     name = "path_align"
 
     def __init__(self, scale: float, forward_point_distance: float = 0.325,
-                 holonomic: bool = True) -> None:
+                 holonomic: bool = True, heading: bool | None = None) -> None:
         super().__init__(scale)
         self.forward_point_distance = float(forward_point_distance)
         self.holonomic = bool(holonomic)
+        self.heading = (not self.holonomic) if heading is None else bool(heading)
 
-    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
-        """Raw scores (N,), m."""
-        n = traj.poses.shape[0]
-        if len(ctx.path) < 2 or ctx.path_s[-1] + ctx.path_remaining < self.forward_point_distance:
-            return np.zeros(n)
+    def active(self, ctx: CriticContext) -> bool:
+        """Whether the critic scores at all: a path of 2+ vertices and at least ``d_f`` left."""
+        return len(ctx.path) >= 2 and (
+            ctx.path_s[-1] + ctx.path_remaining >= self.forward_point_distance
+        )
+
+    def forward_points(self, traj: Trajectories) -> np.ndarray:
+        """The forward points ``f_i = e_i + d_f u_i`` (N, 2), m."""
         end = traj.poses[:, -1]
-        if self.holonomic:
+        if not self.heading:
             prev = traj.poses[:, -2, :2] if traj.poses.shape[1] > 1 else traj.start[None, :2]
             d = end[:, :2] - prev
             norm = np.hypot(d[:, 0], d[:, 1])
             u = np.where(norm[:, None] > 1e-6, d / np.maximum(norm, 1e-12)[:, None], 0.0)
         else:
             u = np.column_stack((np.cos(end[:, 2]), np.sin(end[:, 2])))
-        f = end[:, :2] + self.forward_point_distance * u
-        return ctx.nearest_vertex(f)[1]
+        return end[:, :2] + self.forward_point_distance * u
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Raw scores (N,), m."""
+        if not self.active(ctx):
+            return np.zeros(traj.poses.shape[0])
+        return ctx.nearest_vertex(self.forward_points(traj), cache=False)[1]
+
+
+class GoalAlignCritic(PathAlignCritic):
+    """Progress of the forward point along the path (DWB ``GoalAlign``), m.
+
+    The :class:`GoalDistCritic` score of the forward point ``f_i = e_i + d_f u_i`` (heading by
+    default, ``heading=True``): ``s_{P-1} - s_{j*(f_i)} + path_remaining``. Where the path is
+    straight, ``GoalAlign - GoalDist ~ -d_f cos(theta_i - path direction)``: least when the
+    heading points forward along the path, greatest when it points back -- the term that tells
+    forward from backward, which :class:`PathAlignCritic` alone cannot (a point projected back
+    along the path is on the path too). Switched off (zeros) like :class:`PathAlignCritic`.
+    """
+
+    name = "goal_align"
+
+    def __init__(self, scale: float, forward_point_distance: float = 0.325,
+                 holonomic: bool = True, heading: bool | None = True) -> None:
+        super().__init__(scale, forward_point_distance, holonomic, heading)
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Raw scores (N,), m."""
+        if not self.active(ctx):
+            return np.zeros(traj.poses.shape[0])
+        j, _ = ctx.nearest_vertex(self.forward_points(traj), cache=False)
+        return ctx.path_s[-1] - ctx.path_s[j] + ctx.path_remaining
 
 
 class TwirlingCritic(Critic):

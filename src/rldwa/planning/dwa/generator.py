@@ -7,7 +7,9 @@ current velocity ``v0`` under the acceleration limits, intersected with the velo
 
 (if ``v0`` lies outside the limits the window is clipped into them). The window is sampled on a
 regular grid -- ``vx_samples x vy_samples`` for an omnidirectional base, whose yaw rate is the one
-the heading controller will execute, or ``vx_samples x vtheta_samples`` for a differential base --
+the heading controller will execute, ``vx_samples x vy_samples x vtheta_samples`` for an
+omnidirectional base whose DWA chooses the yaw rate too (``sample_omega``: plain Nav2 DWB on a
+holonomic robot), or ``vx_samples x vtheta_samples`` for a differential base --
 and every candidate twist is held constant over ``sim_time`` and rolled out in closed form
 (:func:`rldwa.geometry.integrate_twist`) at ``t = dt, sim_step, 2 sim_step, ..., sim_time``
 (``dt``, the control period, is where the robot really is at the next cycle), all at once.
@@ -58,6 +60,9 @@ class TrajectoryGenerator:
         Control period over which the window is reachable, s.
     holonomic : bool
         ``True``: sample (vx, vy) with the given yaw rate; ``False``: sample (vx, omega), vy = 0.
+    sample_omega : bool
+        Holonomic only: sample (vx, vy, omega) over the whole window instead of taking the yaw rate
+        from outside (ignored for a differential base, which always samples omega).
     min_vx : float, optional
         Lowest forward speed, m/s. Default ``-max_vx`` for a holonomic base (it may back up) and
         0 for a differential one (Nav2's ``min_vel_x``).
@@ -70,11 +75,13 @@ class TrajectoryGenerator:
         dt: float = 0.05,
         holonomic: bool = True,
         min_vx: float | None = None,
+        sample_omega: bool = False,
     ) -> None:
         self.robot = robot
         self.dwa = dwa
         self.dt = float(dt)
         self.holonomic = bool(holonomic)
+        self.sample_omega = bool(sample_omega) and self.holonomic
         self.min_vx = (-robot.max_vx if holonomic else 0.0) if min_vx is None else float(min_vx)
         n = max(1, round(dwa.sim_time / dwa.sim_step))
         times = dwa.sim_step * np.arange(1, n + 1, dtype=float)
@@ -118,11 +125,18 @@ class TrajectoryGenerator:
         """Candidate twists (N, 3) on a regular grid over the window.
 
         Holonomic: ``vx_samples x vy_samples`` with the executed yaw rate for ``omega``;
-        differential: ``vx_samples x vtheta_samples`` with ``vy = 0``. Order: vx varies slowest.
+        holonomic with ``sample_omega``: ``vx_samples x vy_samples x vtheta_samples`` (``omega``
+        ignored); differential: ``vx_samples x vtheta_samples`` with ``vy = 0``. Order: vx varies
+        slowest, omega fastest.
         """
         win = self.window(velocity)
         d = self.dwa
         vx = np.linspace(win[0, 0], win[0, 1], d.vx_samples)
+        if self.sample_omega:
+            vy = np.linspace(win[1, 0], win[1, 1], d.vy_samples)
+            vw = np.linspace(win[2, 0], win[2, 1], d.vtheta_samples)
+            gx, gy, gw = np.meshgrid(vx, vy, vw, indexing="ij")
+            return np.column_stack((gx.ravel(), gy.ravel(), gw.ravel()))
         if self.holonomic:
             vy = np.linspace(win[1, 0], win[1, 1], d.vy_samples)
             gx, gy = np.meshgrid(vx, vy, indexing="ij")

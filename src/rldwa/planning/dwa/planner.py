@@ -1,4 +1,5 @@
-"""The DWA local planners: :class:`HolonomicDWA` (vx, vy) and :class:`DifferentialDWA` (vx, omega).
+"""The DWA local planners: :class:`HolonomicDWA` (vx, vy), :class:`OmniDWA` (vx, vy, omega) and
+:class:`DifferentialDWA` (vx, omega).
 
 One planning cycle (Nav2 DWB's ``computeVelocityCommands``):
 
@@ -27,6 +28,7 @@ from rldwa.planning.costmap import Costmap
 from rldwa.planning.dwa.critics import (
     Critic,
     CriticContext,
+    GoalAlignCritic,
     GoalDistCritic,
     ObstacleCritic,
     PathAlignCritic,
@@ -97,9 +99,12 @@ def _finite_rows(a: np.ndarray | None, cols: int) -> np.ndarray:
 
 
 class _DwaPlanner:
-    """Shared implementation; use :class:`HolonomicDWA` or :class:`DifferentialDWA`."""
+    """Shared implementation; use :class:`HolonomicDWA`, :class:`OmniDWA` or
+    :class:`DifferentialDWA`."""
 
     holonomic: bool = True
+    #: The DWA chooses the yaw rate itself (always true for a differential base).
+    sample_omega: bool = False
 
     def __init__(
         self,
@@ -115,7 +120,8 @@ class _DwaPlanner:
         self.robot = robot or RobotConfig()
         self.dwa = dwa or DwaConfig()
         self.costmap_config = costmap or CostmapConfig()
-        self.generator = TrajectoryGenerator(self.robot, self.dwa, dt, self.holonomic, min_vx)
+        self.generator = TrajectoryGenerator(self.robot, self.dwa, dt, self.holonomic, min_vx,
+                                             sample_omega=self.sample_omega)
         if critics is None:
             d, c = self.dwa, self.costmap_config
             critics = (
@@ -123,8 +129,12 @@ class _DwaPlanner:
                                c.cost_scaling_factor, margin=obstacle_margin),
                 PathDistCritic(d.path_dist_scale),
                 GoalDistCritic(d.goal_dist_scale),
-                PathAlignCritic(d.path_align_scale, holonomic=self.holonomic),
+                PathAlignCritic(d.path_align_scale, holonomic=self.holonomic,
+                                heading=True if self.sample_omega else None),
             )
+            if self.sample_omega and self.holonomic:
+                # DWB's GoalAlign on the heading, weighted as GoalDist (Nav2's defaults: 24, 24).
+                critics = (*critics, GoalAlignCritic(d.goal_dist_scale))
         self.critics = tuple(critics)
         vmax = math.hypot(self.robot.max_vx, self.robot.max_vy if self.holonomic else 0.0)
         self.local_path_length = (
@@ -175,7 +185,8 @@ class _DwaPlanner:
         costmap : Costmap or OccupancyGrid, optional
             The static map.
         omega : float, optional
-            Holonomic only: the yaw rate the heading controller will command (None: 0).
+            :class:`HolonomicDWA` only: the yaw rate the heading controller will command
+            (None: 0); ignored by the planners that sample omega.
 
         Returns
         -------
@@ -192,7 +203,8 @@ class _DwaPlanner:
         cm = self._as_costmap(costmap)
         local, remaining = self.local_path(p, path)  # type: ignore[arg-type]
         pts = _finite_rows(scan_points, 2)[:, :2]
-        traj = self.generator.generate(p, v, omega if self.holonomic else None)
+        external = self.holonomic and not self.sample_omega
+        traj = self.generator.generate(p, v, omega if external else None)
         ctx = CriticContext(local, pts, cm, path_remaining=remaining)
         return self._select(traj, ctx, omega)
 
@@ -216,7 +228,7 @@ class _DwaPlanner:
                              tuple(reasons.tolist()), "no_admissible",
                              f"no admissible candidate ({why}): stopping")
         vx, vy, w = (float(a) for a in traj.twists[best])
-        if self.holonomic:
+        if self.holonomic and not self.sample_omega:
             m = self.robot.max_omega
             w = 0.0 if omega is None else min(max(float(omega), -m), m)
         return DwaResult(Command(vx, vy, w), best, traj.poses, traj.twists, total, parts,
@@ -233,6 +245,24 @@ class HolonomicDWA(_DwaPlanner):
     """
 
     holonomic = True
+
+
+class OmniDWA(_DwaPlanner):
+    """DWA over (vx, vy, omega) for an omnidirectional base: plain Nav2 DWB on a holonomic robot.
+
+    The naive omnidirectional baseline (no heading controller): ``vx_samples x vy_samples x
+    vtheta_samples`` candidates (2000 with the defaults) over the whole dynamic window, and the
+    command is the chosen candidate's full twist. Nothing but the critics decides the heading: as
+    in DWB, :class:`PathAlignCritic` projects a point ``d_f`` ahead along each rollout's end
+    *heading* (``heading=True``) and scores its distance to the path, so the robot turns to face
+    along the path (toward the person it follows), and :class:`GoalAlignCritic` (weight
+    ``goal_dist_scale``, as Nav2's defaults weight GoalAlign like GoalDist) scores that point's
+    distance to go along the path, which tells facing forward from facing back. ``vx`` may be
+    negative as for :class:`HolonomicDWA`. The ``omega`` argument of :meth:`plan` is ignored.
+    """
+
+    holonomic = True
+    sample_omega = True
 
 
 class DifferentialDWA(_DwaPlanner):
