@@ -10,7 +10,8 @@ follow ``--ros-args -r`` remappings and namespaces):
 
 Parameters: ``map`` (map_server YAML; empty: an obstacle-free grid of ``free_size`` metres around
 the odom origin with unknown cells free, so the DWA avoids only what the LiDAR sees), ``controller``
-(``omni-rl``, ``omni-p``, ``diff``), ``policy`` (SAC policy file; empty: the shipped one),
+(``omni-rl``, ``omni-p``, ``omni-dwa``, ``diff``), ``policy`` (SAC policy file; empty: the
+shipped one),
 ``config`` (rldwa parameter YAML, :func:`rldwa.config.load_config`), ``rate`` (Hz), ``free_size``.
 
 Clock: each tick asks the node's clock for "now" and hands it to the follower, whose watchdog
@@ -95,7 +96,8 @@ def make_follower(
     policy: str | Path | None = None,
     config: Config | str | Path | None = None,
 ) -> PersonFollower:
-    """The :class:`PersonFollower` of a named controller (``omni-rl``, ``omni-p``, ``diff``).
+    """The :class:`PersonFollower` of a named controller (``omni-rl``, ``omni-p``, ``omni-dwa``,
+    ``diff``).
 
     Raises
     ------
