@@ -226,6 +226,11 @@ class DwaConfig:
         Rollout integration step, s.
     obstacle_scale, path_dist_scale, goal_dist_scale, path_align_scale : float
         Critic weights.
+    heading_align_scale : float
+        Weight of the heading-based path alignment of :class:`~rldwa.planning.dwa.planner.OmniDWA`
+        (the ``omni-dwa`` baseline, whose heading only the critics decide); Nav2 DWB's PathAlign
+        default, 32. Measured on s1-u-path / s3-clutter (seed 0): MAE 45 / 76 deg at 8,
+        22 / 18 deg at 32, 20 / 15 deg at 96 with the robot falling 3.2 m behind.
     """
 
     vx_samples: int = 20
@@ -237,11 +242,13 @@ class DwaConfig:
     path_dist_scale: float = 32.0
     goal_dist_scale: float = 24.0
     path_align_scale: float = 8.0
+    heading_align_scale: float = 32.0
 
     def __post_init__(self) -> None:
         _positive(self, "vx_samples", "vy_samples", "vtheta_samples", "sim_time", "sim_step")
         _nonnegative(
-            self, "obstacle_scale", "path_dist_scale", "goal_dist_scale", "path_align_scale"
+            self, "obstacle_scale", "path_dist_scale", "goal_dist_scale", "path_align_scale",
+            "heading_align_scale",
         )
 
 

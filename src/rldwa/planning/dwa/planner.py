@@ -129,8 +129,10 @@ class _DwaPlanner:
                                c.cost_scaling_factor, margin=obstacle_margin),
                 PathDistCritic(d.path_dist_scale),
                 GoalDistCritic(d.goal_dist_scale),
-                PathAlignCritic(d.path_align_scale, holonomic=self.holonomic,
-                                heading=True if self.sample_omega else None),
+                PathAlignCritic(
+                    d.heading_align_scale if self.sample_omega and self.holonomic
+                    else d.path_align_scale,
+                    holonomic=self.holonomic, heading=True if self.sample_omega else None),
             )
             if self.sample_omega and self.holonomic:
                 # DWB's GoalAlign on the heading, weighted as GoalDist (Nav2's defaults: 24, 24).
