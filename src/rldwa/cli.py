@@ -45,17 +45,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_results(results, out: Path | None, json_path: Path | None, plots: Path | None) -> None:
-    """Write metrics.json / table.md / trajectory figures for a list of RunResult."""
-    from rldwa.eval.report import write_report
-
-    write_report(results, out=out, json_path=json_path, plots=plots)
-
-
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rldwa.atomic import check_writable_dir
     from rldwa.eval.metrics import summarise
-    from rldwa.eval.report import format_table
+    from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
     for folder in (args.json.parent if args.json else None, args.plots):
@@ -64,7 +57,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     results = evaluate(args.scenario, args.controller, args.runs, args.seed, policy=args.policy,
                        jobs=args.jobs, progress=not args.quiet)
     print(format_table(summarise([r.metrics for r in results])))
-    _write_results(results, None, args.json, args.plots)
+    write_report(results, json_path=args.json, plots=args.plots)
     return 0
 
 
@@ -74,7 +67,7 @@ PAPER_SCENARIOS = ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall")
 def _cmd_demo(args: argparse.Namespace) -> int:
     from rldwa.atomic import check_writable_dir
     from rldwa.eval.metrics import summarise
-    from rldwa.eval.report import format_table
+    from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
     check_writable_dir(args.out)  # fail before the runs, not after
@@ -82,7 +75,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
                        policy=args.policy, jobs=args.jobs, progress=not args.quiet)
     print("dtheta in degrees; 'Paper' columns: Table 1 of the paper (real robot, UWB ground truth)")
     print(format_table(summarise([r.metrics for r in results])))
-    _write_results(results, args.out, None, None)
+    write_report(results, out=args.out)
     print(f"wrote {args.out / 'metrics.json'}, {args.out / 'table.md'} and "
           f"{len(PAPER_SCENARIOS) * 2} trajectory figures in {args.out}")
     return 0

@@ -164,19 +164,16 @@ class PersonFollower:
         if inp.person is not None:
             self.target.update(inp.person)
         est = self.target.estimate(inp.time)
-        pose = (odom.x, odom.y, odom.theta)
-        if est is not None and inp.person is not None:
-            dth = bearing_error(pose, (est.x, est.y))
-            if abs(dth) > 1e-3:
-                self._last_side = math.copysign(1.0, dth)
         if est is None:
             return self._rotate("person never seen", est)
+        dth = bearing_error((odom.x, odom.y, odom.theta), (est.x, est.y))
+        if inp.person is not None and abs(dth) > 1e-3:
+            self._last_side = math.copysign(1.0, dth)
         lost = est.age > self.config.follow.detection_timeout
 
         omega = None
         if self.drive == "omni":
             d = math.hypot(est.x - odom.x, est.y - odom.y)
-            dth = bearing_error(pose, (est.x, est.y))
             omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan)))
             if not math.isfinite(omega):
                 omega = 0.0

@@ -296,13 +296,8 @@ class OccupancyGrid:
         rows, cols = self.world_to_cell(xy)
         inside = self.in_bounds(rows, cols)
         out = np.full(rows.shape, 0.0 if self.unknown_is_obstacle else np.inf)
+        # obstacle cells have a field of 0, so they come out 0 here
         out[inside] = np.maximum(edt[rows[inside], cols[inside]] - 0.5 * self.resolution, 0.0)
-        out[
-            inside
-            & self.obstacle_mask[
-                np.clip(rows, 0, self.shape[0] - 1), np.clip(cols, 0, self.shape[1] - 1)
-            ]
-        ] = 0.0
         return out
 
     # ------------------------------------------------------------------ rays and sight
