@@ -233,6 +233,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="everything after it goes to rclpy (-p name:=value, -r from:=to)")
     p.set_defaults(func=_cmd_ros2)
 
+    from rldwa.track.cli import add_track_parser
+
+    add_track_parser(sub)
+
     p = sub.add_parser("bench", help="measure the speed of the hot paths (medians)")
     p.add_argument("--json", type=Path, help="write the results to this JSON file")
     p.add_argument("--only", nargs="+", help="run only these benchmarks")

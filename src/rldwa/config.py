@@ -99,6 +99,11 @@ class CameraConfig:
         Depth range in which the person counts as seen, m.
     mount_height : float
         Height of the optical centre above the floor, m.
+    mount_x, mount_y : float
+        Optical centre in the robot frame (x forward, y left), m; 0 = the robot centre.
+    mount_yaw, mount_pitch : float
+        Camera heading relative to the robot's +x (left positive) and tilt (down positive), rad.
+        The simulator renders the default mount (all 0); real frames may set them.
     depth_noise : float
         Depth noise coefficient k: sigma_depth = k * d^2, m^-1.
     pixel_noise : float
@@ -116,6 +121,10 @@ class CameraConfig:
     range_min: float = 0.3
     range_max: float = 8.0
     mount_height: float = 1.2
+    mount_x: float = 0.0
+    mount_y: float = 0.0
+    mount_yaw: float = 0.0
+    mount_pitch: float = 0.0
     depth_noise: float = 0.002
     pixel_noise: float = 2.0
     keypoint_dropout: float = 0.05

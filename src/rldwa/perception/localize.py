@@ -6,10 +6,14 @@ Frames:
 - **robot** (base): x forward, y left, z up, origin on the floor below the robot centre;
 - **map**: the robot pose ``(x, y, theta)`` (m, rad) places the robot frame in the map; z up.
 
-The camera sits at the robot centre, ``mount_height`` above the floor, facing the robot's +x with
-zero pitch, so the optical -> robot rotation is a fixed axis permutation::
+The camera's optical centre sits at ``(mount_x, mount_y, mount_height)`` in the robot frame,
+turned by ``mount_yaw`` (left positive) and tilted down by ``mount_pitch``. With the default mount
+(robot centre, facing +x, zero pitch) the optical -> robot rotation is the axis permutation::
 
     x_r = z_c,   y_r = -x_c,   z_r = mount_height - y_c
+
+and in general ``p_r = t + Rz(yaw) Ry(pitch) P p_c`` with ``P`` that permutation and
+``t = (mount_x, mount_y, mount_height)`` (:func:`mount_transform`).
 
 Pinhole with intrinsics ``fx, fy, cx, cy`` (px); the depth ``d`` of a pixel is its z in the optical
 frame (what a RealSense depth image stores, not the ray length)::
@@ -53,16 +57,40 @@ def project(points: np.ndarray, cam: CameraConfig) -> tuple[np.ndarray, np.ndarr
     return uv, z.copy()
 
 
+#: Optical (x right, y down, z forward) -> camera body (x forward, y left, z up).
+_OPT_TO_BODY = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+def mount_transform(cam: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``(R, t)`` with ``p_robot = R p_optical + t``: (3, 3) rotation and (3,) translation, m."""
+    cy, sy = np.cos(cam.mount_yaw), np.sin(cam.mount_yaw)
+    cp, sp = np.cos(cam.mount_pitch), np.sin(cam.mount_pitch)
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    return rz @ ry @ _OPT_TO_BODY, np.array([cam.mount_x, cam.mount_y, cam.mount_height])
+
+
+def _default_mount(cam: CameraConfig) -> bool:
+    return cam.mount_x == 0.0 and cam.mount_y == 0.0 and cam.mount_yaw == 0.0 \
+        and cam.mount_pitch == 0.0
+
+
 def optical_to_robot(points: np.ndarray, cam: CameraConfig) -> np.ndarray:
     """Optical-frame points (N, 3) -> robot-frame points (N, 3), m."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
-    return np.stack([p[:, 2], -p[:, 0], cam.mount_height - p[:, 1]], axis=1)
+    if _default_mount(cam):
+        return np.stack([p[:, 2], -p[:, 0], cam.mount_height - p[:, 1]], axis=1)
+    rot, t = mount_transform(cam)
+    return p @ rot.T + t
 
 
 def robot_to_optical(points: np.ndarray, cam: CameraConfig) -> np.ndarray:
     """Robot-frame points (N, 3) -> optical-frame points (N, 3), m."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
-    return np.stack([-p[:, 1], cam.mount_height - p[:, 2], p[:, 0]], axis=1)
+    if _default_mount(cam):
+        return np.stack([-p[:, 1], cam.mount_height - p[:, 2], p[:, 0]], axis=1)
+    rot, t = mount_transform(cam)
+    return (p - t) @ rot
 
 
 def robot_to_map(points: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
@@ -105,7 +133,7 @@ def map_to_pixel(
 
 def image_lookup(depth: np.ndarray) -> DepthLookup:
     """A :data:`DepthLookup` reading a depth image (H, W) m; pixels outside it read NaN."""
-    img = np.asarray(depth, dtype=float)
+    img = np.asarray(depth)  # no whole-image copy: only the window is read (and cast)
     h, w = img.shape
 
     def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -170,6 +198,6 @@ def depth_at(
 
 __all__ = [
     "DepthLookup", "back_project", "depth_at", "image_lookup", "map_to_pixel", "map_to_robot",
-    "optical_to_robot", "pixel_to_map", "project", "robot_to_map", "robot_to_optical",
-    "window_pixels",
+    "mount_transform", "optical_to_robot", "pixel_to_map", "project", "robot_to_map",
+    "robot_to_optical", "window_pixels",
 ]

@@ -20,8 +20,14 @@
    - while the locked track lives (reported, or coasting up to SORT's ``max_age``) nothing else
      is considered; a coasting frame gives no measurement;
    - once SORT deletes it, the lock goes to the reported track whose measured position is
-     nearest the last locked position, within ``reacquire_gate + max_person_speed * elapsed``
-     (m); none within that gate: no measurement, try again next frame;
+     nearest the target's **predicted** position (the last locked position moved on at the
+     target's smoothed velocity, at most ``max_person_speed``), within
+     ``reacquire_gate + max_person_speed * elapsed`` (m), and, when the host passes appearance
+     signatures (``appearance``: e.g. the torso colour histogram of
+     :mod:`rldwa.perception.appearance` on real frames), whose signature lies within
+     ``appearance_gate`` of the target's (an exponential average of its signatures while
+     locked); the cost is the sum of both distances, each divided by its gate. None within the
+     gates: no measurement, try again next frame;
 
 4. the locked person's centre C (:func:`~rldwa.perception.keypoints.centre_point`), its depth
    (median over a small window, :func:`~rldwa.perception.localize.depth_at`) and the camera model
@@ -34,11 +40,13 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from rldwa.config import CameraConfig
+from rldwa.perception.appearance import bhattacharyya
 from rldwa.perception.keypoints import MIN_SCORE, Keypoints, bbox_from_keypoints, centre_point
 from rldwa.perception.localize import DepthLookup, depth_at, image_lookup, pixel_to_map
 from rldwa.perception.sort import SortTracker
@@ -46,6 +54,13 @@ from rldwa.types import PersonMeasurement
 
 #: Default distance from the chest surface seen at C to the body axis, m (half a chest depth).
 SURFACE_OFFSET = 0.11
+
+
+class TrackedDetection(NamedTuple):
+    """A reported SORT track of the last frame and the keypoints entry that updated it."""
+
+    track_id: int
+    index: int
 
 
 class PersonLocalizer:
@@ -66,7 +81,19 @@ class PersonLocalizer:
     reacquire_gate : float
         Base radius around the last locked position in which a new track can take the lock, m.
     max_person_speed : float
-        Growth rate of that radius while the person is unseen, m/s.
+        Growth rate of that radius while the person is unseen, m/s; also caps the velocity used
+        to predict the target.
+    appearance_gate : float
+        Largest appearance distance of a track that may take the lock.
+    appearance_rate : float
+        Weight of each new signature in the target's running signature, (0, 1].
+    appearance_distance : callable
+        Distance between two signatures (Bhattacharyya by default), [0, 1].
+
+    Attributes
+    ----------
+    last_people : list of TrackedDetection
+        The reported tracks of the last :meth:`update` (every person SORT reports, target or not).
     """
 
     def __init__(
@@ -81,6 +108,9 @@ class PersonLocalizer:
         surface_offset: float = SURFACE_OFFSET,
         reacquire_gate: float = 0.75,
         max_person_speed: float = 1.5,
+        appearance_gate: float = 0.5,
+        appearance_rate: float = 0.2,
+        appearance_distance: Callable[[np.ndarray, np.ndarray], float] = bhattacharyya,
     ) -> None:
         self.camera = camera
         self.min_score = float(min_score)
@@ -88,6 +118,9 @@ class PersonLocalizer:
         self.surface_offset = float(surface_offset)
         self.reacquire_gate = float(reacquire_gate)
         self.max_person_speed = float(max_person_speed)
+        self.appearance_gate = float(appearance_gate)
+        self.appearance_rate = float(appearance_rate)
+        self.appearance_distance = appearance_distance
         self.tracker = SortTracker(max_age, min_hits, iou_threshold)
         self.reset()
 
@@ -98,6 +131,10 @@ class PersonLocalizer:
         self._locked: int | None = None
         self._last_xy: np.ndarray | None = None
         self._last_stamp = -math.inf
+        self._velocity = np.zeros(2)  # smoothed target velocity, m/s
+        self._signature: np.ndarray | None = None
+        self._look: np.ndarray | None = None  # the emitted frame's signature
+        self.last_people: list[TrackedDetection] = []
 
     @property
     def locked_id(self) -> int | None:
@@ -142,6 +179,7 @@ class PersonLocalizer:
         depth: np.ndarray | DepthLookup | None,
         robot_pose: tuple[float, float, float],
         stamp: float,
+        appearance: Sequence[np.ndarray | None] | None = None,
     ) -> PersonMeasurement | None:
         """Process one frame (see the module docstring).
 
@@ -156,6 +194,8 @@ class PersonLocalizer:
             Robot pose ``(x, y, theta)`` in the map frame at the frame's time, m and rad.
         stamp : float
             Frame time, s.
+        appearance : sequence of (numpy.ndarray or None), optional
+            One signature per ``keypoints`` entry (``None`` where unknown).
 
         Returns
         -------
@@ -189,6 +229,14 @@ class PersonLocalizer:
         tracks = self.tracker.update(dets)
         det_rows = self.tracker.last_detections
         ids = tracks[:, 4].astype(int)
+        self.last_people = [TrackedDetection(int(i), owners[det_rows[j]])
+                            for j, i in enumerate(ids)]
+        self._look = None
+
+        def look(j: int) -> np.ndarray | None:
+            if appearance is None:
+                return None
+            return appearance[owners[det_rows[j]]]
         if len(ids) and depth is not None and isinstance(depth, np.ndarray):
             depth = image_lookup(depth)
 
@@ -200,6 +248,7 @@ class PersonLocalizer:
         if self._locked is not None:
             hit = np.flatnonzero(ids == self._locked)
             if len(hit):
+                self._look = look(int(hit[0]))
                 return self._emit(measure(int(hit[0])), self._locked, stamp)
             if np.any(self.tracker.track_ids == self._locked):
                 return None  # coasting: SORT may still re-associate it
@@ -212,28 +261,52 @@ class PersonLocalizer:
                 p = measure(int(j))
                 if p is not None:
                     self._locked = int(ids[j])
+                    self._look = look(int(j))
                     return self._emit(p, self._locked, stamp)
             return None
-        gate = self.reacquire_gate + self.max_person_speed * max(stamp - self._last_stamp, 0.0)
-        best, best_d, best_p = -1, math.inf, None
+        elapsed = max(stamp - self._last_stamp, 0.0)
+        gate = self.reacquire_gate + self.max_person_speed * elapsed
+        predicted = self._last_xy + self._velocity * elapsed
+        best, best_cost, best_p = -1, math.inf, None
         for j in range(len(ids)):
             p = measure(j)
             if p is None:
                 continue
-            dist = float(np.hypot(*(p - self._last_xy)))
-            if dist <= gate and dist < best_d:
-                best, best_d, best_p = j, dist, p
+            cost = float(np.hypot(*(p - predicted))) / gate
+            if cost > 1.0:
+                continue
+            sig = look(j)
+            if sig is not None and self._signature is not None:
+                app = float(self.appearance_distance(sig, self._signature))
+                if app > self.appearance_gate:
+                    continue
+                cost += app / self.appearance_gate
+            if cost < best_cost:
+                best, best_cost, best_p = j, cost, p
         if best < 0:
             return None
         self._locked = int(ids[best])
+        self._look = look(best)
         return self._emit(best_p, self._locked, stamp)
 
     def _emit(self, p: np.ndarray | None, track_id: int, stamp: float) -> PersonMeasurement | None:
         if p is None:
             return None
+        dt = float(stamp) - self._last_stamp
+        if self._last_xy is not None and 0.0 < dt <= 1.0:
+            v = 0.7 * self._velocity + 0.3 * (p - self._last_xy) / dt
+            speed = float(np.hypot(*v))
+            self._velocity = v if speed <= self.max_person_speed else \
+                v * (self.max_person_speed / speed)
+        elif self._last_xy is None or dt > 1.0:
+            self._velocity = np.zeros(2)
+        if self._look is not None:
+            sig = np.asarray(self._look, dtype=float)
+            self._signature = sig if self._signature is None else \
+                (1.0 - self.appearance_rate) * self._signature + self.appearance_rate * sig
         self._last_xy = p
         self._last_stamp = float(stamp)
         return PersonMeasurement(float(p[0]), float(p[1]), float(stamp), int(track_id))
 
 
-__all__ = ["SURFACE_OFFSET", "PersonLocalizer"]
+__all__ = ["SURFACE_OFFSET", "PersonLocalizer", "TrackedDetection"]

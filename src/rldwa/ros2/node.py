@@ -12,7 +12,9 @@ Parameters: ``map`` (map_server YAML; empty: an obstacle-free grid of ``free_siz
 the odom origin with unknown cells free, so the DWA avoids only what the LiDAR sees), ``controller``
 (``omni-rl``, ``omni-p``, ``omni-dwa``, ``diff``), ``policy`` (SAC policy file; empty: the
 shipped one),
-``config`` (rldwa parameter YAML, :func:`rldwa.config.load_config`), ``rate`` (Hz), ``free_size``.
+``config`` (rldwa parameter YAML, :func:`rldwa.config.load_config`), ``rate`` (Hz), ``free_size``,
+``camera`` (true: the person from the camera topics instead of ``/person``, see
+:mod:`rldwa.ros2.camera`), ``pose`` (pose backend) and ``camera_yaml`` (camera mount and range).
 
 Clock: each tick asks the node's clock for "now" and hands it to the follower, whose watchdog
 compares it with the message stamps (``stale_timeout``, 0.5 s). The node clock is ROS time, so with
@@ -257,6 +259,12 @@ def _node_class() -> type:
             self.create_subscription(
                 PointStamped, "person", lambda m: self.core.on_person(point_to_person(m)), qos
             )
+            if bool(self.declare_parameter("camera", False).value):
+                from rldwa.ros2.camera import attach_camera  # camera topics instead of /person
+
+                attach_camera(self, self.core, str(self.declare_parameter("pose", "mediapipe")
+                                                   .value),
+                              str(self.declare_parameter("camera_yaml", "").value))
             self._fill = fill_twist
             self.timer = self.create_timer(self.core.period, self._on_timer)
             self.get_logger().info(

@@ -135,7 +135,8 @@ def read_bag(
     path : str or Path
         The bag directory (with ``metadata.yaml``) or a single ``.mcap`` / ``.db3`` file.
     topics : Topics
-        Topic names.
+        Topic names (``person=""``: no person topic, for the camera path of
+        :func:`rldwa.ros2.camera.read_camera_bag`).
     restamp : bool
         Replace every header stamp by the message's recording time.
 
@@ -153,8 +154,9 @@ def read_bag(
     path = Path(path)
     if not path.exists():
         raise RldwaError(f"bag not found: {path}")
-    wanted = {getattr(topics, kind): kind for kind in MSGTYPES}
-    if len(wanted) != len(MSGTYPES):
+    kinds = [kind for kind in MSGTYPES if getattr(topics, kind)]  # person "": camera path
+    wanted = {getattr(topics, kind): kind for kind in kinds}
+    if len(wanted) != len(kinds):
         raise RldwaError(f"scan, odom and person need three different topics, got {tuple(topics)}")
     events: list[tuple[float, str, Any]] = []
     lags: list[float] = []
@@ -199,7 +201,7 @@ def read_bag(
     if not events:
         raise RldwaError(f"bag {path} has no messages on {', '.join(wanted)}")
     events.sort(key=lambda e: e[0])  # stable: recording order within equal times
-    counts = {kind: sum(1 for e in events if e[1] == kind) for kind in MSGTYPES}
+    counts = {kind: sum(1 for e in events if e[1] == kind) for kind in kinds}
     lag = float(np.median(lags)) if lags else math.nan
     return BagMessages(events, counts, lag)
 

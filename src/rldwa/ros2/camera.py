@@ -1,0 +1,276 @@
+"""Camera topics -> the person: ``sensor_msgs/Image`` (colour, depth) and ``CameraInfo``.
+
+The ROS-free part of the node's camera path (used by the rclpy node, by replay and by
+``rldwa track`` on a rosbag2). Topics (realsense-ros names, remappable):
+
+- ``/camera/color/image_raw`` (``rgb8``, ``bgr8``, ``rgba8``, ``bgra8`` or ``mono8``),
+- ``/camera/aligned_depth_to_color/image_raw`` (``16UC1`` millimetres or ``32FC1`` metres),
+- ``/camera/color/camera_info`` (its ``K`` and size give the intrinsics).
+
+:class:`CameraPath` keeps the latest camera model, the recent depth images and a short odometry
+history; each colour image is paired with the depth image nearest its stamp (within
+``sync_tolerance``), placed with the odometry pose nearest its stamp, and run through
+:class:`~rldwa.perception.frames.FramePerception`. The result is a
+:class:`~rldwa.types.PersonMeasurement` stamped at capture, what ``/person`` would carry.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections import deque
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from rldwa.config import CameraConfig
+from rldwa.errors import RldwaError
+from rldwa.perception.depth import camera_from_k, depth_to_metres
+from rldwa.ros2.convert import stamp_to_seconds
+from rldwa.types import Odometry, PersonMeasurement
+
+if TYPE_CHECKING:
+    from rldwa.perception.frames import FramePerception, FrameResult
+
+
+class CameraTopics(NamedTuple):
+    """Topic names of the camera path."""
+
+    image: str = "/camera/color/image_raw"
+    depth: str = "/camera/aligned_depth_to_color/image_raw"
+    info: str = "/camera/color/camera_info"
+
+
+DEFAULT_CAMERA_TOPICS = CameraTopics()
+IMAGE_TYPE = "sensor_msgs/msg/Image"
+INFO_TYPE = "sensor_msgs/msg/CameraInfo"
+_CHANNELS = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1}
+
+
+def _pixels(msg: Any, dtype: np.dtype, channels: int) -> np.ndarray:
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    itemsize = np.dtype(dtype).itemsize
+    data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else
+                         msg.data.tobytes(), dtype=np.uint8)
+    if h <= 0 or w <= 0 or step < w * channels * itemsize or len(data) < h * step:
+        raise RldwaError(f"image {w}x{h} with step {step} does not fit its {len(data)} bytes")
+    rows = data[: h * step].reshape(h, step)[:, : w * channels * itemsize]
+    order = ">" if int(getattr(msg, "is_bigendian", 0)) else "<"
+    out = np.frombuffer(rows.tobytes(), dtype=np.dtype(dtype).newbyteorder(order))
+    return out.reshape(h, w, channels) if channels > 1 else out.reshape(h, w)
+
+
+def image_to_rgb(msg: Any) -> np.ndarray:
+    """A colour ``sensor_msgs/Image`` -> (H, W, 3) uint8 RGB."""
+    enc = str(msg.encoding).lower()
+    if enc not in _CHANNELS:
+        raise RldwaError(f"colour image encoding {msg.encoding!r} is not supported "
+                         f"({', '.join(_CHANNELS)})")
+    a = _pixels(msg, np.uint8, _CHANNELS[enc])
+    if enc == "mono8":
+        return np.repeat(a[:, :, None], 3, axis=2)
+    if enc.startswith("bgr"):
+        a = a[:, :, 2::-1]
+    return np.ascontiguousarray(a[:, :, :3])
+
+
+def image_to_depth(msg: Any) -> np.ndarray:
+    """A depth ``sensor_msgs/Image`` (``16UC1`` mm or ``32FC1`` m) -> (H, W) float32 metres."""
+    enc = str(msg.encoding).upper()
+    if enc in ("16UC1", "MONO16"):
+        return depth_to_metres(_pixels(msg, np.uint16, 1), 0.001)
+    if enc == "32FC1":
+        return depth_to_metres(_pixels(msg, np.float32, 1), 1.0)
+    raise RldwaError(f"depth image encoding {msg.encoding!r} is not supported (16UC1, 32FC1)")
+
+
+def camera_info_to_camera(msg: Any, base: CameraConfig | None = None) -> CameraConfig:
+    """``sensor_msgs/CameraInfo`` -> :class:`CameraConfig` (size and ``K``; mount from ``base``)."""
+    return camera_from_k(msg.width, msg.height, msg.k, base)
+
+
+class CameraPath:
+    """Colour + depth + camera info (+ odometry) -> the person measurement.
+
+    Parameters
+    ----------
+    perception : FramePerception
+        Pose estimator and localizer.
+    base_camera : CameraConfig
+        Range and mount; intrinsics are replaced by each ``CameraInfo``.
+    sync_tolerance : float
+        Largest |colour stamp - depth stamp| paired, s.
+    history : float
+        Odometry and depth kept, s.
+    """
+
+    def __init__(self, perception: FramePerception, base_camera: CameraConfig | None = None,
+                 sync_tolerance: float = 0.05, history: float = 2.0) -> None:
+        self.perception = perception
+        self.base_camera = base_camera or perception.camera
+        self.camera: CameraConfig | None = None
+        self.sync_tolerance = float(sync_tolerance)
+        self.history = float(history)
+        self._depth: deque[tuple[float, np.ndarray]] = deque()
+        self._odom: list[tuple[float, tuple[float, float, float]]] = []
+        self.last_result: FrameResult | None = None
+
+    def on_camera_info(self, msg: Any) -> None:
+        """Take the intrinsics (the first and every changed one)."""
+        self.camera = camera_info_to_camera(msg, self.base_camera)
+
+    def on_odom(self, odom: Odometry) -> None:
+        """Remember the robot pose at ``odom.stamp``."""
+        self._odom.append((float(odom.stamp), (odom.x, odom.y, odom.theta)))
+        while self._odom and self._odom[0][0] < odom.stamp - self.history:
+            self._odom.pop(0)
+
+    def on_depth(self, msg: Any) -> None:
+        """Keep the depth image for pairing with a colour image."""
+        t = stamp_to_seconds(msg.header.stamp)
+        self._depth.append((t, image_to_depth(msg)))
+        while self._depth and self._depth[0][0] < t - self.history:
+            self._depth.popleft()
+
+    def pose_at(self, t: float) -> tuple[float, float, float] | None:
+        """The odometry pose nearest ``t`` (``None`` before any odometry)."""
+        if not self._odom:
+            return None
+        stamps = [s for s, _ in self._odom]
+        i = bisect.bisect_left(stamps, t)
+        cands = [j for j in (i - 1, i) if 0 <= j < len(stamps)]
+        return self._odom[min(cands, key=lambda j: abs(stamps[j] - t))][1]
+
+    def depth_at(self, t: float) -> np.ndarray | None:
+        """The depth image nearest ``t`` within ``sync_tolerance``."""
+        best = min(self._depth, key=lambda e: abs(e[0] - t), default=None)
+        if best is None or abs(best[0] - t) > self.sync_tolerance:
+            return None
+        return best[1]
+
+    def on_image(self, msg: Any, default_pose: tuple[float, float, float] | None = None
+                 ) -> PersonMeasurement | None:
+        """One colour image -> the target measurement (``None``: no target, no camera model yet,
+        no depth within the tolerance, or no odometry and no ``default_pose``)."""
+        if self.camera is None:
+            return None
+        t = stamp_to_seconds(msg.header.stamp)
+        pose = self.pose_at(t)
+        if pose is None:
+            pose = default_pose
+        depth = self.depth_at(t)
+        if pose is None or depth is None:
+            return None
+        result = self.perception.process(image_to_rgb(msg), depth, t, pose, camera=self.camera)
+        self.last_result = result
+        return result.target
+
+
+
+
+# ---------------------------------------------------------------------- replay and the node
+def make_camera_path(pose: str = "mediapipe", camera_yaml: str | None = None,
+                     **options: Any) -> CameraPath:
+    """A :class:`CameraPath` with pose backend ``pose`` (``mode="video"``) and the camera's
+    range and mount from ``camera_yaml`` (default: DESIGN.md's D435 mount)."""
+    from rldwa.perception.depth import load_camera_yaml
+    from rldwa.perception.frames import FramePerception
+    from rldwa.perception.pose import make_estimator
+
+    base = load_camera_yaml(camera_yaml) if camera_yaml else CameraConfig()
+    opts = {"mode": "video", **options} if pose == "mediapipe" else options
+    return CameraPath(FramePerception(make_estimator(pose, **opts), base), base)
+
+
+def camera_person_events(
+    path: Any, topics: CameraTopics, camera_path: CameraPath,
+    odoms: list[tuple[float, Odometry]],
+) -> list[tuple[float, str, PersonMeasurement]]:
+    """Run the camera topics of a bag through ``camera_path``: ``(stamp, "person", record)``.
+
+    Each colour image (in header-stamp order) is processed with the odometry received up to its
+    stamp, placed with the odometry pose nearest its stamp (as the node would), and its
+    measurement is stamped with the image's capture stamp.
+    """
+    from rldwa.perception.depth import with_intrinsics
+    from rldwa.track.sources import read_rosbag2
+
+    events = []
+    k = 0
+    for frame in read_rosbag2(path, topics, camera_path.sync_tolerance):
+        while k < len(odoms) and odoms[k][0] <= frame.stamp + 1e-9:
+            camera_path.on_odom(odoms[k][1])
+            k += 1
+        pose = camera_path.pose_at(frame.stamp)
+        if pose is None or frame.depth is None or frame.camera is None:
+            continue
+        result = camera_path.perception.process(
+            frame.rgb, frame.depth, frame.stamp, pose,
+            camera=with_intrinsics(frame.camera, camera_path.base_camera))
+        camera_path.last_result = result
+        if result.target is not None:
+            events.append((frame.stamp, "person", result.target))
+    return events
+
+
+def read_camera_bag(path: Any, topics: Any = None,
+                    camera_topics: CameraTopics = DEFAULT_CAMERA_TOPICS,
+                    camera_path: CameraPath | None = None) -> Any:
+    """:func:`rldwa.ros2.replay.read_bag` with ``/person`` computed from the camera topics.
+
+    Returns the same ``BagMessages`` (``person`` events from :func:`camera_person_events`, at
+    their capture stamps), ready for :func:`rldwa.ros2.replay.replay_messages`. Header stamps are
+    used as they are (no restamping: images and odometry must share the robot's clock).
+    """
+    from rldwa.ros2.replay import DEFAULT_TOPICS, BagMessages, read_bag
+
+    topics = (topics or DEFAULT_TOPICS)._replace(person="")
+    base = read_bag(path, topics)
+    camera_path = camera_path or make_camera_path()
+    odoms = sorted(((r.stamp, r) for _, kind, r in base.events if kind == "odom"),
+                   key=lambda e: e[0])
+    people = camera_person_events(path, camera_topics, camera_path, odoms)
+    events = sorted([*base.events, *people], key=lambda e: e[0])
+    counts = {**base.counts, "person": len(people)}
+    return BagMessages(events, counts, base.stamp_lag)
+
+
+def attach_camera(node: Any, core: Any, pose: str = "mediapipe", camera_yaml: str = "") -> Any:
+    """Subscribe ``node`` to the camera topics and feed ``core.on_person`` (the rclpy hook).
+
+    Relative names (remappable with ``--ros-args -r``): ``camera/color/image_raw``,
+    ``camera/aligned_depth_to_color/image_raw``, ``camera/color/camera_info``, ``odom``; the
+    estimate is also published on ``person_estimate`` (``geometry_msgs/PointStamped``, odom frame).
+    """
+    from geometry_msgs.msg import PointStamped
+    from nav_msgs.msg import Odometry as OdometryMsg
+    from rclpy.qos import qos_profile_sensor_data as qos
+    from sensor_msgs.msg import CameraInfo, Image
+
+    from rldwa.ros2.convert import odometry_to_odom, seconds_to_stamp
+
+    path = make_camera_path(pose, camera_yaml or None)
+    pub = node.create_publisher(PointStamped, "person_estimate", 10)
+
+    def on_image(msg: Any) -> None:
+        person = path.on_image(msg)
+        if person is None:
+            return
+        core.on_person(person)
+        out = PointStamped()
+        out.header.frame_id = "odom"
+        out.header.stamp.sec, out.header.stamp.nanosec = seconds_to_stamp(person.stamp)
+        out.point.x, out.point.y = float(person.x), float(person.y)
+        pub.publish(out)
+
+    t = DEFAULT_CAMERA_TOPICS
+    node.create_subscription(Image, t.image.lstrip("/"), on_image, qos)
+    node.create_subscription(Image, t.depth.lstrip("/"), path.on_depth, qos)
+    node.create_subscription(CameraInfo, t.info.lstrip("/"), path.on_camera_info, qos)
+    node.create_subscription(OdometryMsg, "odom", lambda m: path.on_odom(odometry_to_odom(m)),
+                             qos)
+    return path
+
+
+__all__ = ["DEFAULT_CAMERA_TOPICS", "IMAGE_TYPE", "INFO_TYPE", "CameraPath", "CameraTopics",
+           "attach_camera", "camera_info_to_camera", "camera_person_events", "image_to_depth",
+           "image_to_rgb", "make_camera_path", "read_camera_bag"]
