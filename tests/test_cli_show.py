@@ -9,7 +9,7 @@ import pytest
 from rldwa.cli import main
 from rldwa.errors import RldwaError
 from rldwa.eval.report import plot_scenario
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -40,7 +40,7 @@ def _bench_map():
         p = base.parent / "shared" / "maps" / "small_house.yaml"
         if p.exists():
             return OccupancyGrid.from_yaml(p)
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     return load_scenario("random", seed=0).grid
 
@@ -76,7 +76,7 @@ def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
     """
     from rldwa.config import Config, merge_config
     from rldwa.sim.simulator import Simulator
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     scenario = load_scenario("s1-u-path")
     figures: dict[str, float] = {}
@@ -119,17 +119,16 @@ def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
     step + follower step per simulated step (DESIGN.md section 5). ``follower_step_ms`` is the
     follower alone (perception estimate, heading, global replan at 1 Hz, DWA) per step.
     """
-    from rldwa.control.follower import FollowerInput, PersonFollower
-    from rldwa.control.heading import ProportionalHeading, SacHeading
+    from rldwa.control.controllers import make_follower
+    from rldwa.control.follower import FollowerInput
     from rldwa.sim.simulator import Simulator
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     sc = load_scenario("s1-u-path")
     try:
-        heading = SacHeading.load()
+        follower = make_follower("omni-rl", sc.grid)
     except RldwaError:
-        heading = ProportionalHeading()
-    follower = PersonFollower(sc.grid, drive="omni", heading=heading)
+        follower = make_follower("omni-p", sc.grid)
     sim = Simulator(sc, rng=np.random.default_rng(0))
     state = {"obs": sim.reset(), "follower_s": 0.0}
 
@@ -167,8 +166,8 @@ def bench_rl(repeats: int = 5, updates: int = 10) -> dict[str, float]:
     thread (on this shared 2-core machine two threads are slower as soon as another process
     runs); ``sac_updates_per_s_b64``: the same at batch 64 (the quick preset).
     """
-    from rldwa.rl.observation import obs_spec
-    from rldwa.rl.policy import NumpyPolicy, default_policy_path
+    from rldwa.control.observation import obs_spec
+    from rldwa.control.policy import NumpyPolicy, default_policy_path
 
     rng = np.random.default_rng(0)
     spec = obs_spec("paper")

@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _cmd_show(args: argparse.Namespace) -> int:
     from rldwa.eval.report import plot_scenario
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     scenario = load_scenario(args.scenario, seed=args.seed)
     out = plot_scenario(scenario, args.out)
@@ -103,7 +103,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     import time
     from collections import Counter
 
-    from rldwa.eval.runner import check_controller
+    from rldwa.control.controllers import check_controller
     from rldwa.ros2.node import extent_grid, load_map, make_follower
     from rldwa.ros2.replay import (
         MAP_MARGIN,

@@ -14,8 +14,8 @@ from rldwa.control.heading import (
     SacHeading,
     ZeroHeading,
 )
-from rldwa.rl.observation import obs_spec
-from rldwa.rl.policy import NumpyPolicy
+from rldwa.control.observation import obs_spec
+from rldwa.control.policy import NumpyPolicy
 from rldwa.types import LaserScan
 
 

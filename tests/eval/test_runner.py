@@ -11,7 +11,7 @@ import pytest
 from rldwa.cli import main
 from rldwa.errors import RldwaError
 from rldwa.eval.runner import evaluate, run_episode
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 
 @pytest.mark.parametrize("controller", ["omni-p", "diff"])

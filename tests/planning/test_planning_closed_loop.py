@@ -18,7 +18,8 @@ from rldwa.config import Config
 from rldwa.geometry import bearing_error
 from rldwa.planning.navigator import Navigator
 from rldwa.sim.simulator import Simulator
-from rldwa.world.scenario import PersonRoute, Scenario, load_scenario
+from rldwa.world.registry import load_scenario
+from rldwa.world.scenario import PersonRoute, Scenario
 
 CFG = Config()
 CAP = 40.0

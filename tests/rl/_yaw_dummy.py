@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from rldwa.rl.observation import obs_spec
+from rldwa.control.observation import obs_spec
 
 
 class DummyYawEnv(gym.Env):

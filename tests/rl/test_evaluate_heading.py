@@ -8,7 +8,7 @@ import pytest
 
 from rldwa.control.heading import HeadingInput, ProportionalHeading, ZeroHeading
 from rldwa.rl.evaluate_heading import evaluate_heading, format_summary, run_heading
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 
 class _Recorder(ProportionalHeading):

@@ -12,9 +12,10 @@ import pytest
 import torch
 from _yaw_dummy import DummyYawEnv
 
+from rldwa.control.observation import obs_spec
+from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.errors import PolicyError
-from rldwa.rl.observation import obs_spec
-from rldwa.rl.policy import NumpyPolicy, default_policy_path, from_sb3
+from rldwa.rl.policy import from_sb3
 from rldwa.rl.sac import make_sac
 
 torch.set_num_threads(1)
@@ -147,9 +148,10 @@ def test_missing_array_and_obs_mismatch(tmp_path: Path, rng: np.random.Generator
 def test_inference_does_not_import_torch(tmp_path: Path, rng: np.random.Generator) -> None:
     npz = _small(tmp_path, rng)
     code = (
-        "import sys; from rldwa.rl.policy import NumpyPolicy; from rldwa.control.heading import "
+        "import sys; from rldwa.control.policy import NumpyPolicy; "
+        "from rldwa.control.heading import "
         f"SacHeading, HeadingInput; h = SacHeading(NumpyPolicy.load({str(npz)!r})); "
-        "h(HeadingInput(1.0, 0.2)); print('torch' in sys.modules)"
+        "h(HeadingInput(1.0, 0.2)); print(any(m in sys.modules for m in ('torch', 'gymnasium')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

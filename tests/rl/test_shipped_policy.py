@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from rldwa.control.heading import ProportionalHeading, SacHeading, ZeroHeading
+from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.rl.evaluate_heading import run_heading
-from rldwa.rl.policy import NumpyPolicy, default_policy_path
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 pytestmark = pytest.mark.skipif(not default_policy_path().is_file(), reason="no shipped policy")
 

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import torch
 
+from rldwa.control.policy import NumpyPolicy
 from rldwa.errors import RldwaError
-from rldwa.rl.policy import NumpyPolicy, from_sb3
+from rldwa.rl.policy import from_sb3
 from rldwa.rl.sac import EpsilonGreedySAC
 from rldwa.rl.train import PRESETS, get_preset, read_state, train
 

@@ -13,7 +13,7 @@ from rldwa.control.heading import ProportionalHeading
 from rldwa.ros2.convert import seconds_to_stamp, yaw_to_quaternion
 from rldwa.sim.simulator import Simulator
 from rldwa.types import LaserScan, Odometry, PersonMeasurement
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 LATENCY = 0.002  # recording time - stamp, s
 

@@ -20,7 +20,7 @@ from rldwa.errors import RldwaError
 from rldwa.geometry import Pose2D
 from rldwa.ros2.node import make_follower
 from rldwa.ros2.replay import ReplayRecord, read_bag, replay_bag, write_records
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 GAP = (3.0, 5.0)
 

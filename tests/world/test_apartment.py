@@ -9,14 +9,10 @@ import numpy as np
 import pytest
 
 from rldwa.config import PersonConfig
-from rldwa.world.apartment import (
-    LatticePlanner,
-    draw_layout,
-    random_apartment,
-    rasterise,
-    simplify,
-)
-from rldwa.world.scenario import load_scenario, route_segment_problem, validate_scenario
+from rldwa.world.apartment import LatticePlanner, random_apartment, simplify
+from rldwa.world.floorplan import draw_layout, rasterise
+from rldwa.world.registry import load_scenario
+from rldwa.world.schema import route_segment_problem, validate_scenario
 
 SEEDS = range(50)
 

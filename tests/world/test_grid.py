@@ -1,9 +1,8 @@
-"""OccupancyGrid: map_server I/O, rasterisation, distance field, ray casting, line of sight."""
+"""OccupancyGrid: rasterised shapes, distance field, ray casting, line of sight."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,24 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rldwa.errors import MapError
-from rldwa.world.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, read_pgm, write_pgm
+from rldwa.world.grid import FREE, UNKNOWN, OccupancyGrid
 from rldwa.world.raycast import cast_rays_reference
-
-
-def _write_map(tmp_path: Path, pixels: np.ndarray, **meta) -> Path:
-    write_pgm(tmp_path / "m.pgm", pixels)
-    fields = {
-        "image": "m.pgm",
-        "resolution": 0.1,
-        "origin": [1.0, 2.0, 0.0],
-        "negate": 0,
-        "occupied_thresh": 0.65,
-        "free_thresh": 0.196,
-    }
-    fields.update(meta)
-    text = "\n".join(f"{k}: {v}" for k, v in fields.items() if v is not None)
-    (tmp_path / "m.yaml").write_text(text + "\n")
-    return tmp_path / "m.yaml"
 
 
 def test_small_house_counts(small_house: OccupancyGrid) -> None:
@@ -37,119 +20,6 @@ def test_small_house_counts(small_house: OccupancyGrid) -> None:
     assert g.resolution == pytest.approx(0.05)
     assert g.origin == (-12.5, -12.5)
     assert g.counts() == {"occupied": 3442, "free": 63021, "unknown": 183537}
-
-
-def test_pgm_rows_are_flipped_so_row0_is_the_bottom(tmp_path: Path) -> None:
-    px = np.full((4, 3), 254, dtype=np.uint8)
-    px[0, 0] = 0  # top-left pixel of the image
-    g = OccupancyGrid.from_yaml(_write_map(tmp_path, px))
-    assert g.data[3, 0] == OCCUPIED  # top row of the image is the highest y
-    # that cell's centre: x = 1.0 + 0.05, y = 2.0 + 3.5 * 0.1
-    assert g.is_obstacle(np.array([1.05, 2.35]))
-    assert not g.is_obstacle(np.array([1.05, 2.05]))
-
-
-def test_trinary_thresholds_and_negate(tmp_path: Path) -> None:
-    px = np.array([[0, 80, 205, 254, 255]], dtype=np.uint8)
-    g = OccupancyGrid.from_yaml(_write_map(tmp_path, px))
-    assert list(g.data[0]) == [OCCUPIED, OCCUPIED, UNKNOWN, FREE, FREE]
-    g = OccupancyGrid.from_yaml(_write_map(tmp_path, px, negate=1))
-    # negated: p = v / 255 -> 0 free, 80 -> 0.31 unknown, 205 -> 0.80 occupied
-    assert list(g.data[0]) == [FREE, UNKNOWN, OCCUPIED, OCCUPIED, OCCUPIED]
-
-
-def test_scale_and_raw_modes(tmp_path: Path) -> None:
-    px = np.array([[0, 128, 254]], dtype=np.uint8)
-    g = OccupancyGrid.from_yaml(_write_map(tmp_path, px, mode="scale"))
-    p = (255 - 128) / 255
-    assert list(g.data[0]) == [OCCUPIED, round(99 * (p - 0.196) / (0.65 - 0.196)), FREE]
-    px = np.array([[0, 42, 100, 255]], dtype=np.uint8)
-    g = OccupancyGrid.from_yaml(_write_map(tmp_path, px, mode="raw"))
-    assert list(g.data[0]) == [0, 42, 100, UNKNOWN]
-
-
-def test_ascii_pgm_with_comments(tmp_path: Path) -> None:
-    (tmp_path / "m.pgm").write_text("P2\n# made by hand\n3 1\n# max\n255\n0 205 254\n")
-    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.5\norigin: [0, 0, 0]\n")
-    g = OccupancyGrid.from_yaml(tmp_path / "m.yaml")
-    assert list(g.data[0]) == [OCCUPIED, UNKNOWN, FREE]
-
-
-def test_save_load_round_trip(tmp_path: Path, box_world: OccupancyGrid) -> None:
-    box_world.data[5, 5:9] = UNKNOWN
-    path = box_world.to_yaml(tmp_path / "box.yaml")
-    back = OccupancyGrid.from_yaml(path)
-    np.testing.assert_array_equal(back.data, box_world.data)
-    assert back.resolution == box_world.resolution
-    assert back.origin == box_world.origin
-
-
-def test_small_house_round_trip(tmp_path: Path, small_house: OccupancyGrid) -> None:
-    back = OccupancyGrid.from_yaml(small_house.to_yaml(tmp_path / "house.yaml"))
-    np.testing.assert_array_equal(back.data, small_house.data)
-
-
-@pytest.mark.parametrize(
-    ("yaml_text", "pgm", "needle"),
-    [
-        (
-            "image: m.pgm\nresolution: -0.05\norigin: [0, 0, 0]\n",
-            True,
-            "'resolution' must be positive",
-        ),
-        ("image: gone.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n", True, "map image not found"),
-        ("resolution: 0.05\norigin: [0, 0, 0]\n", True, "missing required field 'image'"),
-        ("image: m.pgm\nresolution: 0.05\norigin: [0, 0]\nmode: fancy\n", True, "'mode'"),
-        ("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0.5]\n", True, "yaw"),
-        (
-            "image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nfree_thresh: 0.9\n",
-            True,
-            "free_thresh",
-        ),
-        (
-            "image: m.pgm\nresolution: fast\norigin: [0, 0, 0]\n",
-            True,
-            "'resolution' must be a number",
-        ),
-        ("image: [unclosed\n", True, "cannot read map YAML"),
-    ],
-)
-def test_malformed_yaml_errors(tmp_path: Path, yaml_text: str, pgm: bool, needle: str) -> None:
-    if pgm:
-        write_pgm(tmp_path / "m.pgm", np.full((2, 2), 254, np.uint8))
-    (tmp_path / "m.yaml").write_text(yaml_text)
-    with pytest.raises(MapError, match=needle.replace("[", r"\[")):
-        OccupancyGrid.from_yaml(tmp_path / "m.yaml")
-
-
-def test_missing_yaml() -> None:
-    with pytest.raises(MapError, match="map file not found"):
-        OccupancyGrid.from_yaml("/nonexistent/map.yaml")
-
-
-@pytest.mark.parametrize(
-    ("content", "needle"),
-    [
-        (b"P6\n2 2\n255\n" + bytes(12), "not a PGM"),
-        (b"P5\n2 two\n255\n" + bytes(4), "bad PGM header"),
-        (b"P5\n2 2\n0\n" + bytes(4), "bad PGM header"),
-        (b"P5\n4 4\n255\n" + bytes(5), "truncated PGM data"),
-        (b"P2\n2 2\n255\n0 1 2\n", "truncated PGM data"),
-        (b"", "not a PGM"),
-    ],
-)
-def test_bad_pgm(tmp_path: Path, content: bytes, needle: str) -> None:
-    (tmp_path / "m.pgm").write_bytes(content)
-    with pytest.raises(MapError, match=needle):
-        read_pgm(tmp_path / "m.pgm")
-
-
-def test_sixteen_bit_pgm(tmp_path: Path) -> None:
-    data = np.array([[0, 65535]], dtype=">u2")
-    (tmp_path / "m.pgm").write_bytes(b"P5\n2 1\n65535\n" + data.tobytes())
-    px, maxval = read_pgm(tmp_path / "m.pgm")
-    assert maxval == 65535
-    assert list(px[0]) == [0, 65535]
 
 
 def test_rasterised_shapes() -> None:

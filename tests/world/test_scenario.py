@@ -11,14 +11,9 @@ import yaml
 
 from rldwa.config import PersonConfig, RobotConfig
 from rldwa.errors import ScenarioError
-from rldwa.world.scenario import (
-    Scenario,
-    list_scenarios,
-    load_scenario,
-    route_segment_problem,
-    save_scenario,
-    scenario_from_dict,
-)
+from rldwa.world.registry import list_scenarios, load_scenario, save_scenario
+from rldwa.world.scenario import Scenario
+from rldwa.world.schema import route_segment_problem, scenario_from_dict
 
 PAPER = ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall")
 

@@ -4,7 +4,7 @@ Every controller follows the :class:`HeadingController` protocol: ``reset()`` at
 run, then ``controller(HeadingInput(d, dtheta, omega_prev, scan)) -> omega`` (rad/s) each control
 step. ``omega_prev`` may be left ``None``: the controller then uses its own previous output.
 
-- :class:`SacHeading`: the trained SAC policy (:class:`rldwa.rl.policy.NumpyPolicy`) on the
+- :class:`SacHeading`: the trained SAC policy (:class:`rldwa.control.policy.NumpyPolicy`) on the
   ``paper`` observation ``[d, dtheta, omega_prev]`` or on ``lidar36`` (36 LiDAR sectors + those 3).
 - :class:`ProportionalHeading`: the authors' heuristic ``omega = clip(1.3 dtheta, +-1.5)``.
 - :class:`ZeroHeading`: ``omega = 0`` (the robot keeps its heading).
@@ -16,8 +16,8 @@ import math
 from pathlib import Path
 from typing import NamedTuple, Protocol, runtime_checkable
 
-from rldwa.rl.observation import OMEGA_MAX, build_observation
-from rldwa.rl.policy import NumpyPolicy, default_policy_path
+from rldwa.control.observation import OMEGA_MAX, build_observation
+from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.types import LaserScan
 
 

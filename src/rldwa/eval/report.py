@@ -272,7 +272,7 @@ def write_report(
     import json
 
     from rldwa.eval.metrics import summarise
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     doc = metrics_document(results)
     text = json.dumps(doc, indent=2) + "\n"

@@ -1,17 +1,8 @@
 """Closed-loop evaluation runs: a scenario, a controller, a seed -> metrics and a log.
 
-Controllers (DESIGN.md section 5):
-
-- ``omni-rl``: omnidirectional base, DWA for (vx, vy), the shipped SAC policy for omega (RL-DWA);
-- ``omni-p``: omnidirectional base, DWA for (vx, vy), the authors' heuristic
-  ``omega = clip(1.3 dtheta, +-1.5)``;
-- ``omni-dwa``: omnidirectional base, the DWA samples (vx, vy, omega) and its path-alignment
-  critic on the heading turns the robot (plain Nav2 DWB on a holonomic base, no heading
-  controller): the naive omnidirectional baseline RL-DWA's decoupled yaw is judged against;
-- ``diff``: the standard differential drive baseline, DWA for (vx, omega), vy = 0.
-
-:data:`CONTROLLERS` maps each name to the follower's drive; the simulated base is ``diff`` for
-``diff`` and ``omni`` otherwise (:func:`sim_drive`).
+Controllers (``omni-rl``, ``omni-p``, ``omni-dwa``, ``diff``) are built by
+:func:`rldwa.control.controllers.make_follower`; the simulated base is ``diff`` for ``diff`` and
+``omni`` otherwise (:func:`~rldwa.control.controllers.sim_drive`).
 
 The person's measured position (``ideal`` perception: true position plus noise while in view)
 is the follower's goal; the metrics use ground truth, as the paper's UWB system did. Run ``k`` of
@@ -30,18 +21,12 @@ from typing import NamedTuple
 import numpy as np
 
 from rldwa.config import Config
-from rldwa.control.follower import FollowerInput, PersonFollower
-from rldwa.control.heading import HeadingController, ProportionalHeading, SacHeading
+from rldwa.control.controllers import check_controller, load_policy, make_follower, sim_drive
+from rldwa.control.follower import FollowerInput
 from rldwa.errors import RldwaError
 from rldwa.eval.metrics import RunMetrics, compute_metrics
-from rldwa.world.scenario import Scenario, load_scenario
-
-CONTROLLERS: dict[str, str] = {
-    "omni-rl": "omni",
-    "omni-p": "omni",
-    "omni-dwa": "omni-dwa",
-    "diff": "diff",
-}
+from rldwa.world.registry import load_scenario
+from rldwa.world.scenario import Scenario
 
 SPEED_JITTER = 0.1
 
@@ -62,25 +47,6 @@ class RunResult(NamedTuple):
     metrics: RunMetrics
     log: dict[str, np.ndarray]
     scenario: str = ""
-
-
-def make_heading(controller: str, config: Config, policy: str | Path | None) -> HeadingController:
-    """The heading controller of a named controller (omni drives only)."""
-    if controller == "omni-rl":
-        return SacHeading.load(policy)
-    return ProportionalHeading(max_omega=config.robot.max_omega)
-
-
-def check_controller(name: str) -> str:
-    """Return the drive of a controller name, or raise a clear error."""
-    if name not in CONTROLLERS:
-        raise RldwaError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
-    return CONTROLLERS[name]
-
-
-def sim_drive(drive: str) -> str:
-    """The simulator's kinematics for a follower drive: ``diff`` stays, the rest are ``omni``."""
-    return "diff" if drive == "diff" else "omni"
 
 
 def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
@@ -106,8 +72,7 @@ def run_episode(
     rng = np.random.default_rng(seed)
     if vary:
         scenario = vary_scenario(scenario, rng)
-    heading = make_heading(controller, config, policy) if drive == "omni" else None
-    follower = PersonFollower(scenario.grid, config, drive, heading)  # type: ignore[arg-type]
+    follower = make_follower(controller, scenario.grid, config, policy)
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
     obs = sim.reset()
     while not sim.done:
@@ -151,7 +116,7 @@ def evaluate(
     for s in scenarios:
         load_scenario(s)
     if policy is not None and any(c == "omni-rl" for c in controllers):
-        SacHeading.load(policy)  # fail early on a bad policy file
+        load_policy(policy)  # fail early on a bad policy file
     tasks = [
         (s, c, seed + k, config, None if policy is None else str(policy))
         for s in scenarios

@@ -11,8 +11,8 @@ action
     ``Box(-1, 1, (1,))``; the executed yaw rate is ``omega = 1.5 a`` rad/s.
 observation
     ``paper``: ``[d, dtheta, omega_prev]`` or ``lidar36``: 36 LiDAR sectors + those 3
-    (:mod:`rldwa.rl.observation`), ``float32``; ``d`` and ``dtheta`` from ground truth, measured
-    after the step; ``omega_prev`` is the yaw rate just commanded (0 at reset).
+    (:mod:`rldwa.control.observation`), ``float32``; ``d`` and ``dtheta`` from ground truth,
+    measured after the step; ``omega_prev`` is the yaw rate just commanded (0 at reset).
 
 Reward (the paper's, exactly)::
 
@@ -48,8 +48,8 @@ import gymnasium as gym
 import numpy as np
 
 from rldwa.config import Config
+from rldwa.control.observation import OMEGA_MAX, build_observation, obs_spec
 from rldwa.geometry import Pose2D, bearing_error
-from rldwa.rl.observation import OMEGA_MAX, build_observation, obs_spec
 from rldwa.types import Command, LaserScan
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import Scenario
@@ -253,7 +253,7 @@ class PersonFollowYawEnv(gym.Env):
             scenario = random_apartment(rng)
         else:
             if self._fixed is None:
-                from rldwa.world.scenario import load_scenario
+                from rldwa.world.registry import load_scenario
 
                 self._fixed = load_scenario(self.scenario_source)
             scenario = self._fixed

@@ -22,7 +22,8 @@ import numpy as np
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput
 from rldwa.rl.env import NavigatorFactory, YawTask, yaw_reward
-from rldwa.world.scenario import Scenario, load_scenario
+from rldwa.world.registry import load_scenario
+from rldwa.world.scenario import Scenario
 
 PAPER_SCENARIOS = ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall")
 

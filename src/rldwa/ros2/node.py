@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from rldwa.config import Config, load_config
+from rldwa.control import controllers
 from rldwa.control.follower import FollowerInput, FollowerOutput, PersonFollower
 from rldwa.errors import RldwaError
 from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
@@ -104,14 +105,10 @@ def make_follower(
     RldwaError
         Unknown controller, bad policy or config file.
     """
-    from rldwa.eval.runner import check_controller, make_heading
-
     cfg = config if isinstance(config, Config) else load_config(
         None if config is None or str(config) == "" else config
     )
-    drive = check_controller(controller)
-    heading = make_heading(controller, cfg, policy or None) if drive == "omni" else None
-    return PersonFollower(grid, cfg, drive, heading)  # type: ignore[arg-type]
+    return controllers.make_follower(controller, grid, cfg, policy or None)
 
 
 # ---------------------------------------------------------------------- the per-tick logic

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rldwa.rl.observation import build_observation, lidar_sectors, obs_spec
+from rldwa.control.observation import build_observation, lidar_sectors, obs_spec
 from rldwa.types import LaserScan
 
 

@@ -1,0 +1,100 @@
+"""The controller registry: a controller name -> a ready :class:`PersonFollower`.
+
+Names (DESIGN.md section 5):
+
+- ``omni-rl``: omnidirectional base, DWA for (vx, vy), the SAC policy for omega (RL-DWA);
+- ``omni-p``: omnidirectional base, DWA for (vx, vy), the authors' heuristic
+  ``omega = clip(1.3 dtheta, +-1.5)``;
+- ``omni-dwa``: omnidirectional base, the DWA samples (vx, vy, omega) and its path-alignment
+  critic on the heading turns the robot (plain Nav2 DWB on a holonomic base, no heading
+  controller): the naive omnidirectional baseline RL-DWA's decoupled yaw is judged against;
+- ``diff``: the standard differential drive baseline, DWA for (vx, omega), vy = 0.
+
+:func:`make_follower` is the one place a follower is built from a name (evaluation, the ROS 2
+node, replay, the benchmark). Run-time code only: NumPy, no gymnasium, torch or matplotlib.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rldwa.config import Config
+from rldwa.control.follower import PersonFollower
+from rldwa.control.heading import HeadingController, ProportionalHeading, SacHeading
+from rldwa.control.policy import NumpyPolicy, default_policy_path
+from rldwa.errors import RldwaError
+from rldwa.world.grid import OccupancyGrid
+
+CONTROLLERS: dict[str, str] = {
+    "omni-rl": "omni",
+    "omni-p": "omni",
+    "omni-dwa": "omni-dwa",
+    "diff": "diff",
+}
+"""Controller name -> the follower's drive."""
+
+PolicyLike = NumpyPolicy | str | Path | None
+"""A loaded policy, a policy file, or None for the shipped one."""
+
+
+def check_controller(name: str) -> str:
+    """Return the drive of a controller name, or raise a clear error."""
+    if name not in CONTROLLERS:
+        raise RldwaError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+    return CONTROLLERS[name]
+
+
+def sim_drive(drive: str) -> str:
+    """The base kinematics of a follower drive: ``diff`` stays, the rest are ``omni``."""
+    return "diff" if drive == "diff" else "omni"
+
+
+def load_policy(policy: PolicyLike = None) -> NumpyPolicy:
+    """``policy`` itself if already loaded, else the file (None: the shipped policy).
+
+    Raises
+    ------
+    PolicyError
+        Missing or corrupt policy file.
+    """
+    if isinstance(policy, NumpyPolicy):
+        return policy
+    return NumpyPolicy.load(policy or default_policy_path())
+
+
+def make_heading(controller: str, config: Config, policy: PolicyLike = None) -> HeadingController:
+    """The heading controller of a named controller (omni drives only)."""
+    if controller == "omni-rl":
+        return SacHeading(load_policy(policy))
+    return ProportionalHeading(max_omega=config.robot.max_omega)
+
+
+def make_follower(
+    name: str,
+    grid: OccupancyGrid,
+    config: Config | None = None,
+    policy: PolicyLike = None,
+) -> PersonFollower:
+    """The :class:`PersonFollower` of controller ``name`` on ``grid``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CONTROLLERS`.
+    grid : OccupancyGrid
+        The static map.
+    config : Config, optional
+        All parameters (default: :class:`Config`).
+    policy : NumpyPolicy, path or None
+        The yaw policy of ``omni-rl`` (loaded once by the caller and shared, or a file; None:
+        the shipped policy). Ignored by the other controllers.
+
+    Raises
+    ------
+    RldwaError
+        Unknown controller name, or a missing or corrupt policy file.
+    """
+    config = config or Config()
+    drive = check_controller(name)
+    heading = make_heading(name, config, policy) if drive == "omni" else None
+    return PersonFollower(grid, config, drive, heading)  # type: ignore[arg-type]
