@@ -42,3 +42,15 @@ def test_bench_cli_writes_json(tmp_path: Path, capsys) -> None:
     assert main(["bench", "--only", "lidar", "--repeats", "1", "--json", str(out)]) == 0
     assert json.loads(out.read_text())["lidar_scan_us"] > 0
     assert "lidar_scan_us" in capsys.readouterr().out
+
+
+def test_camera_bench_reports_fps_or_a_clear_note() -> None:
+    from rldwa.bench import bench_camera
+    from rldwa.perception.pose import pose_available
+
+    figs = bench_camera(repeats=1, frames=4)
+    if pose_available("mediapipe"):
+        assert figs["perception_fps"] > 0 and figs["pose_ms"] > 0
+        assert figs["perception_frame_ms"] >= figs["pose_ms"] * 0.5
+    else:
+        assert set(figs) == {"perception_fps_note"} and "pose" in figs["perception_fps_note"]

@@ -356,8 +356,9 @@ def bench_camera(repeats: int = 5, frames: int = 30) -> dict[str, Any]:
     frame) on 640 x 480 frames with one person; ``pose_ms``: the pose estimator alone per frame.
 
     Backend: MediaPipe BlazePose full (complexity 1) in video mode (its tracking between frames,
-    as on a camera stream), 1 person per frame. Without the ``pose`` extra both are skipped with
-    a note in ``perception_fps_note``.
+    as on a camera stream), 1 person per frame. ``perception_cpu_ms``: the process's CPU time per
+    frame (all threads), what the frame costs without other jobs on the cores. Without the
+    ``pose`` extra all are skipped with a note in ``perception_fps_note``.
     """
     from rldwa.perception.pose import make_estimator, pose_available
 
@@ -382,10 +383,14 @@ def bench_camera(repeats: int = 5, frames: int = 30) -> dict[str, Any]:
             perception.process(rgb, depth, i / 30.0)
 
         frame_s = median_time(frame, frames, repeats)
+        c0 = time.process_time()
+        for _ in range(frames):
+            frame()
+        cpu_s = (time.process_time() - c0) / frames
     finally:
         est.close()
     return {"perception_fps": 1.0 / frame_s, "pose_ms": pose_s * 1e3,
-            "perception_frame_ms": frame_s * 1e3}
+            "perception_frame_ms": frame_s * 1e3, "perception_cpu_ms": cpu_s * 1e3}
 
 
 BENCHMARKS: dict[str, Callable[..., dict[str, Any]]] = {

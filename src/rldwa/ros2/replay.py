@@ -136,7 +136,7 @@ def read_bag(
         The bag directory (with ``metadata.yaml``) or a single ``.mcap`` / ``.db3`` file.
     topics : Topics
         Topic names (``person=""``: no person topic, for the camera path of
-        :func:`rldwa.ros2.camera.read_camera_bag`).
+        :func:`rldwa.ros2.camera_replay.read_camera_bag`).
     restamp : bool
         Replace every header stamp by the message's recording time.
 

@@ -22,8 +22,8 @@ from rldwa.ros2.camera import (
     image_to_depth,
     image_to_rgb,
     make_camera_path,
-    read_camera_bag,
 )
+from rldwa.ros2.camera_replay import read_camera_bag
 from rldwa.ros2.node import extent_grid, make_follower
 from rldwa.ros2.replay import replay_messages
 
