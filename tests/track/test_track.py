@@ -153,3 +153,22 @@ def test_realsense_reader_gives_aligned_metres_and_intrinsics(tmp_path: Path):
     assert set(np.unique(f.depth[valid])) == {2.0, 4.0}
     assert (f.camera.fx, f.camera.cx, f.camera.width) == (F.FX, F.PPX, F.W)
     assert [g.stamp for g in frames] == sorted(g.stamp for g in frames)
+
+
+def test_video_file_and_annotated_video(tmp_path: Path):
+    cv2 = pytest.importorskip("cv2", reason="OpenCV comes with the 'pose' extra")
+    video = tmp_path / "in.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (F.W, F.H))
+    for _ in range(5):
+        w.write(np.ascontiguousarray(F.scene()[0][:, :, ::-1]))
+    w.release()
+    out, ann = tmp_path / "people.csv", tmp_path / "annotated.mp4"
+    assert main(["track", str(video), "--pose", "oracle", "--out", str(out), "--annotate",
+                 str(ann), "--quiet"]) == 0
+    rows = _rows(out)
+    assert [r["frame"] for r in rows] == ["0", "1", "2", "3", "4"]
+    cap = cv2.VideoCapture(str(ann))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == 5
