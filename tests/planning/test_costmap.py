@@ -92,11 +92,13 @@ def test_scan_points_only_valid_finite(values: list[float]) -> None:
     pts = scan_points(_scan(r), (0.5, -0.5, 0.3))
     with np.errstate(invalid="ignore"):
         valid = np.isfinite(r) & (r >= 0.15) & (r <= 12.0)
-    assert pts.shape == (int(valid.sum()), 2)
+    close = np.isneginf(r)  # REP 117: an object closer than range_min, kept at range_min
+    assert pts.shape == (int(valid.sum() + close.sum()), 2)
     assert np.isfinite(pts).all()
     if len(pts):
         dist = np.hypot(pts[:, 0] - 0.5, pts[:, 1] + 0.5)
-        np.testing.assert_allclose(np.sort(dist), np.sort(r[valid]), rtol=1e-9, atol=1e-9)
+        want = np.concatenate((r[valid], np.full(int(close.sum()), 0.15)))
+        np.testing.assert_allclose(np.sort(dist), np.sort(want), rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("radius", [0.1, 0.3])

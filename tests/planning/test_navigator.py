@@ -75,8 +75,8 @@ def test_bad_input_gives_finite_limited_command(drive, ranges, use_true, odom, g
     out = nav.compute(0.0, o, scan, np.array([4.5, 3.0]), omega=omega)
     assert _within_limits(out.command, drive), out
     with np.errstate(invalid="ignore"):
-        n_valid = int(np.sum(np.isfinite(r) & (r >= 0.15) & (r <= 12.0))) if not (
-            use_true and r.size == 0) else 360
+        n_valid = int(np.sum(np.isinf(r) | (np.isfinite(r) & (r >= 0.15) & (r <= 12.0)))) if not (
+            use_true and r.size == 0) else 360  # REP 117: +-inf beams are usable
     pose_ok = all(math.isfinite(v) for v in o[:6])
     if not pose_ok or n_valid == 0:
         assert out.command == Command(0.0, 0.0, 0.0), out.status

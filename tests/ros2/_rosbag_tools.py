@@ -86,11 +86,25 @@ def odom_msg(ts, o: Odometry, quaternion: tuple | None = None):
     )
 
 
-def person_msg(ts, p: PersonMeasurement):
+def person_msg(ts, p: PersonMeasurement, frame: str = "odom"):
     T = ts.types
     return T["geometry_msgs/msg/PointStamped"](
-        header=_header(ts, p.stamp, "odom"), point=T["geometry_msgs/msg/Point"](x=p.x, y=p.y, z=0.0)
+        header=_header(ts, p.stamp, frame), point=T["geometry_msgs/msg/Point"](x=p.x, y=p.y, z=0.0)
     )
+
+
+def tf_msg(ts, edges: list[tuple[str, str, float, tuple[float, float, float]]]):
+    """A TFMessage of ``(parent, child, stamp, (x, y, yaw))`` edges."""
+    T = ts.types
+    out = []
+    for parent, child, stamp, (x, y, yaw) in edges:
+        qx, qy, qz, qw = yaw_to_quaternion(yaw)
+        out.append(T["geometry_msgs/msg/TransformStamped"](
+            header=_header(ts, stamp, parent), child_frame_id=child,
+            transform=T["geometry_msgs/msg/Transform"](
+                translation=T["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0),
+                rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw))))
+    return T["tf2_msgs/msg/TFMessage"](transforms=out)
 
 
 def write_bag(
@@ -102,20 +116,31 @@ def write_bag(
     topics: tuple[str, ...] = ("/scan", "/odom", "/person"),
     t_offset: float = 0.0,
     clock_offset: float = 0.0,
+    names: dict[str, str] | None = None,
+    late_odom: float | None = None,
 ) -> Path:
     """Write ``rec`` as a rosbag2: scans every ``scan_every`` steps (10 Hz), odometry at 20 Hz
     except inside ``odom_gap`` (s), person points when seen; recording time = stamp + 2 ms.
     ``t_offset`` shifts stamps and recording times (s), e.g. to epoch-like times;
-    ``clock_offset`` shifts the recording times only (headers on another clock)."""
+    ``clock_offset`` shifts the recording times only (headers on another clock); ``names``
+    renames topics; ``late_odom`` adds one odometry message that many seconds after the end."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_HUMBLE)
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
     types = {"/scan": "sensor_msgs/msg/LaserScan", "/odom": "nav_msgs/msg/Odometry",
-             "/person": "geometry_msgs/msg/PointStamped"}
+             "/person": "geometry_msgs/msg/PointStamped", "/tf_static": "tf2_msgs/msg/TFMessage"}
     with Writer(path, version=8, storage_plugin=plugin) as w:
-        conns = {t: w.add_connection(t, types[t], typestore=ts) for t in topics}
+        names = names or {}
+        conns = {t: w.add_connection(names.get(t, t), types[t], typestore=ts) for t in topics}
+        if "/scan" in topics:  # the scanner sits at the base centre
+            conns["/tf_static"] = c = w.add_connection("/tf_static", types["/tf_static"],
+                                                       typestore=ts)
+            t_first = float(rec.times[0]) + t_offset + clock_offset
+            w.write(c, round((t_first + LATENCY) * 1e9), ts.serialize_cdr(
+                tf_msg(ts, [("base_link", "base_laser", t_first, (0.0, 0.0, 0.0))]),
+                types["/tf_static"]))
 
         def put(topic: str, stamp: float, msg) -> None:
             if topic in conns:
@@ -133,4 +158,8 @@ def write_bag(
             p = rec.persons[k]
             if p is not None:
                 put("/person", t + sh, person_msg(ts, p._replace(stamp=p.stamp + sh)))
+        if late_odom is not None:
+            o = rec.odoms[-1]
+            t = float(rec.times[-1]) + t_offset + late_odom
+            put("/odom", t, odom_msg(ts, o._replace(stamp=o.stamp + t_offset)))  # old header
     return path

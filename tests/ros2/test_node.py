@@ -132,8 +132,10 @@ class _Pub:
 class _Node:
     overrides: ClassVar[dict] = {}
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, **kwargs) -> None:
+        assert kwargs.get("automatically_declare_parameters_from_overrides") is True
         self.name = name
+        self.params = dict(self.overrides)
         self.subs: dict = {}
         self.pubs: dict = {}
         self.timers: list = []
@@ -142,7 +144,17 @@ class _Node:
         self.logs: list[str] = []
 
     def declare_parameter(self, name, default):
-        return NS(value=self.overrides.get(name, default))
+        self.params.setdefault(name, default)
+        return NS(value=self.params[name])
+
+    def has_parameter(self, name) -> bool:
+        return name in self.params
+
+    def get_parameter(self, name):
+        return NS(value=self.params[name])
+
+    def get_parameters_by_prefix(self, prefix):
+        return {k: NS(value=v) for k, v in self.params.items() if k.startswith(prefix)}
 
     def create_publisher(self, msg_type, topic, qos):
         assert msg_type.__name__ == "Twist"
@@ -181,7 +193,9 @@ def _fake_ros(monkeypatch, spin) -> NS:
     mods = {
         "rclpy": rclpy,
         "rclpy.node": NS(Node=_Node),
-        "rclpy.qos": NS(qos_profile_sensor_data="sensor_data"),
+        "rclpy.qos": NS(qos_profile_sensor_data="sensor_data", QoSProfile=lambda **kw: kw,
+                        DurabilityPolicy=NS(TRANSIENT_LOCAL="transient_local")),
+        "tf2_msgs": NS(), "tf2_msgs.msg": NS(TFMessage=type("TFMessage", (), {})),
         "rclpy.signals": NS(SignalHandlerOptions=NS(NO="no")),
         "geometry_msgs": NS(), "nav_msgs": NS(), "sensor_msgs": NS(),
         "geometry_msgs.msg": NS(Twist=Twist, PointStamped=type("PointStamped", (), {})),
@@ -197,7 +211,7 @@ def _fake_ros(monkeypatch, spin) -> NS:
 @pytest.mark.parametrize("controller", ["omni-p", "diff"])
 def test_node_follows_stops_when_stale_and_on_shutdown(monkeypatch, controller) -> None:
     pytest.importorskip("rosbags")
-    from _rosbag_tools import odom_msg, person_msg, record_run, scan_msg
+    from _rosbag_tools import odom_msg, person_msg, record_run, scan_msg, tf_msg
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_HUMBLE)
@@ -206,10 +220,12 @@ def test_node_follows_stops_when_stale_and_on_shutdown(monkeypatch, controller) 
 
     def spin(node) -> None:
         seen["node"] = node
-        assert set(node.subs) == {"scan", "odom", "person"}
+        assert set(node.subs) == {"scan", "odom", "person", "/tf", "/tf_static"}
+        assert node.subs["/tf_static"][0] == "TFMessage"
         assert node.subs["scan"][0] == "LaserScan" and node.subs["person"][0] == "PointStamped"
         (period, timer), = node.timers
         assert period == pytest.approx(0.05)
+        node.subs["/tf_static"][1](tf_msg(ts, [("base_link", "base_laser", 0.0, (0, 0, 0))]))
         for k, t in enumerate(rec.times):  # sensors stamped on the node's clock
             node.clock_ns = round(t * 1e9)
             node.subs["scan"][1](scan_msg(ts, rec.scans[k]))
@@ -225,13 +241,14 @@ def test_node_follows_stops_when_stale_and_on_shutdown(monkeypatch, controller) 
         raise KeyboardInterrupt
 
     state = _fake_ros(monkeypatch, spin)
-    _Node.overrides = {"controller": controller}
+    _Node.overrides = {"controller": controller, "follow.truncate_distance": 0.9}
     try:
         assert node_mod.run_node(None, "omni-p", ros_args=["--ros-args", "-p", "x:=1"]) == 0
     finally:
         _Node.overrides = {}
     node = seen["node"]
     assert node.core.follower.drive == ("diff" if controller == "diff" else "omni")
+    assert node.core.follower.config.follow.truncate_distance == 0.9  # a config parameter
     sent = np.array(node.pubs["cmd_vel"].sent)
     n = seen["moving"]
     assert n == len(rec.times) and len(sent) == n + 3

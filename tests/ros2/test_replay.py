@@ -19,7 +19,14 @@ from rldwa.config import Config
 from rldwa.errors import RldwaError
 from rldwa.geometry import Pose2D
 from rldwa.ros2.node import make_follower
-from rldwa.ros2.replay import ReplayRecord, read_bag, replay_bag, write_records
+from rldwa.ros2.replay import (
+    ReplayRecord,
+    parse_remap,
+    read_bag,
+    replay_bag,
+    stamp_hint,
+    write_records,
+)
 from rldwa.world.scenario import load_scenario
 
 GAP = (3.0, 5.0)
@@ -113,13 +120,17 @@ def test_headers_on_another_clock_stop_unless_restamped(rec, tmp_path) -> None:
     assert sum(r.mode == "follow" for r in fixed) > 0.9 * len(fixed)
 
 
-def test_missing_topic_and_wrong_type(rec, tmp_path) -> None:
+def test_missing_person_runs_unseen_and_wrong_type(rec, tmp_path) -> None:
     bag = write_bag(tmp_path / "noperson", rec, "sqlite3", topics=("/scan", "/odom"))
-    with pytest.raises(RldwaError, match="no topic /person"):
-        read_bag(bag)
+    assert read_bag(bag).counts["person"] == 0
+    records = replay_bag(bag, controller="omni-p")
+    assert all(r.mode == "search" and r.reason == "person never seen" for r in records[1:])
+    with pytest.raises(RldwaError, match="no topic /scan"):
+        read_bag(write_bag(tmp_path / "noscan", rec, "sqlite3", topics=("/odom",)))
     from rldwa.ros2.replay import Topics
 
-    with pytest.raises(RldwaError, match=r"topic /odom is nav_msgs/msg/Odometry, expected sensor"):
+    wrong = r"topic /(odom is nav_msgs/msg/Odometry|scan is sensor_msgs/msg/LaserScan), expected"
+    with pytest.raises(RldwaError, match=wrong):
         read_bag(bag, Topics(scan="/odom", odom="/scan", person="/person"))
     with pytest.raises(RldwaError, match="three different topics"):
         read_bag(bag, Topics(scan="/scan", odom="/scan", person="/person"))
@@ -179,3 +190,34 @@ def test_write_records_is_atomic_on_failure(tmp_path) -> None:
     assert target.read_text() == "old\n"
     write_records([ReplayRecord(1.0, 0.1, 0.0, 0.2, "follow", "")], target)
     assert target.read_text().splitlines()[1].startswith("1.000000,0.1,0.0,0.2,follow")
+
+
+def test_remap_reads_other_topic_names(rec, tmp_path) -> None:
+    std = write_bag(tmp_path / "std", rec, "mcap")
+    odd = write_bag(tmp_path / "odd", rec, "mcap",
+                    names={"/scan": "/right_scan", "/odom": "/odometry/filtered",
+                           "/person": "/people"})
+    with pytest.raises(RldwaError, match="no topic /scan"):
+        read_bag(odd)
+    remap = parse_remap(["/right_scan:=/scan", "odometry/filtered:=/odom", "/people:=/person"])
+    assert replay_bag(odd, controller="omni-p", remap=remap) == replay_bag(std,
+                                                                          controller="omni-p")
+    with pytest.raises(RldwaError, match="OLD:=NEW"):
+        parse_remap(["/scan=/x"])
+
+
+def test_long_gap_is_skipped_with_bounded_work(rec, tmp_path) -> None:
+    bag = write_bag(tmp_path / "gap", rec, "mcap", late_odom=1.0e5)
+    notes: list[str] = []
+    records = replay_bag(bag, controller="omni-p", notices=notes)
+    assert len(records) < len(rec.times) + 200
+    assert any("skipped" in n for n in notes)
+    far = write_bag(tmp_path / "far", rec, "mcap", late_odom=2.0**62 * 1e-9 - float(rec.times[-1]))
+    assert len(replay_bag(far, controller="omni-p")) < len(rec.times) + 200
+
+
+def test_future_stamps_get_a_hint(rec, tmp_path) -> None:
+    bag = write_bag(tmp_path / "ahead", rec, "mcap", t_offset=10.0, clock_offset=-0.6)
+    hint = stamp_hint(read_bag(bag), restamp=False)
+    assert "ahead of their recording time" in hint and "simulation" not in hint
+    assert stamp_hint(read_bag(bag), restamp=True) == ""

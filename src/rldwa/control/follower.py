@@ -180,6 +180,9 @@ class PersonFollower:
             r = self.config.robot
             omega = float(np.clip(omega, -r.max_omega, r.max_omega))
         nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
+        if nav.status == "no_scan":  # REP 117: only NaN / out-of-range beams, nothing usable
+            self._last = STOP
+            return FollowerOutput(STOP, "stop", "scan has no usable beam (NaN or out of range)")
         if lost and nav.status != "ok":  # at the last seen place (or unreachable): look around
             return self._rotate(f"person unseen for {est.age:.1f} s ({nav.status})", est, nav)
         cmd = nav.command

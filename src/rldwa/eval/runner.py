@@ -25,12 +25,12 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from rldwa.config import Config
-from rldwa.control.follower import FollowerInput, PersonFollower
+from rldwa.control.follower import FollowerInput, FollowerOutput, PersonFollower
 from rldwa.control.heading import HeadingController, ProportionalHeading, SacHeading
 from rldwa.errors import RldwaError
 from rldwa.eval.metrics import RunMetrics, compute_metrics
@@ -97,8 +97,13 @@ def run_episode(
     config: Config | None = None,
     policy: str | Path | None = None,
     vary: bool = True,
+    on_step: Callable[[Any, FollowerOutput, Any], None] | None = None,
 ) -> RunResult:
-    """Run one closed-loop episode until the simulator is done and score it."""
+    """Run one closed-loop episode until the simulator is done and score it.
+
+    ``on_step(obs, out, sim)``, if given, sees every step before the command is executed (the
+    observation, the follower's output and the simulator): ``--bag-out`` writes it.
+    """
     from rldwa.sim.simulator import Simulator
 
     config = config or Config()
@@ -112,15 +117,26 @@ def run_episode(
     obs = sim.reset()
     while not sim.done:
         out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
+        if on_step is not None:
+            on_step(obs, out, sim)
         obs = sim.step(out.command)
     log = sim.log.to_arrays()
     ref = str(scenario.source) if scenario.source is not None else scenario.name
     return RunResult(compute_metrics(log, scenario.name, controller, seed), log, ref)
 
 
-def _job(args: tuple[str, str, int, Config, str | None]) -> RunResult:
-    name, controller, seed, config, policy = args
-    res = run_episode(load_scenario(name), controller, seed, config, policy)
+def _job(args: tuple[str, str, int, Config, str | None, str | None]) -> RunResult:
+    name, controller, seed, config, policy, bag_dir = args
+    scenario = load_scenario(name)
+    if bag_dir is None:
+        res = run_episode(scenario, controller, seed, config, policy)
+    else:
+        from rldwa.ros2.export import RunBagWriter, bag_name, step_writer
+
+        path = Path(bag_dir) / bag_name(scenario.name, controller, seed)
+        with RunBagWriter(path, scenario.grid, config) as writer:
+            res = run_episode(scenario, controller, seed, config, policy,
+                              on_step=step_writer(writer))
     return res._replace(scenario=name)
 
 
@@ -134,12 +150,14 @@ def evaluate(
     jobs: int = 1,
     progress: bool = True,
     on_result: Callable[[RunResult], None] | None = None,
+    bag_out: str | Path | None = None,
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
 
     Scenario names or files are loaded (and validated) before anything runs, so a bad name fails
     at once. ``jobs > 1`` spreads the runs over worker processes; results come back in the
-    deterministic order scenario, controller, run.
+    deterministic order scenario, controller, run. ``bag_out``: write each run as a rosbag2
+    there (:mod:`rldwa.ros2.export`).
     """
     from tqdm import tqdm
 
@@ -153,7 +171,8 @@ def evaluate(
     if policy is not None and any(c == "omni-rl" for c in controllers):
         SacHeading.load(policy)  # fail early on a bad policy file
     tasks = [
-        (s, c, seed + k, config, None if policy is None else str(policy))
+        (s, c, seed + k, config, None if policy is None else str(policy),
+         None if bag_out is None else str(bag_out))
         for s in scenarios
         for c in controllers
         for k in range(runs)

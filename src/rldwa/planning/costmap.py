@@ -152,9 +152,11 @@ class Costmap:
 def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray:
     """Valid returns of ``scan`` as map-frame points (M, 2), the sensor at ``pose``.
 
-    A beam is kept only if its range is finite and inside ``[range_min, range_max]`` (NaN, +-inf,
-    negative and too-short readings are dropped), and the resulting point is finite. An empty or
-    malformed scan, or a non-finite pose, gives an empty (0, 2) array.
+    REP 117: a beam is kept if its range is finite and inside ``[range_min, range_max]``; a
+    ``-inf`` beam (an object closer than ``range_min``) is kept as a point at ``range_min``;
+    ``+inf`` (nothing in range: clear), NaN, negative and finite too-short readings are dropped,
+    as is any non-finite point. An empty or malformed scan, or a non-finite pose, gives an empty
+    (0, 2) array.
     """
     x, y, th = (float(v) for v in pose)
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
@@ -167,8 +169,13 @@ def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray
         rmin = 0.0
     if math.isnan(rmax):
         rmax = math.inf
+    rmin = max(rmin, 0.0)
     with np.errstate(invalid="ignore"):
-        mask = np.isfinite(r) & (r >= max(rmin, 0.0)) & (r <= rmax) & (r > 0.0)
+        mask = np.isfinite(r) & (r >= rmin) & (r <= rmax) & (r > 0.0)
+    if rmin > 0.0 and math.isfinite(rmin):
+        close = np.isneginf(r)
+        mask |= close
+        r = np.where(close, rmin, r)
     a = float(scan.angle_min) + float(scan.angle_increment) * np.flatnonzero(mask) + th
     rr = r[mask]
     pts = np.column_stack((x + rr * np.cos(a), y + rr * np.sin(a)))

@@ -53,7 +53,7 @@ class NavOutput(NamedTuple):
     status : str
         ``ok``, ``arrived``, ``no_admissible`` (DWA found nothing safe), a planner failure
         (``no_path``, ``start_blocked``, ``invalid_input``), ``invalid_odometry``,
-        ``invalid_goal`` or ``no_scan`` (no valid return in the scan).
+        ``invalid_goal`` or ``no_scan`` (no usable beam: no return and no clear ``+inf`` beam).
     dwa : DwaResult or None
         The DWA's debug record when it ran.
     plan : PlanResult or None
@@ -177,8 +177,8 @@ class Navigator:
         if goal.size != 2 or not np.isfinite(goal).all():
             return self._stop("invalid_goal")
         pts = scan_points(scan, (pose[0], pose[1], pose[2]))
-        if len(pts) == 0:
-            return self._stop("no_scan")
+        if len(pts) == 0 and not np.isposinf(np.asarray(scan.ranges, dtype=float)).any():
+            return self._stop("no_scan")  # REP 117: +inf beams are clear, the scan is usable
         xy = pose[:2]
         if self.arrived(xy, goal):
             if self.drive != "omni":

@@ -3,16 +3,18 @@
 Topics (DESIGN.md section 5; relative names, so they resolve to these in the root namespace and
 follow ``--ros-args -r`` remappings and namespaces):
 
-- subscribes ``/scan`` (``sensor_msgs/msg/LaserScan``), ``/odom`` (``nav_msgs/msg/Odometry``) and
-  ``/person`` (``geometry_msgs/msg/PointStamped``, odom frame), with the sensor-data QoS (best
-  effort, which also matches reliable publishers);
+- subscribes ``/scan`` (``sensor_msgs/msg/LaserScan``, any frame TF connects to the base),
+  ``/odom`` (``nav_msgs/msg/Odometry``) and ``/person`` (``geometry_msgs/msg/PointStamped``, any
+  frame: placed in the world frame at its stamp) with the sensor-data QoS (best effort, which
+  also matches reliable publishers), and ``/tf``, ``/tf_static`` (``tf2_msgs/msg/TFMessage``,
+  the latter transient local as tf2 publishes it);
 - publishes ``/cmd_vel`` (``geometry_msgs/msg/Twist``) from a timer at ``rate`` (20 Hz).
 
-Parameters: ``map`` (map_server YAML; empty: an obstacle-free grid of ``free_size`` metres around
-the odom origin with unknown cells free, so the DWA avoids only what the LiDAR sees), ``controller``
-(``omni-rl``, ``omni-p``, ``omni-dwa``, ``diff``), ``policy`` (SAC policy file; empty: the
-shipped one),
-``config`` (rldwa parameter YAML, :func:`rldwa.config.load_config`), ``rate`` (Hz), ``free_size``.
+Parameters: the fields of :class:`rldwa.ros2.params.NodeSettings` (``map``, ``controller``,
+``policy``, ``config``, ``rate``, ``free_size``, ``world_frame``, ``odom_frame``, ``base_frame``,
+``initial_pose``, ``tf_wait``) and any rldwa config group as ``group.field``
+(``follow.truncate_distance``); ``rldwa ros2 --params FILE`` reads a ``ros__parameters`` YAML
+(:mod:`rldwa.ros2.params`). Frames and the per-tick logic: :mod:`rldwa.ros2.core`.
 
 Clock: each tick asks the node's clock for "now" and hands it to the follower, whose watchdog
 compares it with the message stamps (``stale_timeout``, 0.5 s). The node clock is ROS time, so with
@@ -36,16 +38,27 @@ from typing import Any
 import numpy as np
 
 from rldwa.config import Config, load_config
-from rldwa.control.follower import FollowerInput, FollowerOutput, PersonFollower
+from rldwa.control.follower import PersonFollower
 from rldwa.errors import RldwaError
-from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
+from rldwa.ros2.core import CONTROL_RATE, FollowerCore, FrameNames
+from rldwa.ros2.params import (
+    CONFIG_GROUPS,
+    DEFAULT_SETTINGS,
+    NODE_KEYS,
+    NODE_NAME,
+    NodeSettings,
+    load_ros_params,
+    node_settings,
+)
+from rldwa.types import STOP, Command
 from rldwa.world.grid import OccupancyGrid
+
+__all__ = ["CONTROL_RATE", "FollowerCore", "FrameNames", "extent_grid", "load_map",
+           "make_follower", "run_node"]
 
 RCLPY_MISSING = (
     "rclpy is not available: source a ROS 2 installation (e.g. /opt/ros/humble/setup.bash)"
 )
-CONTROL_RATE = 20.0
-FREE_SIZE = 40.0
 
 
 # ---------------------------------------------------------------------- building the stack
@@ -114,76 +127,6 @@ def make_follower(
     return PersonFollower(grid, cfg, drive, heading)  # type: ignore[arg-type]
 
 
-# ---------------------------------------------------------------------- the per-tick logic
-class FollowerCore:
-    """Latest-message buffering and the control tick, free of ROS.
-
-    Callbacks store the newest scan and odometry (each tick uses the latest of each, however old:
-    the follower's watchdog judges their age) and the newest person measurement received since
-    the previous tick (``None`` if there was none; when several arrive within one period only the
-    last is used). :meth:`tick` runs one :meth:`PersonFollower.step` at time ``now``.
-
-    If the clock jumps back by more than ``jump_back`` seconds (a bag played again, a simulator
-    reset) the follower is reset and the buffered messages are dropped, so no estimate built on
-    the old timeline is used.
-
-    Parameters
-    ----------
-    follower : PersonFollower
-        The stack to step.
-    rate : float
-        Control rate, Hz.
-    jump_back : float
-        Backward clock jump that resets the follower, s.
-    """
-
-    def __init__(
-        self, follower: PersonFollower, rate: float = CONTROL_RATE, jump_back: float = 1.0
-    ) -> None:
-        if not (rate > 0 and math.isfinite(rate)):
-            raise RldwaError(f"control rate must be a positive number of Hz, got {rate}")
-        self.follower = follower
-        self.rate = float(rate)
-        self.jump_back = float(jump_back)
-        self.reset()
-
-    @property
-    def period(self) -> float:
-        """Control period, s."""
-        return 1.0 / self.rate
-
-    def reset(self) -> None:
-        """Forget the buffered messages and restart the follower."""
-        self.follower.reset()
-        self.scan: LaserScan | None = None
-        self.odom: Odometry | None = None
-        self.person: PersonMeasurement | None = None
-        self.last_time: float | None = None
-        self.last_output = FollowerOutput(STOP, "stop", "not started")
-
-    def on_scan(self, scan: LaserScan) -> None:
-        """Store the newest scan."""
-        self.scan = scan
-
-    def on_odom(self, odom: Odometry) -> None:
-        """Store the newest odometry."""
-        self.odom = odom
-
-    def on_person(self, person: PersonMeasurement) -> None:
-        """Store the newest person measurement (consumed by the next tick)."""
-        self.person = person
-
-    def tick(self, now: float) -> FollowerOutput:
-        """One control step at time ``now`` (s, the clock of the message stamps)."""
-        if self.last_time is not None and now < self.last_time - self.jump_back:
-            self.reset()
-        person, self.person = self.person, None
-        out = self.follower.step(FollowerInput(float(now), self.odom, self.scan, person))
-        self.last_time = float(now)
-        self.last_output = out
-        return out
-
-
 # ---------------------------------------------------------------------- rclpy
 def import_rclpy() -> Any:
     """Import and return ``rclpy``, or raise the one-line :data:`RCLPY_MISSING` error."""
@@ -192,6 +135,16 @@ def import_rclpy() -> Any:
     except ImportError:
         raise RldwaError(RCLPY_MISSING) from None
     return rclpy
+
+
+def build_core(settings: NodeSettings, config: Config) -> FollowerCore:
+    """The :class:`FollowerCore` of the node's settings (map, controller, frames, ...)."""
+    grid = load_map(settings.map)
+    if grid is None:
+        grid = extent_grid(np.zeros((1, 2)), margin=0.5 * settings.free_size)
+    follower = make_follower(grid, settings.controller, settings.policy or None, config)
+    return FollowerCore(follower, settings.rate, frames=settings.frames,
+                        initial_pose=settings.pose, tf_wait=settings.tf_wait)
 
 
 _NODE_CLASS: type | None = None
@@ -208,60 +161,76 @@ def _node_class() -> type:
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import LaserScan as LaserScanMsg
+    from tf2_msgs.msg import TFMessage
 
-    from rldwa.ros2.convert import (
-        fill_twist,
-        laserscan_to_scan,
-        odometry_to_odom,
-        point_to_person,
-    )
+    from rldwa.ros2 import convert
+    from rldwa.ros2.tf import tf_message_transforms
 
     class FollowerNode(Node):
-        """rclpy node: ``/scan``, ``/odom``, ``/person`` -> :class:`FollowerCore` -> ``/cmd_vel``.
+        """rclpy node: ``/scan``, ``/odom``, ``/person``, TF -> :class:`FollowerCore` ->
+        ``/cmd_vel``.
 
-        Keyword arguments are the parameters' defaults; ``--ros-args -p name:=value`` overrides.
+        ``settings`` are the parameters' defaults; ROS parameter overrides (``-p name:=value``,
+        ``--params-file``, a launch file's ``parameters``) win.
         """
 
-        def __init__(
-            self,
-            *,
-            map_path: str = "",
-            controller: str = "omni-rl",
-            policy: str = "",
-            config: str = "",
-            rate: float = CONTROL_RATE,
-            free_size: float = FREE_SIZE,
-            node_name: str = "rldwa_follower",
-        ) -> None:
-            super().__init__(node_name)
-            map_path = str(self.declare_parameter("map", str(map_path)).value)
-            controller = str(self.declare_parameter("controller", controller).value)
-            policy = str(self.declare_parameter("policy", str(policy)).value)
-            config = str(self.declare_parameter("config", str(config)).value)
-            rate = float(self.declare_parameter("rate", float(rate)).value)
-            free_size = float(self.declare_parameter("free_size", float(free_size)).value)
-            grid = load_map(map_path)
-            if grid is None:
-                grid = extent_grid(np.zeros((1, 2)), margin=0.5 * free_size)
-            self.core = FollowerCore(make_follower(grid, controller, policy, config), rate)
+        def __init__(self, settings: NodeSettings = DEFAULT_SETTINGS,
+                     node_name: str = NODE_NAME) -> None:
+            super().__init__(node_name, allow_undeclared_parameters=True,
+                             automatically_declare_parameters_from_overrides=True)
+            settings, config = node_settings(self._read_parameters(settings), settings)
+            self.settings = settings
+            self.core = build_core(settings, config)
             self._twist_type = Twist
             self._mode = ""
             self.cmd_pub = self.create_publisher(Twist, "cmd_vel", 10)
-            qos = qos_profile_sensor_data
-            self.create_subscription(
-                LaserScanMsg, "scan", lambda m: self.core.on_scan(laserscan_to_scan(m)), qos
-            )
-            self.create_subscription(
-                OdometryMsg, "odom", lambda m: self.core.on_odom(odometry_to_odom(m)), qos
-            )
-            self.create_subscription(
-                PointStamped, "person", lambda m: self.core.on_person(point_to_person(m)), qos
-            )
-            self._fill = fill_twist
+            self._subscribe_sensors(qos_profile_sensor_data)
+            self._subscribe_tf()
             self.timer = self.create_timer(self.core.period, self._on_timer)
             self.get_logger().info(
-                f"following with {controller} at {rate:g} Hz, map {map_path or '(none: free)'}"
+                f"following with {settings.controller} at {settings.rate:g} Hz in frame "
+                f"{settings.world_frame}, map {settings.map or '(none: free)'}"
             )
+
+        def _read_parameters(self, settings: NodeSettings) -> dict[str, Any]:
+            """Declared node parameters (defaults from ``settings``) and config overrides."""
+            values: dict[str, Any] = {}
+            for name in NODE_KEYS:
+                default = getattr(settings, name)
+                if isinstance(default, tuple):  # a ROS array cannot be empty: NaN = unset
+                    if not self.has_parameter(name):
+                        self.declare_parameter(name, list(default) or [math.nan] * 3)
+                    v = [float(e) for e in self.get_parameter(name).value]
+                    values[name] = v if all(math.isfinite(e) for e in v) else []
+                    continue
+                if not self.has_parameter(name):
+                    self.declare_parameter(name, default)
+                values[name] = self.get_parameter(name).value
+            for name, param in self.get_parameters_by_prefix("").items():
+                if name.split(".")[0] in CONFIG_GROUPS:
+                    values[name] = param.value
+            return values
+
+        def _subscribe_sensors(self, qos: Any) -> None:
+            """``scan``, ``odom`` and ``person``: one place to add more (camera topics)."""
+            core = self.core
+            self.create_subscription(LaserScanMsg, "scan", lambda m: core.on_scan(
+                convert.laserscan_to_scan(m), m.header.frame_id), qos)
+            self.create_subscription(OdometryMsg, "odom", lambda m: core.on_odom(
+                convert.odometry_to_odom(m), m.header.frame_id, m.child_frame_id), qos)
+            self.create_subscription(PointStamped, "person", lambda m: core.on_person(
+                convert.point_to_person(m), m.header.frame_id), qos)
+
+        def _subscribe_tf(self) -> None:
+            """``/tf`` (volatile) and ``/tf_static`` (transient local, depth 100: tf2's QoS)."""
+            from rclpy.qos import DurabilityPolicy, QoSProfile
+
+            core = self.core
+            self.create_subscription(TFMessage, "/tf", lambda m: core.on_tf(
+                tf_message_transforms(m)), 100)
+            static_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(TFMessage, "/tf_static", lambda m: core.on_tf(
+                tf_message_transforms(m), static=True), static_qos)
 
         def now_seconds(self) -> float:
             """The node clock (ROS time: ``/clock`` under ``use_sim_time``), s."""
@@ -269,7 +238,7 @@ def _node_class() -> type:
 
         def publish(self, cmd: Command) -> None:
             """Publish ``cmd`` on ``/cmd_vel`` (non-finite -> zero)."""
-            self.cmd_pub.publish(self._fill(self._twist_type(), cmd))
+            self.cmd_pub.publish(convert.fill_twist(self._twist_type(), cmd))
 
         def publish_stop(self) -> None:
             """Publish a zero twist."""
@@ -304,26 +273,34 @@ def run_node(
     policy: str | Path | None = None,
     config: str | Path | None = None,
     ros_args: Sequence[str] = (),
+    params: str | Path | None = None,
 ) -> int:
     """Spin a :class:`FollowerNode` until Ctrl-C; a zero twist is published before exiting.
 
-    ``rclpy`` is initialised without its SIGINT handler (where supported) so the context is still
-    valid when the final stop is published.
+    ``params`` is a ``ros__parameters`` YAML (:func:`rldwa.ros2.params.load_ros_params`): it is
+    checked here (one-line error) and handed to rclpy as ``--params-file``, so ``-p`` overrides
+    still win. ``rclpy`` is initialised without its SIGINT handler (where supported) so the
+    context is still valid when the final stop is published.
     """
+    base = NodeSettings(map=str(map_path or ""), controller=controller,
+                        policy=str(policy or ""), config=str(config or ""))
+    args = list(ros_args)
+    if params is not None:
+        node_settings(load_ros_params(params), base)  # fail now, in one line
+        if "--ros-args" not in args:
+            args = ["--ros-args", *args]
+        args += ["--params-file", str(params)]
     rclpy = import_rclpy()
-    args = ["rldwa", *ros_args]
+    argv = ["rldwa", *args]
     try:
         from rclpy.signals import SignalHandlerOptions
 
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except (ImportError, TypeError):  # older rclpy
-        rclpy.init(args=args)
+        rclpy.init(args=argv)
     node = None
     try:
-        node = _node_class()(
-            map_path=str(map_path or ""), controller=controller, policy=str(policy or ""),
-            config=str(config or ""),
-        )
+        node = _node_class()(base)
         rclpy.spin(node)
     except KeyboardInterrupt:
         pass
