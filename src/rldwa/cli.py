@@ -144,15 +144,18 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     check_controller(args.controller)
     remap = parse_remap(args.remap)
     grid = load_map(args.map)
+    messages = read_bag(args.bag, restamp=args.restamp, remap=remap)
+    notes: list[str] = []
+    if grid is None and messages.grid is not None:
+        grid = messages.grid
+        notes.append("planning on the bag's /map (frame map)")
     world = args.world_frame or ("map" if grid is not None else "odom")
     frames = FrameNames(world, args.odom_frame or "", args.base_frame or "")
     pose = Pose2D(*args.initial_pose) if args.initial_pose else None
-    messages = read_bag(args.bag, restamp=args.restamp, remap=remap)
     check_frames(messages, frames, pose)
     if grid is None:
         grid = extent_grid(messages.positions(), margin=MAP_MARGIN)
     follower = make_follower(grid, args.controller, args.policy, args.params)
-    notes: list[str] = []
     if messages.counts["person"] == 0:
         notes.append("the bag has no person topic (/person): the person is never seen")
     if messages.counts["odom"] == 0:
@@ -269,8 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag", type=Path, nargs="+", help="rosbag2 folder or file (sqlite3 or mcap) "
                    "or ROS 1 .bag with /scan and optionally /odom, /person, /tf, /tf_static; "
                    "several are merged (a recording plus a person track)")
-    p.add_argument("--map", type=Path, help="map_server YAML (default: free space around the "
-                   "odometry; the DWA avoids the scan's obstacles)")
+    p.add_argument("--map", type=Path, help="map_server YAML (default: the bag's /map if any, "
+                   "else free space around the odometry; the DWA avoids the scan's obstacles)")
     p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, omni-dwa, diff")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--params", type=Path, help="rldwa parameter YAML (config overrides)")

@@ -16,7 +16,7 @@ from rldwa.eval.runner import run_episode
 from rldwa.ros2.core import FrameNames
 from rldwa.ros2.export import TYPES, RunBagWriter, bag_name, step_writer
 from rldwa.ros2.node import make_follower
-from rldwa.ros2.replay import replay_bag
+from rldwa.ros2.replay import read_bag, replay_bag
 from rldwa.world.scenario import load_scenario
 
 SECONDS = 8.0
@@ -90,3 +90,19 @@ def test_cli_bag_out_refuses_to_overwrite(exported, capsys) -> None:
     assert code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "exists already" in err
+
+
+def test_cli_replay_of_the_exported_run_uses_its_map(exported, tmp_path, capsys) -> None:
+    import csv
+
+    path, _, sc = exported
+    out = tmp_path / "cmds.csv"
+    assert main(["replay", str(path), "--controller", "omni-p", "--out", str(out)]) == 0
+    assert "planning on the bag's /map" in capsys.readouterr().out
+    rows = list(csv.DictReader(out.open()))
+    c = np.array([[float(r["vx"]), float(r["vy"]), float(r["omega"])] for r in rows])
+    grid = read_bag(path).grid  # the map travels in the bag, cell for cell
+    np.testing.assert_array_equal(grid.data, sc.grid.data)
+    assert (grid.resolution, grid.origin) == (sc.grid.resolution, sc.grid.origin)
+    direct = replay_bag(path, follower=make_follower(sc.grid, "omni-p"), frames=FrameNames("map"))
+    np.testing.assert_array_equal(c, [[r.vx, r.vy, r.omega] for r in direct])

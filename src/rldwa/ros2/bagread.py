@@ -6,7 +6,8 @@
 - ``/scan`` (``sensor_msgs/msg/LaserScan``, required), ``/odom`` (``nav_msgs/msg/Odometry``;
   without it the robot is taken to stand still, as a fixed sensor does), ``/person``
   (``geometry_msgs/msg/PointStamped``, any frame; without it the person is never seen);
-- ``/tf`` and ``/tf_static`` (``tf2_msgs/msg/TFMessage``).
+- ``/tf`` and ``/tf_static`` (``tf2_msgs/msg/TFMessage``), and the first ``/map``
+  (``nav_msgs/msg/OccupancyGrid``) if there is one (a run exported with ``--bag-out``).
 
 ``remap`` renames bag topics the way ``ros2 bag play --remap OLD:=NEW`` does: ``{"/right_scan":
 "/scan"}`` reads the bag's ``/right_scan`` as ``/scan``. Two bag topics that would both play as
@@ -46,7 +47,7 @@ class Topics(NamedTuple):
 
 
 DEFAULT_TOPICS = Topics()
-TF_TOPICS = {"/tf": "tf", "/tf_static": "tf_static"}
+TF_TOPICS = {"/tf": "tf", "/tf_static": "tf_static", "/map": "map"}
 
 MSGTYPES = {
     "scan": ("sensor_msgs/msg/LaserScan",),
@@ -54,6 +55,7 @@ MSGTYPES = {
     "person": ("geometry_msgs/msg/PointStamped",),
     "tf": ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage"),
     "tf_static": ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage"),
+    "map": ("nav_msgs/msg/OccupancyGrid",),
 }
 
 
@@ -104,6 +106,11 @@ class BagMessages(NamedTuple):
         if not pts:
             pts = [(0.0, 0.0)]
         return np.array(pts, dtype=float).reshape(-1, 2)
+
+    @property
+    def grid(self) -> Any:
+        """The bag's first ``/map`` (an OccupancyGrid), or None."""
+        return next((p[0] for _, k, p in self.events if k == "map"), None)
 
     def tf_children(self) -> set[str]:
         """Every child frame of ``/tf`` and ``/tf_static``."""
@@ -171,9 +178,22 @@ def _select(path: Path, connections: Sequence[Any], topics: Topics,
     return chosen
 
 
+def grid_from_message(msg: Any) -> Any:
+    """A ``nav_msgs/OccupancyGrid`` as :class:`rldwa.world.grid.OccupancyGrid` (origin yaw 0)."""
+    from rldwa.world.grid import OccupancyGrid
+
+    info = msg.info
+    data = np.asarray(msg.data, dtype=np.int8).reshape(int(info.height), int(info.width))
+    o = info.origin.position
+    res = float(f"{float(info.resolution):.7g}")  # float32 on the wire: 0.05 stays 0.05
+    return OccupancyGrid(data, res, (float(o.x), float(o.y)))
+
+
 def _convert(kind: str, msg: Any) -> tuple:
     if kind in ("tf", "tf_static"):
         return (list(tf_message_transforms(msg)),)
+    if kind == "map":
+        return (grid_from_message(msg), str(msg.header.frame_id))
     frame = str(msg.header.frame_id)
     if kind == "scan":
         return (laserscan_to_scan(msg), frame)
@@ -250,6 +270,8 @@ def read_bag(
                     stamps[kind].append(payload[0].stamp)
                     if restamp:
                         payload = (payload[0]._replace(stamp=t), *payload[1:])
+                elif kind == "map" and any(e[1] == "map" for e in events):
+                    continue  # the first map is the one used
                 elif restamp and kind == "tf":
                     payload = ([StampedTransform(a.parent, a.child, t, a.pose)
                                 for a in payload[0]],)

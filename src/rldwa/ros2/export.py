@@ -4,23 +4,16 @@ One bag per run, written with ``rosbags`` (no ROS needed), every message stamped
 simulation time and recorded at that time (one clock, so ``rldwa replay`` needs no
 ``--restamp``):
 
-========================= ================================ ==========================================
-topic                     type                             content
-========================= ================================ ==========================================
-``/map``                  nav_msgs/msg/OccupancyGrid       the scenario map, once (transient local)
-``/tf_static``            tf2_msgs/msg/TFMessage           ``map -> odom`` (identity: the simulator's
-                                                           odometry is exact), once
-``/tf``                   tf2_msgs/msg/TFMessage           ``odom -> base_link`` each step
-``/scan``                 sensor_msgs/msg/LaserScan        the LiDAR, frame ``base_link``
-``/odom``                 nav_msgs/msg/Odometry            ``odom`` -> ``base_link``, body twist
-``/person``               geometry_msgs/msg/PointStamped   the perception's measurement, when any
-                                                           (what the follower is given: replay input)
-``/person/estimate``      geometry_msgs/msg/PointStamped   the follower's person estimate (``map``)
-``/person/true``          geometry_msgs/msg/PointStamped   the true person (``map``)
-``/cmd_vel``              geometry_msgs/msg/Twist          the follower's command
-``/plan``                 nav_msgs/msg/Path                the truncated global path (``map``)
-``/camera_fov``           visualization_msgs/msg/Marker    the camera's field of view (``base_link``)
-========================= ================================ ==========================================
+- ``/map`` (nav_msgs/msg/OccupancyGrid): the scenario map, once, transient local;
+- ``/tf_static`` (tf2_msgs/msg/TFMessage): ``map -> odom``, the identity (the simulator's
+  odometry is exact), once; ``/tf``: ``odom -> base_link`` each step;
+- ``/scan`` (sensor_msgs/msg/LaserScan, frame ``base_link``), ``/odom`` (nav_msgs/msg/Odometry,
+  ``odom`` -> ``base_link``, body twist), ``/cmd_vel`` (geometry_msgs/msg/Twist);
+- ``/person`` (geometry_msgs/msg/PointStamped, ``odom``): the perception's measurement when there
+  is one, i.e. what the follower is given (the replay input); ``/person/estimate``: the
+  follower's estimate; ``/person/true``: the true person (both ``map``);
+- ``/plan`` (nav_msgs/msg/Path, ``map``): the truncated global path;
+- ``/camera_fov`` (visualization_msgs/msg/Marker, ``base_link``): the camera's field of view.
 
 The bag is written into a temporary folder beside ``path`` and renamed when complete, so a
 reader never sees half a bag.

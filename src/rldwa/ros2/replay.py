@@ -133,6 +133,7 @@ def replay_messages(
         "person": lambda p: core.on_person(p[0], p[1]),
         "tf": lambda p: core.on_tf(p[0]),
         "tf_static": lambda p: core.on_tf(p[0], static=True),
+        "map": lambda p: None,
     }
     events = messages.events
     t0, t_end = messages.start, messages.end
