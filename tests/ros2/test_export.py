@@ -17,7 +17,7 @@ from rldwa.ros2.core import FrameNames
 from rldwa.ros2.export import TYPES, RunBagWriter, bag_name, step_writer
 from rldwa.ros2.node import make_follower
 from rldwa.ros2.replay import read_bag, replay_bag
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 SECONDS = 8.0
 

@@ -27,7 +27,7 @@ from rldwa.ros2.replay import (
     stamp_hint,
     write_records,
 )
-from rldwa.world.scenario import load_scenario
+from rldwa.world.registry import load_scenario
 
 GAP = (3.0, 5.0)
 

@@ -264,7 +264,7 @@ def check_bag_out(folder: str | Path, scenarios: Any, controllers: Any, runs: in
     RldwaError
         One line naming the problem.
     """
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     try:
         import rosbags.rosbag2  # noqa: F401

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from rldwa.config import Config, load_config
+from rldwa.control import controllers
 from rldwa.control.follower import PersonFollower
 from rldwa.errors import RldwaError
 from rldwa.ros2.core import CONTROL_RATE, FollowerCore, FrameNames
@@ -117,14 +118,10 @@ def make_follower(
     RldwaError
         Unknown controller, bad policy or config file.
     """
-    from rldwa.eval.runner import check_controller, make_heading
-
     cfg = config if isinstance(config, Config) else load_config(
         None if config is None or str(config) == "" else config
     )
-    drive = check_controller(controller)
-    heading = make_heading(controller, cfg, policy or None) if drive == "omni" else None
-    return PersonFollower(grid, cfg, drive, heading)  # type: ignore[arg-type]
+    return controllers.make_follower(controller, grid, cfg, policy or None)
 
 
 # ---------------------------------------------------------------------- rclpy
