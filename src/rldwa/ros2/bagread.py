@@ -179,14 +179,19 @@ def _select(path: Path, connections: Sequence[Any], topics: Topics,
 
 
 def grid_from_message(msg: Any) -> Any:
-    """A ``nav_msgs/OccupancyGrid`` as :class:`rldwa.world.grid.OccupancyGrid` (origin yaw 0)."""
+    """A ``nav_msgs/OccupancyGrid`` as :class:`rldwa.world.grid.OccupancyGrid` (an origin yaw
+    is resampled away, as :mod:`rldwa.world.mapio` does for map_server files)."""
+    from rldwa.ros2.convert import quaternion_to_yaw
     from rldwa.world.grid import OccupancyGrid
+    from rldwa.world.mapio import rotate_to_map_frame
 
     info = msg.info
     data = np.asarray(msg.data, dtype=np.int8).reshape(int(info.height), int(info.width))
-    o = info.origin.position
+    o, q = info.origin.position, info.origin.orientation
     res = float(f"{float(info.resolution):.7g}")  # float32 on the wire: 0.05 stays 0.05
-    return OccupancyGrid(data, res, (float(o.x), float(o.y)))
+    yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+    m = rotate_to_map_frame(data, res, (float(o.x), float(o.y)), yaw if math.isfinite(yaw) else 0.0)
+    return OccupancyGrid(m.data, m.resolution, m.origin)
 
 
 def _convert(kind: str, msg: Any) -> tuple:
