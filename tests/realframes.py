@@ -192,7 +192,7 @@ def write_camera_bag(path: Path, n: int = 15, rate: float = 10.0, odom_rate: flo
                     covariance=np.zeros(36))))
             if k % 2 == 0:
                 put("/scan", t, T["sensor_msgs/msg/LaserScan"](
-                    header=header(t, "base_laser"), angle_min=-np.pi,
+                    header=header(t, "base_link"), angle_min=-np.pi,
                     angle_max=np.pi - 2 * np.pi / 360, angle_increment=2 * np.pi / 360,
                     time_increment=0.0, scan_time=0.1, range_min=0.15, range_max=12.0,
                     ranges=np.full(360, 8.0, np.float32), intensities=np.zeros(0, np.float32)))

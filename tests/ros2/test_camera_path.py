@@ -105,7 +105,8 @@ def F_camera():
 def _replay(bag: Path, pose: str):
     messages = read_camera_bag(bag, camera_path=make_camera_path(pose))
     assert messages.counts["person"] >= 10
-    people = np.array([(r.x, r.y) for _, kind, r in messages.events if kind == "person"])
+    assert {p[1] for _, kind, p in messages.events if kind == "person"} == {"base_link"}
+    people = np.array([(p[0].x, p[0].y) for _, kind, p in messages.events if kind == "person"])
     grid = extent_grid(np.vstack([people, [[0.0, 0.0]]]), margin=5.0)
     return messages, people, replay_messages(messages, make_follower(grid, "omni-p"))
 

@@ -185,26 +185,28 @@ def attach_camera(node: Any, core: Any, pose: str = "mediapipe", camera_yaml: st
     """Subscribe ``node`` to the camera topics and feed ``core.on_person`` (the rclpy hook).
 
     Relative names (remappable with ``--ros-args -r``): ``camera/color/image_raw``,
-    ``camera/aligned_depth_to_color/image_raw``, ``camera/color/camera_info``, ``odom``; the
-    estimate is also published on ``person_estimate`` (``geometry_msgs/PointStamped``, odom frame).
+    ``camera/aligned_depth_to_color/image_raw``, ``camera/color/camera_info``. Each measurement
+    is in the robot base frame (robot pose zero, camera mount from ``camera_yaml``) at the image's
+    capture stamp; the core places it in the world frame with TF / odometry at that stamp. It is
+    also published on ``person_estimate`` (``geometry_msgs/PointStamped``, base frame).
     """
     from geometry_msgs.msg import PointStamped
-    from nav_msgs.msg import Odometry as OdometryMsg
     from rclpy.qos import qos_profile_sensor_data as qos
     from sensor_msgs.msg import CameraInfo, Image
 
-    from rldwa.ros2.convert import odometry_to_odom, seconds_to_stamp
+    from rldwa.ros2.convert import seconds_to_stamp
 
     path = make_camera_path(pose, camera_yaml or None)
     pub = node.create_publisher(PointStamped, "person_estimate", 10)
 
     def on_image(msg: Any) -> None:
-        person = path.on_image(msg)
+        person = path.on_image(msg, default_pose=(0.0, 0.0, 0.0))
         if person is None:
             return
-        core.on_person(person)
+        frame = core.base_frame
+        core.on_person(person, frame)
         out = PointStamped()
-        out.header.frame_id = "odom"
+        out.header.frame_id = frame
         out.header.stamp.sec, out.header.stamp.nanosec = seconds_to_stamp(person.stamp)
         out.point.x, out.point.y = float(person.x), float(person.y)
         pub.publish(out)
@@ -213,8 +215,6 @@ def attach_camera(node: Any, core: Any, pose: str = "mediapipe", camera_yaml: st
     node.create_subscription(Image, t.image.lstrip("/"), on_image, qos)
     node.create_subscription(Image, t.depth.lstrip("/"), path.on_depth, qos)
     node.create_subscription(CameraInfo, t.info.lstrip("/"), path.on_camera_info, qos)
-    node.create_subscription(OdometryMsg, "odom", lambda m: path.on_odom(odometry_to_odom(m)),
-                             qos)
     return path
 
 
