@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -81,6 +82,48 @@ def check_writable_dir(folder: str | Path) -> Path:
     except OSError as exc:
         raise RldwaError(f"cannot write to {folder}: {exc.strerror or exc}") from None
     return folder
+
+
+def safe_filename(*parts: object, suffix: str = "", limit: int = 120) -> str:
+    """A file name built from ``parts`` (joined by ``_``) that stays inside its folder.
+
+    Names that come from file contents (a scenario's ``name: /etc/x`` or ``../../x``) must
+    not choose where a file is written: every character outside ``[A-Za-z0-9._-]`` becomes
+    ``_``, leading dots are dropped (no ``..``, no hidden files) and the stem is cut to
+    ``limit`` characters.
+
+    Examples
+    --------
+    >>> safe_filename("../../etc/passwd", "diff", suffix=".png")
+    'etc_passwd_diff.png'
+    """
+    raw = "_".join(str(p) for p in parts)
+    name = re.sub(r"[^A-Za-z0-9._-]+", "_", raw)
+    name = re.sub(r"\.{2,}", ".", name).lstrip("._")[:limit] or "unnamed"
+    return name + suffix
+
+
+def check_can_create(path: str | Path, what: str = "") -> Path:
+    """Check, without creating anything, that ``path`` (a file or folder) could be written.
+
+    The nearest existing ancestor must be a writable folder, and ``path`` itself, when it
+    exists, must not be a special file.
+
+    Raises
+    ------
+    RldwaError
+        One line naming the path and the problem.
+    """
+    path = Path(path)
+    label = f"{what} " if what else ""
+    probe = path if path.exists() else path.parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise RldwaError(f"cannot write {label}{path}: {probe} is not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise RldwaError(f"cannot write {label}{path}: {probe} is not writable")
+    return path
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rldwa.errors import RldwaError
@@ -24,6 +24,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
+    _check_output_file(args.out, "--out", (".png", ".pdf", ".svg"))
     from rldwa.eval.report import plot_scenario
     from rldwa.world.scenario import load_scenario
 
@@ -34,6 +35,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    _check_output_file(args.json, "--json")
     from rldwa.bench import run_benchmarks, write_json
 
     results = run_benchmarks(only=args.only, repeats=args.repeats)
@@ -46,14 +48,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from rldwa.atomic import check_writable_dir
     from rldwa.eval.metrics import summarise
     from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
-    for folder in (args.json.parent if args.json else None, args.plots):
-        if folder is not None:
-            check_writable_dir(folder)  # fail before the runs, not after
+    _check_output_file(args.json, "--json")  # fail before the runs, not after
+    _check_output_dir(args.plots, "--plots")
     results = evaluate(args.scenario, args.controller, args.runs, args.seed, policy=args.policy,
                        jobs=args.jobs, progress=not args.quiet)
     print(format_table(summarise([r.metrics for r in results])))
@@ -65,12 +65,11 @@ PAPER_SCENARIOS = ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from rldwa.atomic import check_writable_dir
     from rldwa.eval.metrics import summarise
     from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
-    check_writable_dir(args.out)  # fail before the runs, not after
+    _check_output_dir(args.out, "--out")  # fail before the runs, not after
     results = evaluate(PAPER_SCENARIOS, ("omni-rl", "diff"), args.runs, args.seed,
                        policy=args.policy, jobs=args.jobs, progress=not args.quiet)
     print("dtheta in degrees; 'Paper' columns: Table 1 of the paper (real robot, UWB ground truth)")
@@ -82,6 +81,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    _check_output_dir(args.out, "--out")
     from rldwa.rl.train import train
 
     result = train(args.preset, obs=args.obs, out=args.out, seed=args.seed, resume=args.resume,
@@ -113,6 +113,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         write_records,
     )
 
+    _check_output_file(args.out, "--out", (".csv", ".json"))
     check_controller(args.controller)
     grid = load_map(args.map)
     messages = read_bag(args.bag, restamp=args.restamp)
@@ -151,11 +152,53 @@ def _cmd_ros2(args: argparse.Namespace) -> int:
     return run_node(args.map, args.controller, args.policy, args.params, ros_args)
 
 
-def _jobs(value: str) -> int:
-    n = int(value)
-    if n < 1:
-        raise argparse.ArgumentTypeError("must be at least 1")
-    return n
+def _bounded_int(lo: int, hi: int) -> Callable[[str], int]:
+    def parse(value: str) -> int:
+        try:
+            n = int(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {value[:40]!r}") from None
+        if not lo <= n <= hi:
+            raise argparse.ArgumentTypeError(f"must lie in [{lo}, {hi}], got {n}")
+        return n
+
+    parse.__name__ = "integer"
+    return parse
+
+
+#: Bounds of the count arguments (checked before any work; a task list is built up front).
+MAX_RUNS = 10_000
+MAX_JOBS = 256
+_jobs = _bounded_int(1, MAX_JOBS)
+_runs = _bounded_int(1, MAX_RUNS)
+_seed = _bounded_int(0, 2**32 - 1)
+_steps = _bounded_int(1, 10**9)
+_repeats = _bounded_int(1, 1000)
+
+
+def _check_output_file(path: Path | None, flag: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Fail before any work when ``path`` cannot become an output file."""
+    if path is None:
+        return
+    from rldwa.atomic import check_can_create
+
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise RldwaError(f"{flag} must end in {' or '.join(suffixes)}, got {path}")
+    if path.is_dir():
+        raise RldwaError(f"{flag} {path} is a folder, not a file")
+    if path.exists() and not path.is_file():
+        raise RldwaError(f"{flag} {path} is not a regular file")
+    check_can_create(path, flag)
+
+
+def _check_output_dir(path: Path | None, flag: str) -> None:
+    if path is None:
+        return
+    from rldwa.atomic import check_can_create
+
+    if path.exists() and not path.is_dir():
+        raise RldwaError(f"{flag} {path} exists and is not a folder")
+    check_can_create(path, flag)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -170,13 +213,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("show", help="draw a scenario (map, person route, robot start) to a PNG")
     p.add_argument("scenario", help="paper scenario name (s1-u-path, ...), 'random' or a YAML file")
     p.add_argument("--out", type=Path, required=True, help="output image (.png, .pdf, .svg)")
-    p.add_argument("--seed", type=int, default=0, help="seed for the 'random' scenario")
+    p.add_argument("--seed", type=_seed, default=0, help="seed for the 'random' scenario")
     p.set_defaults(func=_cmd_show)
 
     p = sub.add_parser("demo", help="the paper's evaluation: 4 scenarios x {omni-rl, diff}")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    p.add_argument("--runs", type=int, default=7, help="runs per scenario and controller")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first run")
+    p.add_argument("--runs", type=_runs, default=7, help="runs per scenario and controller")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the first run")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--jobs", type=_jobs, default=2, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -186,8 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", nargs="+", required=True, help="scenario names or YAML files")
     p.add_argument("--controller", nargs="+", default=["omni-rl", "diff"],
                    help="omni-rl, omni-p, omni-dwa, diff")
-    p.add_argument("--runs", type=int, default=7, help="runs per scenario and controller")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first run")
+    p.add_argument("--runs", type=_runs, default=7, help="runs per scenario and controller")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the first run")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--json", type=Path, help="write metrics.json here")
     p.add_argument("--plots", type=Path, help="write one trajectory figure per run here")
@@ -201,10 +244,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--obs", choices=("paper", "lidar36"), default="paper",
                    help="observation: [d, dtheta, omega_prev] or 36 LiDAR sectors + those 3")
     p.add_argument("--out", type=Path, default=Path("runs/yaw"), help="output folder")
-    p.add_argument("--seed", type=int, default=0, help="seed of torch, env and exploration")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of torch, env and exploration")
     p.add_argument("--resume", action="store_true", help="continue from OUT's latest checkpoint")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
-    p.add_argument("--steps", type=_jobs, help="override the preset's total environment steps")
+    p.add_argument("--steps", type=_steps, help="override the preset's total environment steps")
     p.add_argument("--threads", type=_jobs, help="override the preset's torch threads")
     p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -236,13 +279,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="measure the speed of the hot paths (medians)")
     p.add_argument("--json", type=Path, help="write the results to this JSON file")
     p.add_argument("--only", nargs="+", help="run only these benchmarks")
-    p.add_argument("--repeats", type=int, default=5, help="repeated runs per figure (median)")
+    p.add_argument("--repeats", type=_repeats, default=5, help="repeated runs per figure (median)")
     p.set_defaults(func=_cmd_bench)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse ``argv`` and run the subcommand; returns the exit code."""
+    import warnings
+
+    if not sys.warnoptions:  # one line per error: warnings only with python -W / PYTHONWARNINGS
+        warnings.simplefilter("ignore")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

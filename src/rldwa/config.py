@@ -192,6 +192,11 @@ class FollowConfig:
         Yaw rate of the search rotation toward the last seen side, rad/s.
     stale_timeout : float
         Scan or odometry older than this stops the robot (watchdog), s.
+    clock_skew : float
+        Scan, odometry or person stamps more than this ahead of the current time stop the robot
+        too (watchdog: data from the future is as unusable as stale data), s. 0.1 s is an
+        assumption: two NTP/chrony-synchronised hosts on one LAN agree to a few ms; the simulator
+        and a replay stamp nothing ahead of their clock.
     goal_tolerance : float
         The robot has arrived within ``truncate_distance + goal_tolerance`` of the person (with
         a clear line of sight), m (Nav2's goal checker ``xy_goal_tolerance`` around the truncated
@@ -204,12 +209,13 @@ class FollowConfig:
     predict_horizon: float = 3.0
     search_omega: float = 0.8
     stale_timeout: float = 0.5
+    clock_skew: float = 0.1
     goal_tolerance: float = 0.1
 
     def __post_init__(self) -> None:
         _positive(self, "replan_rate", "detection_timeout", "stale_timeout")
         _nonnegative(self, "truncate_distance", "search_omega", "goal_tolerance",
-                     "predict_horizon")
+                     "predict_horizon", "clock_skew")
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ and ``control`` can be driven identically from :mod:`rldwa.sim` and :mod:`rldwa.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -75,6 +76,50 @@ class LaserScan(NamedTuple):
         r = np.asarray(self.ranges, dtype=float)[mask]
         a = self.angles[mask] + pose[2]
         return np.column_stack((pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)))
+
+
+def scan_problem(scan: LaserScan) -> str:
+    """Why ``scan`` cannot be used (its stamp aside), or ``""`` (ROS REP 117 semantics).
+
+    A finite range inside ``[range_min, range_max]`` is a return, ``+inf`` "nothing within
+    range" (free space: usable), ``-inf`` "closer than range_min" (usable), ``NaN`` and finite
+    values outside the interval are invalid. A scan with no return and no infinity, an empty
+    scan or one with non-finite or inconsistent geometry is unusable.
+
+    Parameters
+    ----------
+    scan : LaserScan
+        Ranges of shape (N,), m; geometry in rad and m.
+
+    Returns
+    -------
+    str
+        Empty when usable; otherwise one phrase naming the problem.
+    """
+    geom = (scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max)
+    try:
+        vals = [float(v) for v in geom]
+    except (TypeError, ValueError):
+        return "scan geometry is not numeric"
+    if not all(math.isfinite(v) for v in vals[:3]) or math.isnan(vals[3]):
+        return "scan angles or range limits are not finite"
+    try:
+        r = np.asarray(scan.ranges, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return "scan ranges are not numeric"
+    if r.size == 0:
+        return "scan has no beams"
+    if r.size > 1 and vals[1] == 0.0:
+        return "scan angle_increment is zero"
+    if not math.isfinite(vals[0] + vals[1] * (r.size - 1)):
+        return "scan angles are not finite"
+    if vals[2] < 0.0 or vals[2] > vals[3]:
+        return "scan range_min/range_max are inconsistent"
+    with np.errstate(invalid="ignore"):
+        informative = np.isinf(r) | ((r >= vals[2]) & (r <= vals[3]))
+    if not informative.any():
+        return "scan has no usable beam (all NaN or out of range)"
+    return ""
 
 
 class Odometry(NamedTuple):

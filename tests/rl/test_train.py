@@ -11,7 +11,6 @@ import torch
 
 from rldwa.errors import RldwaError
 from rldwa.rl.policy import NumpyPolicy, from_sb3
-from rldwa.rl.sac import EpsilonGreedySAC
 from rldwa.rl.train import PRESETS, get_preset, read_state, train
 
 torch.set_num_threads(1)
@@ -34,6 +33,26 @@ def test_presets() -> None:
         get_preset("fast")
 
 
+def _ckpts(out: Path) -> list[str]:
+    return sorted(p.name for p in (out / "checkpoints").glob("ckpt_*"))
+
+
+def _final_model(out: Path):
+    """A model restored from ``out``'s latest checkpoint (the pickle-free loader)."""
+    from rldwa.rl.checkpoint import restore_checkpoint
+    from rldwa.rl.presets import preset_from_dict
+    from rldwa.rl.sac import make_sac
+    from rldwa.rl.train import _make_env
+
+    state = read_state(out)
+    p = preset_from_dict(state["preset"])
+    raw, env = _make_env(state["obs"], p, state["seed"])
+    model = make_sac(env, net_arch=p.net_arch, seed=state["seed"], buffer_size=p.buffer_size,
+                     batch_size=p.batch_size, learning_starts=p.learning_starts)
+    restore_checkpoint(model, raw, out, state)
+    return model
+
+
 def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     out = tmp_path / "run"
     r1 = train("quick", out=out, steps=150, threads=1, evaluate=False, progress=False,
@@ -41,8 +60,10 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     assert r1.steps == 150 and not r1.interrupted
     state = read_state(out)
     assert state["steps"] == 150 and state["obs"] == "paper"
-    assert sorted(p.name for p in (out / "checkpoints").glob("*.zip")) == [
-        "ckpt_000000100.zip", "ckpt_000000150.zip"]
+    # periodic checkpoint at the first episode end after 100 steps (60-step episodes), final one
+    assert _ckpts(out) == ["ckpt_000000120", "ckpt_000000150"]
+    assert not state["exact"]  # 150 is mid-episode
+    assert not list(out.rglob("*.pkl")) and not list(out.rglob("*.zip"))
     eps1 = state["epsilon"]
     assert eps1 == pytest.approx(0.5 ** state["episodes"]) and state["episodes"] >= 2
 
@@ -52,7 +73,7 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     state2 = read_state(out)
     assert state2["steps"] == 260 and state2["episodes"] > state["episodes"]
     assert state2["epsilon"] < eps1 and state2["wall_time_s"] > state["wall_time_s"]
-    assert len(list((out / "checkpoints").glob("*.zip"))) == 2  # older ones pruned
+    assert len(_ckpts(out)) == 2  # older ones pruned
 
     pol = NumpyPolicy.load(r2.policy)
     card = pol.card
@@ -65,7 +86,7 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     assert sel["step"] in (100, 150, 200, 260)
 
     # The final weights, exported without selection, equal the torch deterministic action.
-    model = EpsilonGreedySAC.load(out / "checkpoints" / state2["model"], device="cpu")
+    model = _final_model(out)
     final = from_sb3(model, card)
     rng = np.random.default_rng(0)
     obs = rng.uniform([0, -np.pi, -1.5], [15, np.pi, 1.5], (64, 3)).astype(np.float32)
@@ -75,6 +96,26 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     np.testing.assert_allclose(final.act(obs), 1.5 * want[:, 0], atol=1.5e-5)
     if sel["step"] == 260:
         np.testing.assert_array_equal(pol.act(obs), final.act(obs))
+
+
+def test_resume_at_an_episode_boundary_is_bit_identical(tmp_path: Path) -> None:
+    """Stopping at 120 steps (an episode end) and resuming to 250 gives exactly the weights,
+    optimiser state and replay buffer of one uninterrupted 250-step run."""
+    kw = dict(threads=1, evaluate=False, progress=False, tensorboard=False, **TINY)
+    train("quick", out=tmp_path / "a", steps=250, **kw)
+    r = train("quick", out=tmp_path / "b", steps=120, **kw)
+    assert read_state(tmp_path / "b")["exact"] and r.steps == 120
+    train("quick", out=tmp_path / "b", steps=250, resume=True, threads=1, evaluate=False,
+          progress=False, tensorboard=False)
+    a, b = _final_model(tmp_path / "a"), _final_model(tmp_path / "b")
+    pa, pb = a.get_parameters(), b.get_parameters()
+    for key in pa["policy"]:
+        assert torch.equal(pa["policy"][key], pb["policy"][key]), key
+    sa, sb = pa["actor.optimizer"]["state"], pb["actor.optimizer"]["state"]
+    assert all(torch.equal(sa[i]["exp_avg"], sb[i]["exp_avg"]) for i in sa)
+    assert torch.equal(a.log_ent_coef, b.log_ent_coef)
+    np.testing.assert_array_equal(a.replay_buffer.observations, b.replay_buffer.observations)
+    assert (a.epsilon, a.episodes) == (b.epsilon, b.episodes)
 
 
 def test_errors(tmp_path: Path) -> None:
@@ -88,9 +129,15 @@ def test_errors(tmp_path: Path) -> None:
         with pytest.raises(RldwaError, match="CUDA"):
             train("quick", out=tmp_path, device="cuda")
     (tmp_path / "bad" / "checkpoints").mkdir(parents=True)
-    (tmp_path / "bad" / "checkpoints" / "state.json").write_text(json.dumps({"model": "x.zip"}))
+    (tmp_path / "bad" / "checkpoints" / "state.json").write_text(
+        json.dumps({"checkpoint": "ckpt_000000100", "steps": 100}))
     with pytest.raises(RldwaError, match="missing"):
         train("quick", out=tmp_path / "bad", resume=True)
+    with pytest.raises(RldwaError, match="seed"):
+        train("quick", out=tmp_path, seed=-1)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(RldwaError, match="not a folder"):
+        train("quick", out=tmp_path / "file")
 
 
 def test_interrupt_saves_a_checkpoint(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -6,7 +6,8 @@ Pipeline of DESIGN.md section 1 (the same object runs in the simulator and in th
     heading controller (SAC | proportional | none) on [d, dtheta, omega_prev]  -> omega
     Navigator: global path to the person, truncated before them, DWA rollouts with that omega
                                                                               -> (vx, vy)
-    merge [vx, vy, omega], clamp to the limits; watchdog on stale or invalid inputs
+    merge [vx, vy, omega], clamp to the limits; watchdog (:mod:`rldwa.control.watchdog`) on
+    stale, future-stamped or unusable inputs
 
 A differential drive cannot decouple heading from motion: its DWA chooses (vx, omega) and the
 heading controller is not used. Drive ``omni-dwa`` is the naive omnidirectional baseline (plain
@@ -18,7 +19,9 @@ used either. Modes (``FollowerOutput.mode``):
   they are predicted to be (their last velocity carried ``predict_horizon`` s past the last
   sighting), then, once there or if it cannot be reached, stand and rotate toward the side
   where they were last seen (also when they were never seen);
-- ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command.
+- ``stop``: inputs missing, stale (older than ``stale_timeout``), stamped in the future (beyond
+  ``clock_skew``) or otherwise unusable (:func:`rldwa.control.watchdog.input_problem`): exactly
+  zero command, in the same cycle, with the reason.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import numpy as np
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
 from rldwa.control.target import TargetEstimate, TargetEstimator
+from rldwa.control.watchdog import input_problem
 from rldwa.geometry import bearing_error
 from rldwa.planning.navigator import Navigator, NavOutput
 from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
@@ -127,21 +131,11 @@ class PersonFollower:
 
     # ------------------------------------------------------------------ safety
     def _check_inputs(self, inp: FollowerInput) -> str:
-        stale = self.config.follow.stale_timeout
-        if not math.isfinite(inp.time):
-            return "time is not finite"
-        if inp.odom is None:
-            return "no odometry"
-        o = inp.odom
-        if not all(math.isfinite(v) for v in (o.x, o.y, o.theta, o.stamp)):
-            return "odometry is not finite"
-        if inp.time - o.stamp > stale:
-            return f"odometry is stale ({inp.time - o.stamp:.2f} s old)"
-        if inp.scan is None:
-            return "no scan"
-        if not math.isfinite(inp.scan.stamp) or inp.time - inp.scan.stamp > stale:
-            return "scan is stale"
-        return ""
+        f = self.config.follow
+        try:
+            return input_problem(inp, f.stale_timeout, f.clock_skew)
+        except (TypeError, ValueError, AttributeError) as exc:  # not numbers at all
+            return f"malformed input ({type(exc).__name__})"
 
     def _clamp(self, cmd: Command) -> Command:
         r = self.config.robot

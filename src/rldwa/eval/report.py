@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rldwa.atomic import atomic_open, atomic_write_text
+from rldwa.atomic import atomic_open, atomic_write_text, safe_filename
 from rldwa.config import Config, RobotConfig
 from rldwa.errors import RldwaError
 
@@ -296,10 +296,11 @@ def write_report(
             key = (res.metrics.scenario, res.metrics.controller)
             if key not in done:
                 done.add(key)
-                fig(res, out / f"{key[0]}_{key[1]}.png")
+                fig(res, out / safe_filename(key[0], key[1], suffix=".png"))
     if json_path is not None:
         atomic_write_text(Path(json_path), text)
     if plots is not None:
         for res in results:
             m = res.metrics
-            fig(res, Path(plots) / f"{m.scenario}_{m.controller}_seed{m.seed}.png")
+            fig(res, Path(plots) / safe_filename(m.scenario, m.controller, f"seed{m.seed}",
+                                                 suffix=".png"))

@@ -152,9 +152,11 @@ class Costmap:
 def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray:
     """Valid returns of ``scan`` as map-frame points (M, 2), the sensor at ``pose``.
 
-    A beam is kept only if its range is finite and inside ``[range_min, range_max]`` (NaN, +-inf,
-    negative and too-short readings are dropped), and the resulting point is finite. An empty or
-    malformed scan, or a non-finite pose, gives an empty (0, 2) array.
+    A beam is kept if its range is finite and inside ``[range_min, range_max]``, and the
+    resulting point is finite. ROS REP 117: ``-inf`` ("something closer than range_min") is kept
+    as a point at ``range_min`` (an obstacle touching the robot must not vanish); ``+inf``
+    ("nothing within range"), NaN, negative and other out-of-interval readings are dropped. An
+    empty or malformed scan, or a non-finite pose, gives an empty (0, 2) array.
     """
     x, y, th = (float(v) for v in pose)
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
@@ -167,6 +169,7 @@ def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray
         rmin = 0.0
     if math.isnan(rmax):
         rmax = math.inf
+    r = np.where(np.isneginf(r), max(rmin, 1e-3), r)
     with np.errstate(invalid="ignore"):
         mask = np.isfinite(r) & (r >= max(rmin, 0.0)) & (r <= rmax) & (r > 0.0)
     a = float(scan.angle_min) + float(scan.angle_increment) * np.flatnonzero(mask) + th

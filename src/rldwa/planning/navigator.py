@@ -28,7 +28,7 @@ from rldwa.planning.costmap import Costmap, scan_points
 from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA, OmniDWA
 from rldwa.planning.global_planner import GlobalPlanner, PlanResult
 from rldwa.planning.path import project_onto_path, prune_path, truncate_path
-from rldwa.types import Command, LaserScan, Odometry
+from rldwa.types import Command, LaserScan, Odometry, scan_problem
 from rldwa.world.grid import OccupancyGrid
 
 #: Replan at once when the goal moved farther than this from the last planned goal, m.
@@ -163,8 +163,9 @@ class Navigator:
         Returns
         -------
         NavOutput
-            Never raises on bad input: non-finite odometry or goal, or a scan without a valid
-            return, give a zero command and the status.
+            Never raises on bad input: non-finite odometry or goal, or an unusable scan
+            (:func:`rldwa.types.scan_problem`), give a zero command and the status. A scan of
+            only ``+inf`` (nothing in range) is usable: the DWA then sees the map alone.
         """
         w_in = 0.0 if omega is None or not math.isfinite(omega) else float(omega)
         w_in = min(max(w_in, -self.config.robot.max_omega), self.config.robot.max_omega)
@@ -177,7 +178,7 @@ class Navigator:
         if goal.size != 2 or not np.isfinite(goal).all():
             return self._stop("invalid_goal")
         pts = scan_points(scan, (pose[0], pose[1], pose[2]))
-        if len(pts) == 0:
+        if len(pts) == 0 and scan_problem(scan):  # all +inf (nothing in range) is usable
             return self._stop("no_scan")
         xy = pose[:2]
         if self.arrived(xy, goal):

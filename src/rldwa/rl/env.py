@@ -243,10 +243,13 @@ class PersonFollowYawEnv(gym.Env):
         self._episode = 0
         self._start: Pose2D | None = None
         self._t = 0
+        self._world_rng: dict[str, Any] | None = None
+        self._reset_rng: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------ world schedule
     def _draw_world(self) -> None:
         rng = self.np_random
+        self._world_rng = _rng_state(rng)
         if self.scenario_source == "random":
             from rldwa.world.apartment import random_apartment
 
@@ -287,6 +290,7 @@ class PersonFollowYawEnv(gym.Env):
         super().reset(seed=seed)
         if seed is not None:
             self._episode = 0
+        self._reset_rng = _rng_state(self.np_random)
         if self._task is None or self._episode % self.start_every == 0:
             self._draw_world()
         sim_rng = np.random.default_rng(self.np_random.integers(0, 2**63))
@@ -308,6 +312,40 @@ class PersonFollowYawEnv(gym.Env):
         truncated = (not terminated) and (self._t >= self.episode_steps or task.done)
         return self._observe(s), float(reward), bool(terminated), bool(truncated), self._info(s)
 
+    # ------------------------------------------------------------------ checkpoints
+    def schedule_state(self, at_episode_start: bool) -> dict[str, Any]:
+        """The episode schedule as plain JSON data, for a checkpoint.
+
+        Parameters
+        ----------
+        at_episode_start : bool
+            True when the current episode was just reset and has taken no step (the state then
+            replays that reset exactly); False to continue with the next episode.
+
+        Returns
+        -------
+        dict
+            ``episodes`` (episodes begun), ``rng`` (``np_random`` state to go on from) and
+            ``world_rng`` (its state when the current world was drawn), all ints and strings.
+        """
+        if self._reset_rng is None or self._world_rng is None:
+            raise RuntimeError("call reset() first")
+        if at_episode_start:
+            return {"episodes": self._episode - 1, "rng": self._reset_rng,
+                    "world_rng": self._world_rng}
+        return {"episodes": self._episode, "rng": _rng_state(self.np_random),
+                "world_rng": self._world_rng}
+
+    def restore_schedule(self, state: dict[str, Any]) -> None:
+        """Continue the schedule saved by :meth:`schedule_state`: the next :meth:`reset` (without
+        a seed) begins the same episode, in the same world, as it would have in the saved run."""
+        self.np_random = np.random.Generator(np.random.PCG64())
+        self.np_random.bit_generator.state = state["world_rng"]
+        self._task = None
+        self._draw_world()
+        self.np_random.bit_generator.state = state["rng"]
+        self._episode = int(state["episodes"])
+
     def render(self) -> np.ndarray | None:
         """Top view (``rgb_array``): map, person route, robot with heading and camera FOV."""
         if self.render_mode != "rgb_array" or self._task is None:
@@ -320,3 +358,11 @@ class PersonFollowYawEnv(gym.Env):
 
     def close(self) -> None:
         self._task = None
+
+
+def _rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    """The generator's bit-generator state (a dict of ints and strings, JSON-ready)."""
+    state = rng.bit_generator.state
+    if state.get("bit_generator") != "PCG64":  # pragma: no cover - gymnasium uses PCG64
+        raise RuntimeError(f"unsupported bit generator {state.get('bit_generator')!r}")
+    return state

@@ -8,8 +8,9 @@ the end of every episode, down to 0.05. The executed action is what enters the r
 
 :class:`EpsilonGreedySAC` overrides SB3's ``_sample_action`` (the single place where the executed
 action is chosen) and decays ``eps`` in ``_store_transition`` where SB3 hands over the ``dones``.
-Its random draws come from its own ``numpy.random.Generator`` (seeded from ``seed``), saved with the
-model so that a resumed run continues the same exploration stream.
+Its random draws come from its own ``numpy.random.Generator`` (seeded from ``seed``), stored in the
+checkpoints (:mod:`rldwa.rl.checkpoint`) so that a resumed run continues the same exploration
+stream.
 
 Parameter counts (``count_parameters``) follow the paper's convention: the actor is
 ``latent_pi + mu + log_std``; one critic is one Q-network (``qf0``) of the twin critic.
@@ -56,6 +57,7 @@ class EpsilonGreedySAC(SAC):
         self.eps_decay = float(eps_decay)
         self.eps_min = float(eps_min)
         self.epsilon = float(eps0)
+        self.episodes = 0  # episodes ended (our own count; checkpoints restore it)
         seed = kwargs.get("seed")
         self.eps_rng = np.random.default_rng(None if seed is None else [int(seed), 0x5EED])
         super().__init__(*args, **kwargs)
@@ -91,6 +93,7 @@ class EpsilonGreedySAC(SAC):
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
         for done in np.atleast_1d(dones):
             if done:
+                self.episodes += 1
                 self.epsilon = max(self.eps_min, self.epsilon * self.eps_decay)
 
 

@@ -32,10 +32,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D, wrap_angle
+from rldwa.jit import njit_cached
 from rldwa.perception.keypoints import NUM_KEYPOINTS, Keypoints
 from rldwa.perception.localize import DepthLookup, map_to_pixel
 from rldwa.sim.lidar import grid_arrays
@@ -67,7 +67,7 @@ JOINT_SCORE = 0.9
 MAX_DEPTH = 10.0
 
 
-@njit(cache=True)
+@njit_cached()
 def _clear_segment(
     blocked: np.ndarray,
     edt: np.ndarray,

@@ -23,10 +23,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from rldwa.config import LidarConfig
 from rldwa.geometry import Pose2D
+from rldwa.jit import njit_cached
 from rldwa.types import LaserScan
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.raycast import cast_ray_cells
@@ -34,7 +34,7 @@ from rldwa.world.raycast import cast_ray_cells
 _NO_DISCS = np.zeros((0, 3))
 
 
-@njit(cache=True)
+@njit_cached()
 def _scan_kernel(
     blocked: np.ndarray,
     edt: np.ndarray,

@@ -17,12 +17,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from rldwa.jit import njit_cached
 
 _SQRT2 = math.sqrt(2.0)
 
 
-@njit(cache=True, fastmath=False)
+@njit_cached(fastmath=False)
 def cast_ray_cells(
     blocked: np.ndarray,
     edt: np.ndarray,
@@ -112,7 +113,7 @@ def cast_ray_cells(
         t += 1e-9
 
 
-@njit(cache=True)
+@njit_cached()
 def _cast_many(
     blocked: np.ndarray,
     edt: np.ndarray,

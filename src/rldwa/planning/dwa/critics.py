@@ -15,8 +15,8 @@ import math
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
+from rldwa.jit import njit_cached
 from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
 from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.path import arc_length
@@ -99,7 +99,7 @@ class Critic:
 
 
 # ---------------------------------------------------------------------------- obstacle
-@njit(cache=True, fastmath=True)
+@njit_cached(fastmath=True)
 def _clearances_kernel(
     xs: np.ndarray,
     ys: np.ndarray,

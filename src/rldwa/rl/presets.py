@@ -1,0 +1,197 @@
+"""Training recipes of the yaw policy (``rldwa train --preset``): frozen :class:`TrainPreset`.
+
+``paper``
+    The paper's schedule: 3300 episodes x 300 steps (990,000 steps), one update of batch 256 per
+    step, epsilon 1.0 x 0.992 per episode down to 0.05, start pose every 20 episodes. About a
+    million SAC updates: hours on this CPU (~33 ms per update), so it checkpoints and resumes and
+    accepts ``--device cuda``.
+``quick``
+    What reached a good policy fastest here (measured, see the preset's ``note``). The yaw task
+    is small (DESIGN.md section 6: SAC beats the heuristic after ~5k steps), so the quick preset
+    trains 9000 steps (~1/110 of the paper's) with the paper's batch 256 and one update per
+    step, 1 torch thread, a faster epsilon decay (the paper's x0.992 per episode would leave
+    eps ~ 0.8 after 30 episodes) and validation-based selection of the exported weights.
+    Measured here (seed 0, mean |dtheta| on the four paper scenarios, training-only wall time):
+    batch 64 / one update every 2 steps: 12k steps, 143 s, 1.2-1.4 deg, noisy between
+    checkpoints; batch 128 / every step: 0.7-2.7 deg over 9k-15k steps; batch 256 / every
+    step: 0.65 deg after 6k steps (~270 s for the whole preset including 9 validations);
+    gamma 0.95 or 0.9, or a lower target entropy / fixed entropy coefficient: no better.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from rldwa.errors import RldwaError
+
+#: Bounds of the numeric preset fields, checked before any work (a checkpoint's state.json
+#: or an override cannot ask for a 10^12-transition buffer or 10^15 steps).
+LIMITS: dict[str, tuple[float, float]] = {
+    "total_steps": (1, 1e9), "batch_size": (1, 65536), "train_freq": (1, 1e6),
+    "gradient_steps": (1, 1e4), "learning_starts": (0, 1e9), "buffer_size": (1, 1e7),
+    "eps0": (0, 1), "eps_decay": (1e-9, 1), "eps_min": (0, 1), "start_every": (1, 1e9),
+    "episode_steps": (1, 1e6), "learning_rate": (1e-12, 1), "gamma": (0, 1), "tau": (0, 1),
+    "torch_threads": (1, 1024), "checkpoint_every": (1, 1e9), "val_every": (0, 1e9),
+    "val_worlds": (1, 1000), "val_steps": (1, 1e6),
+}
+
+
+@dataclass(frozen=True)
+class TrainPreset:
+    """One training recipe (SB3 SAC settings plus the environment schedule).
+
+    Attributes
+    ----------
+    name : str
+        Preset name.
+    total_steps : int
+        Environment steps.
+    batch_size : int
+        SAC minibatch.
+    train_freq, gradient_steps : int
+        ``gradient_steps`` updates every ``train_freq`` env steps.
+    learning_starts : int
+        Uniform-random warm-up steps before the first update.
+    buffer_size : int
+        Replay buffer capacity, transitions.
+    eps0, eps_decay, eps_min : float
+        Epsilon-greedy schedule (per episode).
+    start_every : int
+        New world and start pose every this many episodes.
+    episode_steps : int
+        Episode length T, steps.
+    net_arch : tuple of int
+        Actor and critic hidden widths.
+    learning_rate : float
+        Adam learning rate.
+    gamma, tau : float
+        Discount and target smoothing.
+    torch_threads : int
+        ``torch.set_num_threads``.
+    checkpoint_every : int
+        Steps between checkpoints.
+    val_every : int
+        Steps between validations (0: none). A validation runs the deterministic policy for
+        ``val_steps`` steps on ``val_worlds`` procedural apartments fixed by the seed (not the
+        paper scenarios) and scores the mean training reward per step; the exported policy is
+        the best-scoring one (SAC's greedy policy fluctuates between updates).
+    val_worlds, val_steps : int
+        Size of the validation.
+    note : str
+        Why these settings.
+    """
+
+    name: str
+    total_steps: int
+    batch_size: int = 256
+    train_freq: int = 1
+    gradient_steps: int = 1
+    learning_starts: int = 1000
+    buffer_size: int = 1_000_000
+    eps0: float = 1.0
+    eps_decay: float = 0.992
+    eps_min: float = 0.05
+    start_every: int = 20
+    episode_steps: int = 300
+    net_arch: tuple[int, ...] = (512, 256, 256)
+    learning_rate: float = 2e-4
+    gamma: float = 0.99
+    tau: float = 0.005
+    torch_threads: int = 2
+    checkpoint_every: int = 10_000
+    val_every: int = 0
+    val_worlds: int = 3
+    val_steps: int = 600
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi) in LIMITS.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise RldwaError(f"preset {name} must lie in [{lo:g}, {hi:g}], got {v!r}"[:160])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as a JSON-ready dict."""
+        d = dataclasses.asdict(self)
+        d["net_arch"] = list(self.net_arch)
+        return d
+
+
+PRESETS: dict[str, TrainPreset] = {
+    "paper": TrainPreset(
+        name="paper",
+        total_steps=3300 * 300,
+        note="the paper: 3300 episodes x 300 steps, SAC 512/256/256, lr 2e-4, eps 1.0 x0.992 "
+        "per episode (floor 0.05), start pose every 20 episodes, one update per step",
+    ),
+    "quick": TrainPreset(
+        name="quick",
+        total_steps=9000,
+        batch_size=256,
+        train_freq=1,
+        gradient_steps=1,
+        learning_starts=1000,
+        buffer_size=100_000,
+        eps0=1.0,
+        eps_decay=0.85,
+        eps_min=0.05,
+        start_every=2,
+        torch_threads=1,
+        checkpoint_every=1000,
+        val_every=1000,
+        note="measured on this 2-core CPU (see DESIGN/README): one update per step at batch 256 "
+        "reached a better policy per wall-second than batch 64/128 or one update every two "
+        "steps; the greedy policy fluctuates between updates, so it is validated every 1000 "
+        "steps on 3 fixed apartments and the best is exported; eps 1.0 x0.85 per episode (the "
+        "paper's x0.992 would still be ~0.8 after 30 episodes); a new apartment every 2 "
+        "episodes (20 would give 2 worlds); 1 torch thread (2 threads collapse when another "
+        "process shares the cores)",
+    ),
+}
+
+
+def get_preset(name: str, **overrides: Any) -> TrainPreset:
+    """A preset by name, with fields replaced by ``overrides`` (None values ignored)."""
+    if name not in PRESETS:
+        raise RldwaError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
+    changes = {k: v for k, v in overrides.items() if v is not None}
+    bad = [k for k in changes if k not in {f.name for f in dataclasses.fields(TrainPreset)}]
+    if bad:
+        raise RldwaError(f"unknown preset setting {bad[0]!r}")
+    return dataclasses.replace(PRESETS[name], **changes)
+
+
+def preset_from_dict(data: Any) -> TrainPreset:
+    """A preset from its :meth:`TrainPreset.to_dict` (a checkpoint's ``state.json``).
+
+    Raises
+    ------
+    RldwaError
+        Not a mapping, an unknown field, or a value of the wrong type.
+    """
+    if not isinstance(data, dict):
+        raise RldwaError("checkpoint preset is not a JSON object")
+    fields = {f.name: f for f in dataclasses.fields(TrainPreset)}
+    bad = [k for k in data if k not in fields]
+    if bad:
+        raise RldwaError(f"checkpoint preset has unknown setting {str(bad[0])[:40]!r}")
+    clean: dict[str, Any] = {}
+    for k, v in data.items():
+        want = type(getattr(PRESETS["paper"], k))
+        if k == "net_arch":
+            if not (isinstance(v, list) and 0 < len(v) <= 16
+                    and all(isinstance(n, int) and 0 < n <= 65536 for n in v)):
+                raise RldwaError("checkpoint preset net_arch must be a list of 1-16 widths")
+            clean[k] = tuple(v)
+        elif want is float and isinstance(v, (int, float)) and not isinstance(v, bool):
+            clean[k] = float(v)
+        elif isinstance(v, want) and not isinstance(v, bool):
+            clean[k] = v
+        else:
+            raise RldwaError(f"checkpoint preset {k} has the wrong type")
+    try:
+        return TrainPreset(**clean)
+    except TypeError as exc:
+        raise RldwaError(f"checkpoint preset is incomplete: {exc}") from None
