@@ -116,7 +116,7 @@ def check_can_create(path: str | Path, what: str = "") -> Path:
     """
     path = Path(path)
     label = f"{what} " if what else ""
-    probe = path if path.exists() else path.parent
+    probe = path if path.is_dir() else path.parent
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
     if not probe.is_dir():

@@ -19,7 +19,7 @@ from rldwa.rl.train import read_state, train
 torch.set_num_threads(1)
 
 TINY = dict(net_arch=(8,), learning_starts=20, checkpoint_every=30, episode_steps=30,
-            batch_size=8, buffer_size=500, start_every=1, val_every=0)
+            batch_size=8, buffer_size=500, start_every=100, val_every=0)
 KW = dict(threads=1, evaluate=False, progress=False, tensorboard=False)
 
 

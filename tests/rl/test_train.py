@@ -99,13 +99,15 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
 
 
 def test_resume_at_an_episode_boundary_is_bit_identical(tmp_path: Path) -> None:
-    """Stopping at 120 steps (an episode end) and resuming to 250 gives exactly the weights,
-    optimiser state and replay buffer of one uninterrupted 250-step run."""
-    kw = dict(threads=1, evaluate=False, progress=False, tensorboard=False, **TINY)
-    train("quick", out=tmp_path / "a", steps=250, **kw)
+    """Stopping at 120 steps (an episode end) and resuming to 190 gives exactly the weights,
+    optimiser state and replay buffer of one uninterrupted 190-step run (a new world every 3
+    episodes of 30 steps: the resume lands inside a world block; validations in between)."""
+    tiny = {**TINY, "episode_steps": 30, "start_every": 3, "val_steps": 10}
+    kw = dict(threads=1, evaluate=False, progress=False, tensorboard=False, **tiny)
+    train("quick", out=tmp_path / "a", steps=190, **kw)
     r = train("quick", out=tmp_path / "b", steps=120, **kw)
     assert read_state(tmp_path / "b")["exact"] and r.steps == 120
-    train("quick", out=tmp_path / "b", steps=250, resume=True, threads=1, evaluate=False,
+    train("quick", out=tmp_path / "b", steps=190, resume=True, threads=1, evaluate=False,
           progress=False, tensorboard=False)
     a, b = _final_model(tmp_path / "a"), _final_model(tmp_path / "b")
     pa, pb = a.get_parameters(), b.get_parameters()
