@@ -131,7 +131,8 @@ def _sequence(d: Draw, n: int) -> list[FollowerInput]:
         th += d.uniform(-0.1, 0.1)
         faults = {d.pick(FAULTS), d.pick(FAULTS)} if d.pick((0, 1)) else set()
 
-        def choose(kind: str, good: Sequence[Any], bad: Sequence[Any]) -> Any:
+        def choose(kind: str, good: Sequence[Any], bad: Sequence[Any],
+                   faults: set[str] = faults) -> Any:
             return d.pick(bad) if kind in faults else d.pick(good)
 
         twist = [choose("twist" if i == 0 else "", GOOD_TWISTS, (NAN, INF, -INF))
