@@ -183,7 +183,8 @@ def _check_output_file(path: Path | None, flag: str, suffixes: tuple[str, ...] =
     from rldwa.atomic import check_can_create
 
     if suffixes and path.suffix.lower() not in suffixes:
-        raise RldwaError(f"{flag} must end in {' or '.join(suffixes)}, got {path}")
+        raise RldwaError(f"{flag} must end in {' or '.join(suffixes)}, got "
+                         f"{path.suffix or 'no suffix'!r} ({path})")
     if path.is_dir():
         raise RldwaError(f"{flag} {path} is a folder, not a file")
     if path.exists() and not path.is_file():

@@ -22,9 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
 from rldwa.errors import ConfigError
+from rldwa.safeio import short
 
 
 @dataclass(frozen=True)
@@ -308,14 +307,14 @@ def _positive(obj: Any, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ConfigError(f"{_group(obj)}.{n} must be a positive number, got {v!r}")
+            raise ConfigError(f"{_group(obj)}.{n} must be a positive number, got {short(v)}")
 
 
 def _nonnegative(obj: Any, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise ConfigError(f"{_group(obj)}.{n} must be a non-negative number, got {v!r}")
+            raise ConfigError(f"{_group(obj)}.{n} must be a non-negative number, got {short(v)}")
 
 
 def _group(obj: Any) -> str:
@@ -333,25 +332,26 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     origin = typing.get_origin(tp)
     if origin is Literal:
         if value not in typing.get_args(tp):
-            raise ConfigError(f"{where} must be one of {list(typing.get_args(tp))}, got {value!r}")
+            raise ConfigError(f"{where} must be one of {list(typing.get_args(tp))}, "
+                              f"got {short(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where} must be a number, got {value!r}")
+            raise ConfigError(f"{where} must be a number, got {short(value)}")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 return int(value)
-            raise ConfigError(f"{where} must be an integer, got {value!r}")
+            raise ConfigError(f"{where} must be an integer, got {short(value)}")
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
+            raise ConfigError(f"{where} must be true or false, got {short(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string, got {value!r}")
+            raise ConfigError(f"{where} must be a string, got {short(value)}")
         return value
     return value
 
@@ -372,7 +372,7 @@ def merge_dataclass(base: Any, overrides: Mapping[str, Any], where: str = "") ->
     for key, value in overrides.items():
         path = f"{where}.{key}" if where else str(key)
         if key not in fields:
-            raise ConfigError(f"unknown key {path!r}{suggest(str(key), fields)}")
+            raise ConfigError(f"unknown key {short(path)}{suggest(str(key)[:100], fields)}")
         current = getattr(base, key)
         if dataclasses.is_dataclass(current):
             changes[key] = merge_dataclass(current, value or {}, path)
@@ -404,13 +404,15 @@ def load_config(
         return base
     if isinstance(source, Mapping):
         return merge_config(base, source)
-    path = Path(source)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(f"cannot read config {path}: {str(exc).splitlines()[0]}") from None
+    from rldwa.errors import RldwaError
+    from rldwa.safeio import load_yaml_file
+
+    if not Path(source).exists():
+        raise ConfigError(f"config file not found: {source}")
+    try:  # regular files only, bounded bytes and alias expansion
+        data = load_yaml_file(Path(source), "config")
+    except RldwaError as exc:
+        raise ConfigError(str(exc)) from None
     return merge_config(base, data or {})
 
 

@@ -116,6 +116,23 @@ def read_bytes(path: str | Path, limit: int, what: str = "file") -> bytes:
         os.close(fd)
 
 
+def check_regular_file(path: str | Path, limit: int, what: str = "file") -> int:
+    """The size of a regular file of at most ``limit`` bytes (for readers that open it
+    themselves, e.g. Pillow); raises :class:`RldwaError` otherwise."""
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise RldwaError(f"{what} not found: {p}") from None
+    except OSError as exc:
+        raise RldwaError(f"cannot read {what} {p}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise RldwaError(f"{what} {p} is not a regular file")
+    if st.st_size > limit:
+        raise RldwaError(f"{what} {p} is {st.st_size} bytes, more than the limit of {limit}")
+    return int(st.st_size)
+
+
 def read_text(path: str | Path, limit: int = MAX_YAML_BYTES, what: str = "file") -> str:
     """:func:`read_bytes` decoded as UTF-8 (an error naming the file when it is not text)."""
     raw = read_bytes(path, limit, what)
@@ -155,7 +172,8 @@ def _expanded_size(node: yaml.Node, limit: int) -> int:
     return size(node)
 
 
-def load_yaml(text: str, source: str | Path = "YAML", max_nodes: int = MAX_YAML_NODES) -> Any:
+def load_yaml(text: str, source: str | Path = "YAML", max_nodes: int = MAX_YAML_NODES,
+              what: str = "") -> Any:
     """``yaml.safe_load`` with a bound on the expanded document size.
 
     Raises
@@ -164,6 +182,7 @@ def load_yaml(text: str, source: str | Path = "YAML", max_nodes: int = MAX_YAML_
         Not YAML (first line of the parser's message), a recursive alias, or more than
         ``max_nodes`` nodes once aliases are expanded.
     """
+    head = f"cannot read {what} {source}: " if what else f"{source}: "
     loader = yaml.SafeLoader(text)
     try:
         node = loader.get_single_node()
@@ -171,16 +190,16 @@ def load_yaml(text: str, source: str | Path = "YAML", max_nodes: int = MAX_YAML_
             return None
         n = _expanded_size(node, max_nodes)
         if n > max_nodes:
-            raise RldwaError(f"{source}: YAML expands to more than {max_nodes} nodes "
-                             f"(aliases; limit {max_nodes})")
+            raise RldwaError(f"{head}YAML expands to more than {max_nodes} nodes "
+                             f"(aliases counted each time they are used; limit {max_nodes})")
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise RldwaError(f"{source} is not valid YAML: {first[:200]}") from None
+        raise RldwaError(f"{head}not valid YAML: {first[:200]}") from None
     except RecursionError:
-        raise RldwaError(f"{source}: YAML is nested too deeply") from None
+        raise RldwaError(f"{head}YAML is nested too deeply") from None
     except RldwaError as exc:
-        raise RldwaError(str(exc) if str(source) in str(exc) else f"{source}: {exc}") from None
+        raise RldwaError(str(exc) if str(source) in str(exc) else f"{head}{exc}") from None
     finally:
         loader.dispose()
 
@@ -188,7 +207,7 @@ def load_yaml(text: str, source: str | Path = "YAML", max_nodes: int = MAX_YAML_
 def load_yaml_file(path: str | Path, what: str = "YAML file",
                    limit: int = MAX_YAML_BYTES) -> Any:
     """Read (bounded, regular files only) and parse (bounded) a YAML file."""
-    return load_yaml(read_text(path, limit, what), path)
+    return load_yaml(read_text(path, limit, what), path, what=what)
 
 
 def npz_header_bytes(path: str | Path, limit: int, what: str = "archive") -> dict[str, tuple]:
@@ -243,12 +262,7 @@ def npz_header_bytes(path: str | Path, limit: int, what: str = "archive") -> dic
 def load_npz(path: str | Path, limit: int, what: str = "archive") -> dict[str, np.ndarray]:
     """All arrays of an ``.npz`` (``allow_pickle=False``) after :func:`npz_header_bytes`."""
     p = Path(path)
-    try:
-        st = os.stat(p)
-    except OSError as exc:
-        raise RldwaError(f"cannot read {what} {p}: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise RldwaError(f"{what} {p} is not a regular file")
+    check_regular_file(p, max(limit, 1 << 20) * 2, what)
     npz_header_bytes(p, limit, what)
     try:
         with np.load(p, allow_pickle=False) as data:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import zipfile
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from rldwa.atomic import atomic_open, atomic_write_text
-from rldwa.errors import PolicyError
+from rldwa.errors import PolicyError, RldwaError
+from rldwa.safeio import check_regular_file, load_npz, npz_header_bytes, read_text, short
 
 FORMAT = "rldwa-yaw-policy"
 VERSION = 1
@@ -185,11 +186,13 @@ class NumpyPolicy:
         """
         npz, js = _paths(path)
         for p in (npz, js):
-            if not p.is_file():
+            if not p.exists():
                 raise PolicyError(f"policy file not found: {p}")
         try:
-            card = json.loads(js.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            card = json.loads(read_text(js, MAX_CARD_BYTES, "policy card"))
+        except RldwaError as exc:
+            raise PolicyError(str(exc)) from None
+        except json.JSONDecodeError as exc:
             raise PolicyError(f"cannot read policy card {js}: {exc}") from None
         if not isinstance(card, dict):
             raise PolicyError(f"policy card {js} is not a JSON object")
@@ -197,23 +200,28 @@ class NumpyPolicy:
         if missing:
             raise PolicyError(f"policy card {js} lacks field {missing[0]!r}")
         if card["format"] != FORMAT:
-            raise PolicyError(f"policy card {js}: format {card['format']!r} is not {FORMAT!r}")
+            raise PolicyError(f"policy card {js}: format {short(card['format'])} is not "
+                              f"{FORMAT!r}")
         if card["version"] != VERSION:
-            raise PolicyError(f"policy card {js}: unsupported version {card['version']!r}")
-        if _sha256(npz) != card["weights_sha256"]:
-            raise PolicyError(f"policy weights {npz} do not match their card (sha256 differs)")
+            raise PolicyError(f"policy card {js}: unsupported version {short(card['version'])}")
+        arch, _, size, scale = _check_card(card, js)
         try:
-            with np.load(npz, allow_pickle=False) as data:
-                arrays = {k: np.asarray(data[k]) for k in data.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise PolicyError(f"cannot read policy weights {npz}: {exc}") from None
+            check_regular_file(npz, MAX_POLICY_ARRAY_BYTES, "policy weights")
+            if _sha256(npz) != card["weights_sha256"]:
+                raise PolicyError(f"policy weights {npz} do not match their card (sha256 "
+                                  f"differs)")
+            claimed = npz_header_bytes(npz, MAX_POLICY_ARRAY_BYTES, "policy weights")
+        except RldwaError as exc:
+            raise PolicyError(str(exc)) from None
+        expected = _expected_shapes(arch, size)
+        for key, (shape, _) in claimed.items():
+            if key in expected and shape != expected[key]:  # before anything is allocated
+                raise PolicyError(f"policy weights {npz}: array {key!r} has shape {shape}, "
+                                  f"expected {expected[key]}")
         try:
-            arch = [int(n) for n in card["net_arch"]]
-            obs = card["obs"]
-            size = int(obs["size"])
-            scale = float(card["action"]["scale"])
-        except (TypeError, KeyError, ValueError) as exc:
-            raise PolicyError(f"policy card {js} is malformed: {exc!r}") from None
+            arrays = load_npz(npz, MAX_POLICY_ARRAY_BYTES, "policy weights")
+        except RldwaError as exc:
+            raise PolicyError(str(exc)) from None
         layers = []
         fan_in = size
         for i, width in enumerate(arch):
@@ -225,12 +233,70 @@ class NumpyPolicy:
         extra = set(arrays) - known
         if extra:
             raise PolicyError(f"policy weights {npz} hold unexpected array {sorted(extra)[0]!r}")
-        for key in ("low", "high", "names"):
-            if len(obs.get(key, ())) != size:
-                raise PolicyError(f"policy card {js}: obs.{key} does not have {size} entries")
         if obs_size is not None and obs_size != size:
             raise PolicyError(f"policy {npz} takes {size} inputs, expected {obs_size}")
         return cls(layers, mu, scale, card)
+
+
+#: Bounds of a policy file (the shipped one: 3 inputs, 512/256/256, a card of ~10 kB).
+MAX_CARD_BYTES = 4 * 1024 * 1024
+MAX_POLICY_ARRAY_BYTES = 256 * 1024 * 1024
+MAX_LAYERS = 16
+MAX_WIDTH = 65536
+MAX_ACTION_SCALE = 100.0
+
+
+def _expected_shapes(arch: list[int], size: int) -> dict[str, tuple[int, ...]]:
+    out: dict[str, tuple[int, ...]] = {}
+    fan_in = size
+    for i, width in enumerate(arch):
+        out[f"w{i}"], out[f"b{i}"] = (width, fan_in), (width,)
+        fan_in = width
+    out["mu_w"], out["mu_b"] = (1, fan_in), (1,)
+    return out
+
+
+def _check_card(card: dict[str, Any], js: Path) -> tuple[list[int], dict[str, Any], int, float]:
+    """The card's ``net_arch``, ``obs``, input size and ``action.scale``, each checked."""
+    from rldwa.control.observation import OBS_KINDS, obs_spec
+
+    def bad(field: str, want: str, got: Any) -> PolicyError:
+        return PolicyError(f"policy card {js}: {field} must be {want}, got {short(got)}")
+
+    arch = card["net_arch"]
+    if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS and all(
+            isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_WIDTH
+            for n in arch)):
+        raise bad("net_arch", f"a list of 1-{MAX_LAYERS} widths in [1, {MAX_WIDTH}]", arch)
+    obs = card["obs"]
+    if not isinstance(obs, dict):
+        raise bad("obs", "an object", obs)
+    kind = obs.get("kind")
+    if kind not in OBS_KINDS:
+        raise bad("obs.kind", f"one of {', '.join(OBS_KINDS)}", kind)
+    size = obs_spec(kind).size
+    if obs.get("size") != size:
+        raise bad("obs.size", f"{size} for obs.kind {kind}", obs.get("size"))
+    for key in ("low", "high"):
+        v = obs.get(key)
+        if not (isinstance(v, list) and len(v) == size and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                for x in v)):
+            raise bad(f"obs.{key}", f"a list of {size} finite numbers", v)
+    if any(lo > hi for lo, hi in zip(obs["low"], obs["high"], strict=True)):
+        raise bad("obs.low", "at most obs.high element by element", obs["low"])
+    names = obs.get("names")
+    if not (isinstance(names, list) and len(names) == size
+            and all(isinstance(n, str) for n in names)):
+        raise bad("obs.names", f"a list of {size} strings", names)
+    action = card["action"]
+    scale = action.get("scale") if isinstance(action, dict) else None
+    if not (isinstance(scale, (int, float)) and not isinstance(scale, bool)
+            and math.isfinite(scale) and 0 < scale <= MAX_ACTION_SCALE):
+        raise bad("action.scale", f"a number in (0, {MAX_ACTION_SCALE:g}] rad/s", scale)
+    if not isinstance(card["weights_sha256"], str):
+        raise bad("weights_sha256", "a hex string", card["weights_sha256"])
+    return list(arch), obs, size, float(scale)
 
 
 def _get(

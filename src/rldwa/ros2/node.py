@@ -38,7 +38,7 @@ import numpy as np
 from rldwa.config import Config, load_config
 from rldwa.control import controllers
 from rldwa.control.follower import FollowerInput, FollowerOutput, PersonFollower
-from rldwa.errors import RldwaError
+from rldwa.errors import MapError, RldwaError
 from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.grid import OccupancyGrid
 
@@ -78,10 +78,14 @@ def extent_grid(
         raise RldwaError("no finite robot position to build a map around (give --map)")
     lo = pts.min(axis=0) - margin
     hi = pts.max(axis=0) + margin
-    return OccupancyGrid.empty(
-        (float(hi[0] - lo[0]), float(hi[1] - lo[1])), resolution, (float(lo[0]), float(lo[1])),
-        unknown_is_obstacle=False,
-    )
+    try:
+        return OccupancyGrid.empty(
+            (float(hi[0] - lo[0]), float(hi[1] - lo[1])), resolution,
+            (float(lo[0]), float(lo[1])), unknown_is_obstacle=False,
+        )
+    except MapError as exc:  # a position of 1e300: refuse before allocating anything
+        raise MapError(f"the free-space map around the positions ({lo[0]:.3g}..{hi[0]:.3g}, "
+                       f"{lo[1]:.3g}..{hi[1]:.3g} m) is too large: {exc}; give --map") from None
 
 
 def load_map(path: str | Path | None) -> OccupancyGrid | None:

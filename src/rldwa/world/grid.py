@@ -61,6 +61,11 @@ class OccupancyGrid:
             raise MapError(f"map data must be a non-empty 2D array, got shape {data.shape}")
         if not (math.isfinite(resolution) and resolution > 0):
             raise MapError(f"map resolution must be positive, got {resolution}")
+        mapio.check_cells(*data.shape)
+        if not all(math.isfinite(float(v)) and abs(float(v)) <= mapio.MAX_COORDINATE
+                   for v in origin[:2]):
+            raise MapError(f"map origin must be finite and within {mapio.MAX_COORDINATE:g} m "
+                           f"of 0, got {[float(v) for v in origin[:2]]}")
         self.data = data.astype(np.int8, copy=True)
         self.resolution = float(resolution)
         self.origin = (float(origin[0]), float(origin[1]))
@@ -88,13 +93,15 @@ class OccupancyGrid:
         fill: int = FREE,
         **kwargs: Any,
     ) -> OccupancyGrid:
-        """A grid of ``size = (width_m, height_m)`` filled with ``fill``."""
-        if not (resolution > 0):
-            raise MapError(f"map resolution must be positive, got {resolution}")
-        if size[0] <= 0 or size[1] <= 0:
-            raise MapError(f"map size must be positive, got {list(size)}")
-        w = round(size[0] / resolution)
-        h = round(size[1] / resolution)
+        """A grid of ``size = (width_m, height_m)`` filled with ``fill``.
+
+        Raises
+        ------
+        MapError
+            Size or resolution out of the limits of :func:`rldwa.world.mapio.check_grid_size`
+            (checked before anything is allocated).
+        """
+        h, w = mapio.check_grid_size(float(size[0]), float(size[1]), float(resolution))
         return cls(np.full((h, w), fill, dtype=np.int8), resolution, origin, **kwargs)
 
     @classmethod

@@ -20,13 +20,59 @@ import numpy as np
 import yaml
 
 from rldwa.atomic import atomic_open, atomic_write_text
-from rldwa.errors import MapError
+from rldwa.errors import MapError, RldwaError
+from rldwa.safeio import (
+    MAX_IMAGE_BYTES,
+    check_regular_file,
+    load_yaml_file,
+    read_bytes,
+    short,
+)
 
 FREE = 0
 OCCUPIED = 100
 UNKNOWN = -1
 
 _YAW_EPS = 1e-9
+
+# Limits on what a file can ask for, checked before any array is allocated. Assumptions, not
+# measurements: a person-following map is a building (a 200 m x 200 m floor at 5 cm is
+# 16 million cells; the planner's distance fields then take ~0.5 GB), cells are at least 1 mm
+# and at most 10 m, and coordinates stay within 1000 km of the origin.
+MAX_MAP_CELLS = 16_000_000
+MIN_RESOLUTION = 1e-3
+MAX_RESOLUTION = 10.0
+MAX_COORDINATE = 1e6
+#: An ASCII (P2) PGM is parsed token by token; map_saver writes binary P5.
+MAX_ASCII_PGM_CELLS = 4_000_000
+
+
+def check_grid_size(width_m: float, height_m: float, resolution: float, what: str = "map"
+                    ) -> tuple[int, int]:
+    """Cells (H, W) of a ``width_m`` x ``height_m`` grid at ``resolution``, within the limits.
+
+    Raises
+    ------
+    MapError
+        Non-finite or non-positive size, resolution outside [MIN_RESOLUTION, MAX_RESOLUTION],
+        or more than :data:`MAX_MAP_CELLS` cells (the message names ``what`` and the limit).
+    """
+    if not (math.isfinite(resolution) and MIN_RESOLUTION <= resolution <= MAX_RESOLUTION):
+        raise MapError(f"{what} resolution must lie in [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] "
+                       f"m, got {resolution:.6g}")
+    if not (math.isfinite(width_m) and math.isfinite(height_m) and width_m > 0 and height_m > 0):
+        raise MapError(f"{what} size must be positive and finite, got [{width_m:.6g}, "
+                       f"{height_m:.6g}] m")
+    w, h = round(width_m / resolution), round(height_m / resolution)
+    check_cells(max(h, 1), max(w, 1), what)
+    return max(h, 1), max(w, 1)
+
+
+def check_cells(rows: int, cols: int, what: str = "map") -> None:
+    """Raise :class:`MapError` when ``rows x cols`` exceeds :data:`MAX_MAP_CELLS`."""
+    if rows * cols > MAX_MAP_CELLS:
+        raise MapError(f"{what} has {rows} x {cols} = {rows * cols:.3g} cells, more than the "
+                       f"limit of {MAX_MAP_CELLS} (MAX_MAP_CELLS)")
 
 
 class MapData(NamedTuple):
@@ -50,7 +96,7 @@ class MapData(NamedTuple):
 def _number(meta: dict[str, Any], key: str, path: Path, default: float | None = None) -> float:
     v = meta.get(key, default)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise MapError(f"map YAML {path}: {key!r} must be a number, got {v!r}")
+        raise MapError(f"map YAML {path}: {key!r} must be a number, got {short(v)}")
     return float(v)
 
 
@@ -70,20 +116,21 @@ def read_map_yaml(path: str | Path) -> MapData:
         Missing or malformed YAML/image, or invalid parameters; the message names the field.
     """
     path = Path(path)
+    if not path.exists():
+        raise MapError(f"map file not found: {path}")
     try:
-        meta = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise MapError(f"map file not found: {path}") from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise MapError(f"cannot read map YAML {path}: {str(exc).splitlines()[0]}") from None
+        meta = load_yaml_file(path, "map YAML")
+    except RldwaError as exc:
+        raise MapError(str(exc)) from None
     if not isinstance(meta, dict):
         raise MapError(f"map YAML {path} must be a mapping of map_server fields")
     for key in ("image", "resolution", "origin"):
         if key not in meta:
             raise MapError(f"map YAML {path}: missing required field {key!r}")
     resolution = _number(meta, "resolution", path)
-    if resolution <= 0:
-        raise MapError(f"map YAML {path}: 'resolution' must be positive, got {resolution}")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise MapError(f"map YAML {path}: 'resolution' must be positive, in [{MIN_RESOLUTION:g}"
+                       f", {MAX_RESOLUTION:g}] m, got {resolution:.6g}")
     origin = meta["origin"]
     if (
         not isinstance(origin, (list, tuple))
@@ -93,10 +140,14 @@ def read_map_yaml(path: str | Path) -> MapData:
             for v in origin
         )
     ):
-        raise MapError(f"map YAML {path}: 'origin' must be [x, y, yaw], got {origin!r}")
+        raise MapError(f"map YAML {path}: 'origin' must be [x, y, yaw] (numbers), "
+                       f"got {short(origin)}")
+    if max(abs(float(origin[0])), abs(float(origin[1]))) > MAX_COORDINATE:
+        raise MapError(f"map YAML {path}: 'origin' must lie within {MAX_COORDINATE:g} m of 0, "
+                       f"got {short(origin)}")
     negate = meta.get("negate", 0)
     if negate not in (0, 1, True, False):
-        raise MapError(f"map YAML {path}: 'negate' must be 0 or 1, got {negate!r}")
+        raise MapError(f"map YAML {path}: 'negate' must be 0 or 1, got {short(negate)}")
     occ = _number(meta, "occupied_thresh", path, 0.65)
     free = _number(meta, "free_thresh", path, 0.196)
     if not 0.0 <= free < occ <= 1.0:
@@ -106,8 +157,11 @@ def read_map_yaml(path: str | Path) -> MapData:
         )
     mode = meta.get("mode", "trinary")
     if mode not in ("trinary", "scale", "raw"):
-        raise MapError(f"map YAML {path}: 'mode' must be trinary, scale or raw, got {mode!r}")
-    pixels, maxval = read_image(path.parent / str(meta["image"]))
+        raise MapError(f"map YAML {path}: 'mode' must be trinary, scale or raw, "
+                       f"got {short(mode)}")
+    if not isinstance(meta["image"], str) or not meta["image"]:
+        raise MapError(f"map YAML {path}: 'image' must be a file name, got {short(meta['image'])}")
+    pixels, maxval = read_image(path.parent / meta["image"])
     data = np.flipud(pixels_to_occupancy(pixels, maxval, bool(negate), occ, free, mode))
     yaw = float(origin[2]) if len(origin) == 3 else 0.0
     return rotate_to_map_frame(data, resolution, (float(origin[0]), float(origin[1])), yaw)
@@ -139,6 +193,7 @@ def rotate_to_map_frame(
     lo = world.min(axis=0)
     size = world.max(axis=0) - lo
     w2, h2 = (max(1, math.ceil(float(v) / resolution - 1e-6)) for v in size)
+    check_cells(h2, w2, "rotated map")
     xs = lo[0] + (np.arange(w2) + 0.5) * resolution - origin[0]
     ys = lo[1] + (np.arange(h2) + 0.5) * resolution - origin[1]
     X, Y = np.meshgrid(xs, ys)
@@ -193,11 +248,9 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise MapError(f"map image not found: {path}") from None
-    except OSError as exc:
-        raise MapError(f"cannot read map image {path}: {exc.strerror}") from None
+        raw = read_bytes(path, MAX_IMAGE_BYTES, "map image")
+    except RldwaError as exc:
+        raise MapError(str(exc)) from None
     magic = raw[:2]
     if magic not in (b"P5", b"P2"):
         raise MapError(f"{path}: not a PGM image (magic {magic!r}, expected P5 or P2)")
@@ -214,7 +267,12 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
         pos = m.end()
     width, height, maxval = header
     if width <= 0 or height <= 0 or not 0 < maxval < 65536:
-        raise MapError(f"{path}: bad PGM header (width={width}, height={height}, maxval={maxval})")
+        raise MapError(f"{path}: bad PGM header (width={width:.6g}, height={height:.6g}, "
+                       f"maxval={maxval:.6g})")
+    check_cells(height, width, f"map image {path}")
+    if magic == b"P2" and width * height > MAX_ASCII_PGM_CELLS:
+        raise MapError(f"{path}: ASCII PGM of {width * height} pixels, more than the limit of "
+                       f"{MAX_ASCII_PGM_CELLS} (save it as binary P5)")
     if magic == b"P5":
         pos += 1  # exactly one whitespace byte before the raster
         dtype = np.dtype(">u2") if maxval > 255 else np.dtype("u1")
@@ -227,14 +285,18 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
         pixels = np.frombuffer(body, dtype=dtype).reshape(height, width).astype(np.int32)
     else:
         try:
-            values = np.array(raw[pos:].split(), dtype=np.int64)
+            values = np.array(raw[pos:].split(maxsplit=width * height)[: width * height],
+                              dtype=np.int64)
+        except OverflowError:
+            raise MapError(f"{path}: ASCII PGM pixel value out of range (maxval "
+                           f"{maxval})") from None
         except ValueError:
             raise MapError(f"{path}: non-numeric pixel in ASCII PGM") from None
         if values.size < width * height:
             raise MapError(f"{path}: truncated PGM data ({values.size} of {width * height} pixels)")
         pixels = values[: width * height].reshape(height, width).astype(np.int32)
-    if pixels.max(initial=0) > maxval:
-        raise MapError(f"{path}: pixel value above maxval {maxval}")
+    if pixels.max(initial=0) > maxval or pixels.min(initial=0) < 0:
+        raise MapError(f"{path}: pixel value outside [0, maxval {maxval}]")
     return pixels, maxval
 
 
@@ -247,10 +309,19 @@ def read_image(path: Path) -> tuple[np.ndarray, int]:
     except ImportError:  # pragma: no cover - Pillow comes with matplotlib
         raise MapError(f"{path}: only PGM maps can be read without Pillow") from None
     try:
+        size = check_regular_file(path, MAX_IMAGE_BYTES, "map image")
         with Image.open(path) as im:
+            check_cells(im.size[1], im.size[0], f"map image {path}")  # before decoding
             arr = np.asarray(im.convert("RGBA") if im.mode not in ("L", "I;16") else im)
-    except OSError as exc:
-        raise MapError(f"cannot read map image {path}: {exc}") from None
+    except RldwaError as exc:
+        raise MapError(str(exc)) from None
+    except Image.DecompressionBombError as exc:
+        raise MapError(f"map image {path} refused as a decompression bomb: "
+                       f"{str(exc).splitlines()[0][:160]}") from None
+    except (OSError, ValueError, SyntaxError, EOFError) as exc:  # Pillow's decoder errors
+        raise MapError(f"cannot read map image {path} ({size} bytes): "
+                       f"{str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__}"
+                       ) from None
     if arr.ndim == 3:  # map_server averages the colour channels; alpha 0 means unknown
         grey = arr[..., :3].mean(axis=2)
         grey = np.where(arr[..., 3] == 0, 205, grey)

@@ -19,7 +19,8 @@ import yaml
 
 from rldwa.atomic import atomic_write_text
 from rldwa.config import suggest
-from rldwa.errors import ScenarioError
+from rldwa.errors import RldwaError, ScenarioError
+from rldwa.safeio import MAX_YAML_BYTES, load_yaml, read_text
 from rldwa.world.apartment import random_apartment
 from rldwa.world.scenario import Scenario
 from rldwa.world.schema import scenario_from_dict, scenario_to_dict
@@ -63,10 +64,11 @@ def _packaged() -> Any:
 
 
 def _parse_yaml(text: str, source: str | Path) -> Any:
+    """Bounded YAML (:func:`rldwa.safeio.load_yaml`: alias expansion limited)."""
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{source}: not valid YAML: {str(exc).splitlines()[0]}") from None
+        return load_yaml(text, source)
+    except RldwaError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _packaged_factory(fname: str) -> Factory:
@@ -132,7 +134,7 @@ def load_scenario(
         return _REGISTRY[name_or_path].factory(seed, unknown_is_obstacle)
     path = Path(name_or_path)
     looks_like_file = path.suffix.lower() in (".yaml", ".yml") or len(path.parts) > 1
-    if not path.is_file():
+    if not path.exists():
         if looks_like_file:
             raise ScenarioError(f"scenario file not found: {path}")
         valid = scenario_names()
@@ -140,9 +142,9 @@ def load_scenario(
                             f"{suggest(str(name_or_path), valid)}; valid names: "
                             f"{', '.join(valid)}, or a path to a scenario YAML file")
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"cannot read scenario file {path}: {exc}") from None
+        text = read_text(path, MAX_YAML_BYTES, "scenario file")  # regular files only, bounded
+    except RldwaError as exc:
+        raise ScenarioError(str(exc)) from None
     return scenario_from_dict(_parse_yaml(text, path), path.parent, path, unknown_is_obstacle)
 
 

@@ -26,7 +26,9 @@ import numpy as np
 from rldwa.config import PersonConfig, RobotConfig, suggest
 from rldwa.errors import MapError, ScenarioError
 from rldwa.geometry import Pose2D
+from rldwa.safeio import short
 from rldwa.world.grid import OccupancyGrid
+from rldwa.world.mapio import MAX_COORDINATE, check_grid_size
 from rldwa.world.scenario import Pause, PersonRoute, Scenario
 from rldwa.world.shapes import parse_shape
 
@@ -35,6 +37,21 @@ _ROBOT_KEYS = ("start",)
 _PERSON_KEYS = ("route", "speed", "pauses", "start_delay")
 _PAUSE_KEYS = ("at", "seconds")
 _MAP_KEYS = ("size", "resolution", "origin", "obstacles")
+
+# Limits on what a scenario file can ask for (assumptions; the paper's runs are 90 s, routes
+# of ~10 points, inline maps of ~20 obstacles): checked before any work, each message names
+# the field and the limit.
+MAX_DURATION = 3600.0
+"""Longest scenario ``duration`` (and pause / start delay), s: 72,000 steps at 20 Hz."""
+MAX_ROUTE_POINTS = 10_000
+MAX_PAUSES = 10_000
+MAX_OBSTACLES = 10_000
+MAX_SPEED = 10.0
+"""Fastest person ``speed``, m/s."""
+MAX_RASTER_WORK = 4e9
+"""Inline obstacles are rasterised over every cell: (vertices + 1) x cells summed over the
+obstacles must stay below this (a few seconds of NumPy)."""
+MAX_NAME = 200
 
 ROBOT_RADIUS: float = RobotConfig().radius
 """Robot footprint radius used by the start check, m."""
@@ -71,10 +88,12 @@ class _Reader:
         return data[key]
 
     def number(self, value: Any, where: str, *, positive: bool = False,
-               nonnegative: bool = False) -> float:
+               nonnegative: bool = False, limit: float = MAX_COORDINATE) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
                 or not math.isfinite(value):
             raise self.fail(f"{where} must be a number, got {_short(value)}")
+        if abs(value) > limit:
+            raise self.fail(f"{where} = {value:.6g} exceeds the limit of {limit:g}")
         if positive and value <= 0:
             raise self.fail(f"{where} must be positive, got {value}")
         if nonnegative and value < 0:
@@ -105,8 +124,7 @@ class _Reader:
 
 
 def _short(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    return short(value, limit)
 
 
 def _fmt(p: np.ndarray) -> str:
@@ -124,14 +142,29 @@ def _inline_map(spec: Any, unknown_is_obstacle: bool, r: _Reader) -> OccupancyGr
     obstacles = m.get("obstacles", []) or []
     if not isinstance(obstacles, list):
         raise r.fail(f"map.obstacles must be a list, got {_short(obstacles)}")
+    if len(obstacles) > MAX_OBSTACLES:
+        raise r.fail(f"map.obstacles has {len(obstacles)} entries, more than the limit of "
+                     f"{MAX_OBSTACLES}")
+    try:
+        rows, cols = check_grid_size(float(size[0]), float(size[1]), res, "map")
+    except MapError as exc:
+        raise r.fail(f"map.size/map.resolution: {exc}") from None
+    parsed = []
+    for i, spec in enumerate(obstacles):
+        try:
+            parsed.append(parse_shape(spec))
+        except MapError as exc:
+            raise r.fail(f"map.obstacles[{i}]: {exc}") from None
+    work = sum(len(getattr(p, "points", ())) + 1 for p in parsed) * rows * cols
+    if work > MAX_RASTER_WORK:
+        raise r.fail(f"map.obstacles: {len(parsed)} obstacles on {rows * cols} cells exceed the "
+                     f"rasterisation limit ((vertices + 1) x cells = {work:.3g} > "
+                     f"{MAX_RASTER_WORK:g})")
     grid = OccupancyGrid.empty((float(size[0]), float(size[1])), res,
                                (float(origin[0]), float(origin[1])),
                                unknown_is_obstacle=unknown_is_obstacle)
-    for i, spec in enumerate(obstacles):
-        try:
-            grid.paint(parse_shape(spec))
-        except MapError as exc:
-            raise r.fail(f"map.obstacles[{i}]: {exc}") from None
+    for shape in parsed:
+        grid.paint(shape)
     return grid
 
 
@@ -181,6 +214,8 @@ def scenario_from_dict(
     r = _Reader(source)
     top = r.keys(data, _TOP_KEYS, "scenario")
     name = r.string(r.required(top, "name", "name"), "name")
+    if len(name) > MAX_NAME:
+        raise r.fail(f"name has {len(name)} characters, more than the limit of {MAX_NAME}")
     uio = r.boolean(top.get("unknown_is_obstacle", True), "unknown_is_obstacle")
     if unknown_is_obstacle is not None:
         uio = bool(unknown_is_obstacle)
@@ -194,23 +229,32 @@ def scenario_from_dict(
     route = r.required(person, "route", "person.route")
     if not isinstance(route, list) or len(route) < 1:
         raise r.fail(f"person.route must be a non-empty list of [x, y], got {_short(route)}")
+    if len(route) > MAX_ROUTE_POINTS:
+        raise r.fail(f"person.route has {len(route)} points, more than the limit of "
+                     f"{MAX_ROUTE_POINTS}")
     waypoints = np.array([r.vector(p, 2, f"person.route[{i}]", "[x, y] in m")
                           for i, p in enumerate(route)], dtype=float).reshape(-1, 2)
-    speed = r.number(person.get("speed", PersonConfig().speed), "person.speed", positive=True)
-    delay = r.number(person.get("start_delay", 0.0), "person.start_delay", nonnegative=True)
+    speed = r.number(person.get("speed", PersonConfig().speed), "person.speed", positive=True,
+                     limit=MAX_SPEED)
+    delay = r.number(person.get("start_delay", 0.0), "person.start_delay", nonnegative=True,
+                     limit=MAX_DURATION)
     raw_pauses = person.get("pauses", []) or []
     if not isinstance(raw_pauses, list):
         raise r.fail(f"person.pauses must be a list of {{at, seconds}}, got {_short(raw_pauses)}")
+    if len(raw_pauses) > MAX_PAUSES:
+        raise r.fail(f"person.pauses has {len(raw_pauses)} entries, more than the limit of "
+                     f"{MAX_PAUSES}")
     pauses = []
     for i, p in enumerate(raw_pauses):
         where = f"person.pauses[{i}]"
         p = r.keys(p, _PAUSE_KEYS, where)
         at = r.integer(r.required(p, "at", f"{where}.at"), f"{where}.at")
         sec = r.number(r.required(p, "seconds", f"{where}.seconds"), f"{where}.seconds",
-                       nonnegative=True)
+                       nonnegative=True, limit=MAX_DURATION)
         pauses.append(Pause(at, sec))
 
-    duration = r.number(top.get("duration", 90.0), "duration", positive=True)
+    duration = r.number(top.get("duration", 90.0), "duration", positive=True,
+                        limit=MAX_DURATION)
     description = top.get("description", "") or ""
     if not isinstance(description, str):
         raise r.fail(f"description must be a string, got {_short(description)}")
@@ -249,8 +293,8 @@ def validate_scenario(
         raise r.fail("person.route must be a non-empty list of finite [x, y]")
     if not route.speed > 0:
         raise r.fail(f"person.speed must be positive, got {route.speed}")
-    if not scenario.duration > 0:
-        raise r.fail(f"duration must be positive, got {scenario.duration}")
+    if not 0 < scenario.duration <= MAX_DURATION:
+        raise r.fail(f"duration must lie in (0, {MAX_DURATION:g}] s, got {scenario.duration:.6g}")
     for i, p in enumerate(route.pauses):
         if not 0 <= p.at < len(wp):
             raise r.fail(f"person.pauses[{i}].at = {p.at} is out of range: the route has "
