@@ -289,12 +289,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse ``argv`` and run the subcommand; returns the exit code."""
     import warnings
 
-    if not sys.warnoptions:  # one line per error: warnings only with python -W / PYTHONWARNINGS
-        warnings.simplefilter("ignore")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            if not sys.warnoptions:  # one line per error; warnings with python -W or
+                warnings.simplefilter("ignore")  # PYTHONWARNINGS only
+            return int(args.func(args) or 0)
     except RldwaError as exc:
         sys.stderr.write(f"rldwa: error: {exc}\n")
         return 2

@@ -142,6 +142,10 @@ def read_text(path: str | Path, limit: int = MAX_YAML_BYTES, what: str = "file")
         raise RldwaError(f"{what} {path} is not UTF-8 text") from None
 
 
+#: libyaml's parser when PyYAML was built with it (several times faster), else pure Python.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def _expanded_size(node: yaml.Node, limit: int) -> int:
     """Nodes of ``node`` with every alias expanded; stops as soon as ``limit`` is passed."""
     memo: dict[int, int] = {}
@@ -183,7 +187,7 @@ def load_yaml(text: str, source: str | Path = "YAML", max_nodes: int = MAX_YAML_
         ``max_nodes`` nodes once aliases are expanded.
     """
     head = f"cannot read {what} {source}: " if what else f"{source}: "
-    loader = yaml.SafeLoader(text)
+    loader = _LOADER(text)
     try:
         node = loader.get_single_node()
         if node is None:

@@ -40,7 +40,7 @@ def _ckpts(out: Path) -> list[str]:
 
 def _final_model(out: Path):
     """A model restored from ``out``'s latest checkpoint (the pickle-free loader)."""
-    from rldwa.rl.checkpoint import restore_checkpoint
+    from rldwa.rl.checkpoint import read_checkpoint, restore_checkpoint
     from rldwa.rl.presets import preset_from_dict
     from rldwa.rl.sac import make_sac
     from rldwa.rl.train import _make_env
@@ -50,7 +50,7 @@ def _final_model(out: Path):
     raw, env = _make_env(state["obs"], p, state["seed"])
     model = make_sac(env, net_arch=p.net_arch, seed=state["seed"], buffer_size=p.buffer_size,
                      batch_size=p.batch_size, learning_starts=p.learning_starts)
-    restore_checkpoint(model, raw, out, state)
+    restore_checkpoint(model, raw, read_checkpoint(out, state))
     return model
 
 

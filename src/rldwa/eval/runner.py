@@ -56,6 +56,10 @@ def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     return dataclasses.replace(scenario, person=person)
 
 
+MAX_RUNS = 10_000
+"""Most runs per scenario and controller (the task list is built up front)."""
+
+
 def run_episode(
     scenario: Scenario,
     controller: str,
@@ -109,8 +113,8 @@ def evaluate(
     from tqdm import tqdm
 
     config = config or Config()
-    if runs < 1:
-        raise RldwaError("--runs must be at least 1")
+    if not 1 <= runs <= MAX_RUNS:  # before the task list is built
+        raise RldwaError(f"--runs must lie in [1, {MAX_RUNS}], got {runs}")
     for c in controllers:
         check_controller(c)
     for s in scenarios:

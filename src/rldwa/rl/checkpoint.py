@@ -38,7 +38,7 @@ import tempfile
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -259,18 +259,58 @@ def _check_optimizer(got: Any, want: dict[str, Any], params: list[Any], where: s
                 raise RldwaError(f"checkpoint {where} state {i}.{k} does not match the model")
 
 
-def restore_checkpoint(model: Any, env: Any, out: Path, state: dict[str, Any]) -> None:
-    """Load ``state``'s checkpoint into a freshly built ``model`` (same settings) and its env.
+class CheckpointData(NamedTuple):
+    """A checkpoint's files, read and checked on their own (before any model is built).
+
+    Attributes
+    ----------
+    name : str
+        ``ckpt_<steps>``.
+    weights : dict
+        ``params`` (SB3 state dicts), ``torch_rng``, optionally ``log_ent_coef`` (tensors).
+    meta : dict
+        Counters, epsilon, random states, schedule (JSON).
+    arrays : dict of ndarray
+        Replay buffer arrays and NumPy's random key.
+    """
+
+    name: str
+    weights: dict[str, Any]
+    meta: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+
+
+def read_checkpoint(out: Path, state: dict[str, Any]) -> CheckpointData:
+    """Read ``state``'s checkpoint without unpickling: tensors only, JSON, plain arrays.
 
     Raises
     ------
     RldwaError
-        A file is refused (pickles, oversize, malformed) or does not match the model.
+        A name leads outside the folder, a file is a pickle, oversize or malformed.
+    """
+    folder = confined(ckpt_dir(out), state.get("checkpoint"))
+    data = _load_weights(folder / WEIGHTS)
+    meta = _load_meta(folder / META)
+    arrays = load_npz(folder / REPLAY, MAX_REPLAY_BYTES, "checkpoint replay buffer")
+    if set(arrays) != {*REPLAY_KEYS, "numpy_rng_key"}:
+        raise RldwaError(f"checkpoint {folder.name}: replay arrays are "
+                         f"{sorted(arrays)[:8]}, expected {[*REPLAY_KEYS, 'numpy_rng_key']}")
+    return CheckpointData(folder.name, data, meta, arrays)
+
+
+def restore_checkpoint(model: Any, env: Any, ckpt: CheckpointData) -> None:
+    """Load a checkpoint read by :func:`read_checkpoint` into a freshly built ``model`` (same
+    settings) and its env.
+
+    Raises
+    ------
+    RldwaError
+        The checkpoint does not match the model (keys, shapes, buffer size).
     """
     import torch
 
-    folder = confined(ckpt_dir(out), state.get("checkpoint"))
-    data = _load_weights(folder / WEIGHTS)
+    folder = Path(ckpt.name)
+    data, meta, arrays = ckpt.weights, ckpt.meta, ckpt.arrays
     mine = model.get_parameters()
     params = data["params"]
     if set(params) != set(mine):
@@ -283,12 +323,9 @@ def restore_checkpoint(model: Any, env: Any, out: Path, state: dict[str, Any]) -
             _check_optimizer(params[key], want, plist, key)
         else:
             _same_structure(params[key], want, key)
-    meta = _load_meta(folder / META)
-    arrays = load_npz(folder / REPLAY, MAX_REPLAY_BYTES, "checkpoint replay buffer")
     buf = model.replay_buffer
     n = int(meta["replay_size"]) if meta["replay_full"] else int(meta["replay_pos"])
-    if (int(meta["replay_size"]) != buf.buffer_size or not 0 <= meta["replay_pos"] <= n
-            or set(arrays) != {*REPLAY_KEYS, "numpy_rng_key"}):
+    if int(meta["replay_size"]) != buf.buffer_size or not 0 <= meta["replay_pos"] <= n:
         raise RldwaError(f"checkpoint {folder.name}: replay buffer does not match the model")
     for k in REPLAY_KEYS:
         dst = getattr(buf, k)

@@ -232,10 +232,18 @@ def train(
 
     from stable_baselines3.common.callbacks import CallbackList
 
-    from rldwa.rl.checkpoint import EpisodeCheckpoint, ckpt_dir, restore_checkpoint, save_checkpoint
+    from rldwa.rl.checkpoint import (
+        EpisodeCheckpoint,
+        ckpt_dir,
+        read_checkpoint,
+        restore_checkpoint,
+        save_checkpoint,
+    )
     from rldwa.rl.sac import make_sac
     from rldwa.rl.validation import ValidationCallback
 
+    # the checkpoint's files are read and checked before anything is built
+    ckpt = read_checkpoint(out, state) if state else None
     wall_before = _number(state.get("wall_time_s", 0.0)) if state else 0.0
     raw_env, env = _make_env(obs, p, seed, navigator_factory)
     tb = str(out / "tb") if tensorboard else None
@@ -246,8 +254,8 @@ def train(
         learning_starts=p.learning_starts, buffer_size=p.buffer_size, gamma=p.gamma,
         tau=p.tau, tensorboard_log=tb, verbose=0,
     )
-    if state:
-        restore_checkpoint(model, raw_env, out, state)
+    if ckpt is not None:
+        restore_checkpoint(model, raw_env, ckpt)
     base_state = {"preset": p.to_dict(), "obs": obs, "seed": seed, "device": device}
     t0 = time.perf_counter()
 

@@ -45,7 +45,7 @@ MAX_DURATION = 3600.0
 """Longest scenario ``duration`` (and pause / start delay), s: 72,000 steps at 20 Hz."""
 MAX_ROUTE_POINTS = 10_000
 MAX_PAUSES = 10_000
-MAX_OBSTACLES = 10_000
+MAX_OBSTACLES = 2_000
 MAX_SPEED = 10.0
 """Fastest person ``speed``, m/s."""
 MAX_RASTER_WORK = 4e9

@@ -18,8 +18,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import pytest
-
 RUNNER = Path(__file__).with_name("_runner.py")
 #: Address-space cap of the child. numba/llvmlite and torch reserve ~1-1.5 GiB of virtual
 #: memory; measured here: show, evaluate (1 run) and train (5 steps) all run under 1.5 GiB,
@@ -76,11 +74,3 @@ def assert_refused(result: dict[str, Any] | subprocess.CompletedProcess[str], pa
     if where is not None and before is not None:
         assert listing(where) == before, listing(where) ^ before
     return lines[0]
-
-
-@pytest.fixture
-def box(tmp_path: Path) -> Path:
-    """An empty working folder for one group of cases."""
-    d = tmp_path / "work"
-    d.mkdir()
-    return d

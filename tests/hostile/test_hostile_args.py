@@ -1,0 +1,113 @@
+"""Hostile command lines: refused in one line, exit 2, before any work and without leftovers.
+
+These run ``rldwa.cli.main`` in-process (argument checks allocate nothing, so no memory cap is
+needed); the file cases are in ``test_hostile_files.py`` under a cap.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from _hostile import listing
+
+from rldwa.cli import MAX_RUNS, main
+from rldwa.eval.runner import MAX_RUNS as RUNNER_MAX_RUNS
+
+
+def _refused(capsys: pytest.CaptureFixture[str], argv: list[str], pattern: str,
+             folder: Path) -> str:
+    before = listing(folder)
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse
+        rc = exc.code
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert pattern in lines[0], lines[0]
+    assert listing(folder) == before
+    return lines[0]
+
+
+@pytest.mark.parametrize("argv", [
+    ["show", "s1-u-path", "--out", "x.png"],
+    ["evaluate", "--scenario", "s1-u-path"],
+    ["demo"],
+    ["train"],
+])
+def test_negative_seed(argv: list[str], tmp_path: Path, capsys, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _refused(capsys, [*argv, "--seed", "-1"], "--seed: must lie in [0, 4294967295]", tmp_path)
+
+
+@pytest.mark.parametrize("value", ["300000000", "0", "-3", "1e9", "x"])
+def test_runs_out_of_bounds(value: str, tmp_path: Path, capsys, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _refused(capsys, ["evaluate", "--scenario", "random", "--runs", value], "--runs", tmp_path)
+    assert MAX_RUNS == RUNNER_MAX_RUNS
+
+
+def test_train_out_is_an_existing_file(tmp_path: Path, capsys) -> None:
+    f = tmp_path / "taken"
+    f.write_text("mine")
+    _refused(capsys, ["train", "--out", str(f), "--quiet"], "exists and is not a folder",
+             tmp_path)
+    assert f.read_text() == "mine"
+
+
+def test_evaluate_json_is_a_folder(tmp_path: Path, capsys) -> None:
+    (tmp_path / "d").mkdir()
+    _refused(capsys, ["evaluate", "--scenario", "s1-u-path", "--json", str(tmp_path / "d")],
+             "is a folder, not a file", tmp_path)
+
+
+def test_evaluate_plots_is_a_file(tmp_path: Path, capsys) -> None:
+    (tmp_path / "p").write_text("")
+    _refused(capsys, ["evaluate", "--scenario", "s1-u-path", "--plots", str(tmp_path / "p")],
+             "exists and is not a folder", tmp_path)
+
+
+def test_output_under_a_file_is_refused(tmp_path: Path, capsys) -> None:
+    (tmp_path / "f").write_text("")
+    _refused(capsys, ["evaluate", "--scenario", "s1-u-path", "--json",
+                      str(tmp_path / "f" / "m.json")], "is not a folder", tmp_path)
+
+
+def test_replay_out_suffix_checked_before_the_bag(tmp_path: Path, capsys) -> None:
+    # the bag does not exist: the --out check comes first, before any reading
+    _refused(capsys, ["replay", str(tmp_path / "nobag"), "--out", str(tmp_path / "x.txt")],
+             "--out must end in .csv or .json", tmp_path)
+
+
+def test_show_bad_suffix_and_bench_json_folder(tmp_path: Path, capsys) -> None:
+    _refused(capsys, ["show", "s1-u-path", "--out", str(tmp_path / "x.gif")], "'.gif'",
+             tmp_path)
+    _refused(capsys, ["bench", "--json", str(tmp_path)], "is a folder", tmp_path)
+
+
+def test_warnings_do_not_add_stderr_lines(tmp_path: Path, capsys) -> None:
+    import warnings
+
+    from rldwa import cli
+
+    real = cli._cmd_show
+
+    def noisy(args):
+        warnings.warn("something noisy", UserWarning, stacklevel=1)
+        return real(args)
+
+    cli_parser = cli.build_parser
+
+    def parser():
+        p = cli_parser()
+        p._subparsers._group_actions[0].choices["show"].set_defaults(func=noisy)
+        return p
+
+    try:
+        cli.build_parser = parser
+        with warnings.catch_warnings():
+            _refused(capsys, ["show", str(tmp_path / "none.yaml"), "--out",
+                              str(tmp_path / "x.png")], "scenario file not found", tmp_path)
+    finally:
+        cli.build_parser = cli_parser
