@@ -287,8 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse ``argv`` and run the subcommand; returns the exit code."""
+    import logging
     import warnings
 
+    if not sys.warnoptions:  # matplotlib reports an unwritable config folder through logging
+        logging.getLogger("matplotlib").setLevel(logging.ERROR)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

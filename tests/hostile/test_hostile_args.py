@@ -111,3 +111,25 @@ def test_warnings_do_not_add_stderr_lines(tmp_path: Path, capsys) -> None:
                               str(tmp_path / "x.png")], "scenario file not found", tmp_path)
     finally:
         cli.build_parser = cli_parser
+
+
+def test_names_from_files_cannot_choose_where_figures_go(tmp_path: Path, capsys) -> None:
+    """Scenario ``name: ../../x`` or ``/abs/x``: the figures stay inside ``--plots``."""
+    work = tmp_path / "work"
+    work.mkdir()
+    scen = []
+    for i, name in enumerate(["../../escaped", str(tmp_path / "abs" / "escaped")]):
+        p = work / f"s{i}.yaml"
+        p.write_text(f"name: {name}\nmap: {{size: [4, 3], resolution: 0.05}}\n"
+                     "robot: {start: [1.0, 1.5, 0.0]}\nperson: {route: [[2.5, 1.5], [3.0, 1.5]]}"
+                     "\nduration: 1.0\n")
+        scen.append(str(p))
+    plots = work / "plots"
+    rc = main(["evaluate", "--scenario", *scen, "--controller", "omni-p", "--runs", "1",
+               "--plots", str(plots), "--json", str(work / "m.json"), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    made = sorted(p.name for p in plots.iterdir())
+    assert len(made) == 2 and all(m.endswith("escaped_omni-p_seed0.png") for m in made), made
+    assert all("/" not in m and not m.startswith(".") for m in made)
+    strays = [p for p in tmp_path.rglob("*escaped*") if p.parent != plots]
+    assert strays == []
