@@ -121,8 +121,12 @@ def check_can_create(path: str | Path, what: str = "") -> Path:
         probe = probe.parent
     if not probe.is_dir():
         raise RldwaError(f"cannot write {label}{path}: {probe} is not a folder")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise RldwaError(f"cannot write {label}{path}: {probe} is not writable")
+    try:  # an unnamed temporary file: nothing is left behind, even on a crash
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as exc:
+        raise RldwaError(f"cannot write {label}{path}: cannot write to {probe}: "
+                         f"{exc.strerror or exc}") from None
     return path
 
 

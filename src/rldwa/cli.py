@@ -157,7 +157,7 @@ def _bounded_int(lo: int, hi: int) -> Callable[[str], int]:
         try:
             n = int(value)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {value[:40]!r}") from None
+            raise argparse.ArgumentTypeError(f"invalid int value: {value[:40]!r}") from None
         if not lo <= n <= hi:
             raise argparse.ArgumentTypeError(f"must lie in [{lo}, {hi}], got {n}")
         return n

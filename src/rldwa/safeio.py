@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import reprlib
 import stat
 import zipfile
 from pathlib import Path
@@ -30,51 +31,17 @@ MAX_IMAGE_BYTES = 128 * 1024 * 1024
 MAX_POLICY_ARRAY_BYTES = 256 * 1024 * 1024
 
 
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
+_REPR.maxlevel = 3
+
+
 def short(value: Any, limit: int = 60) -> str:
-    """``repr(value)`` cut to ``limit`` characters, without building a huge repr first."""
-    if isinstance(value, (list, tuple, dict, set)) and len(value) > limit:
-        return f"<{type(value).__name__} of {len(value)} items>"
-    if isinstance(value, str) and len(value) > limit:
-        return repr(value[:limit]) + "..."
-    text = repr(value) if not isinstance(value, (list, tuple, dict)) else _shallow(value, limit)
-    return text if len(text) <= limit else text[:limit] + "..."
-
-
-def _shallow(value: Any, limit: int) -> str:
-    """A repr of a container that stops after ``limit`` characters (nested aliases stay cheap)."""
-    out: list[str] = []
-    n = 0
-
-    def walk(v: Any, depth: int) -> None:
-        nonlocal n
-        if n > limit:
-            return
-        if depth > 4:
-            out.append("...")
-            n += 3
-        elif isinstance(v, (list, tuple)):
-            out.append("[")
-            for i, x in enumerate(v):
-                if n > limit:
-                    break
-                if i:
-                    out.append(", ")
-                walk(x, depth + 1)
-            out.append("]")
-        elif isinstance(v, dict):
-            out.append("{")
-            for i, (k, x) in enumerate(v.items()):
-                if n > limit:
-                    break
-                out.append(("" if i == 0 else ", ") + repr(k)[:limit] + ": ")
-                walk(x, depth + 1)
-            out.append("}")
-        else:
-            out.append(repr(v)[:limit])
-        n = sum(len(s) for s in out)
-
-    walk(value, 0)
-    return "".join(out)
+    """A repr of ``value`` of at most ``limit`` characters, built without walking all of it
+    (:mod:`reprlib`: a billion-laughs list costs a few elements, not the whole tree)."""
+    text = _REPR.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def read_bytes(path: str | Path, limit: int, what: str = "file") -> bytes:

@@ -279,6 +279,8 @@ def test_100k_fuzzed_steps() -> None:
         drive = ("omni", "diff", "omni-dwa")[total // 100 % 3]
         n, b = _drive(PersonFollower(ROOM, CFG, drive), _sequence(d, 100))
         total, bad = total + n, bad + b
+        if total % 10_000 == 0:
+            print(f"{total} steps, {bad} unusable, {time.perf_counter() - t0:.0f} s", flush=True)
     wall = time.perf_counter() - t0
     print(f"\n{total} fuzzed follower steps, {bad} unusable -> all stop, {wall:.0f} s")
     assert total == 100_000 and 0 < bad < total

@@ -112,3 +112,24 @@ def test_a_valid_checkpoint_resumes_and_leaves_no_temporaries(run: Path, tmp_pat
     _resume(out)
     assert read_state(out)["steps"] == 40
     assert not [p for p in (out / "checkpoints").iterdir() if p.name.startswith(".")]
+
+
+def test_a_failed_write_keeps_the_previous_checkpoint(run: Path, tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A crash while a checkpoint is written leaves the previous one named and intact."""
+    from rldwa.rl import checkpoint as ck
+
+    out, folder = _copy(run, tmp_path)
+    before = read_state(out)
+
+    def boom(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(ck.np, "savez", boom)
+    with pytest.raises(RldwaError, match="cannot write checkpoint"):
+        _resume(out)
+    monkeypatch.undo()
+    assert read_state(out) == before and folder.is_dir()
+    assert not [p for p in (out / "checkpoints").iterdir() if p.name.startswith(".")]
+    _resume(out)  # and it still resumes
+    assert read_state(out)["steps"] == 40

@@ -318,7 +318,7 @@ def restore_checkpoint(model: Any, env: Any, ckpt: CheckpointData) -> None:
                          f"{sorted(mine)}")
     for key, want in mine.items():
         if key.endswith("optimizer"):  # SB3's names: actor.optimizer, critic.optimizer, ...
-            opt = recursive(model, key)
+            opt = _attr(model, key)
             plist = [p for g in opt.param_groups for p in g["params"]]
             _check_optimizer(params[key], want, plist, key)
         else:
@@ -368,7 +368,7 @@ def restore_checkpoint(model: Any, env: Any, ckpt: CheckpointData) -> None:
         raise RldwaError(f"checkpoint {folder.name}: schedule is malformed: {exc}") from None
 
 
-def recursive(obj: Any, dotted: str) -> Any:
+def _attr(obj: Any, dotted: str) -> Any:
     """``obj.a.b`` for ``"a.b"`` (names from our own list, never from a file)."""
     for part in dotted.split("."):
         obj = getattr(obj, part)
