@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
+from rldwa.planning.dwa import kernels
 from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.path import arc_length
 
@@ -48,7 +49,7 @@ class CriticContext:
         path_remaining: float = 0.0,
     ) -> None:
         p = np.asarray(path, dtype=float)
-        self.path = p[:, :2] if p.ndim == 2 and len(p) else np.empty((0, 2))
+        self.path = np.ascontiguousarray(p[:, :2]) if p.ndim == 2 and len(p) else np.empty((0, 2))
         self.path_s = arc_length(self.path)
         self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
         self.costmap = costmap
@@ -71,11 +72,7 @@ class CriticContext:
             key = ()
         elif self._cache is not None and self._cache[0] == key:
             return self._cache[1], self._cache[2]
-        dx = q[:, None, 0] - self.path[None, :, 0]
-        dy = q[:, None, 1] - self.path[None, :, 1]
-        d2 = dx * dx + dy * dy
-        j = np.argmin(d2, axis=1)
-        d = np.sqrt(d2[np.arange(len(q)), j])
+        j, d = kernels.nearest_vertex(np.ascontiguousarray(q, dtype=float), self.path)
         if cache:
             self._cache = (key, j, d)
         return j, d
@@ -142,6 +139,54 @@ def _clearances_kernel(
     return out
 
 
+@njit(cache=True, fastmath=True)
+def _clearances_sorted_kernel(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    edt_cells: np.ndarray,
+    ox: float,
+    oy: float,
+    res: float,
+    outside_blocks: bool,
+    px: np.ndarray,
+    py: np.ndarray,
+    cap: float,
+) -> np.ndarray:
+    """:func:`_clearances_kernel` with the points sorted by x: each pose scans only the points
+    within its current clearance in x (the others cannot lower it), same result."""
+    n, t_len = xs.shape
+    h, w = edt_cells.shape
+    m = px.shape[0]
+    out = np.empty((n, t_len))
+    for i in range(n):
+        for t in range(t_len):
+            x = xs[i, t]
+            y = ys[i, t]
+            c = cap
+            if h > 0:
+                col = math.floor((x - ox) / res)
+                row = math.floor((y - oy) / res)
+                if 0 <= row < h and 0 <= col < w:
+                    e = edt_cells[row, col]
+                    c = max(e * res - 0.5 * res, 0.0) if e > 0.0 else 0.0
+                    c = min(c, cap)
+                elif outside_blocks:
+                    c = 0.0
+            c2 = c * c
+            half = c * 1.000001 + 1e-9  # |dx| beyond this gives dx^2 > c2
+            lo = np.searchsorted(px, x - half)
+            for k in range(lo, m):
+                dx = px[k] - x
+                if dx > half:
+                    break
+                dy = py[k] - y
+                d2 = dx * dx + dy * dy
+                if d2 < c2:
+                    c2 = d2
+            out[i, t] = math.sqrt(c2)
+    return out
+
+
 def clearances_reference(
     poses: np.ndarray, costmap: Costmap | None, points: np.ndarray, cap: float
 ) -> np.ndarray:
@@ -178,6 +223,13 @@ def pose_clearances(
     else:
         edt, (ox, oy), res, ob = (costmap.distance_cells, costmap.origin, costmap.resolution,
                                   costmap.outside_blocks)
+    if len(pts) > 16:  # sorted by x, each pose scans a window (same result, fewer points)
+        order = np.argsort(pts[:, 0], kind="stable")
+        return _clearances_sorted_kernel(
+            xs, ys, edt, float(ox), float(oy), float(res), bool(ob),
+            np.ascontiguousarray(pts[order, 0]), np.ascontiguousarray(pts[order, 1]),
+            float(cap),
+        )
     return _clearances_kernel(
         xs, ys, edt, float(ox), float(oy), float(res), bool(ob),
         np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), float(cap),
@@ -238,15 +290,11 @@ class ObstacleCritic(Critic):
 
     def relevant_points(self, traj: Trajectories, points: np.ndarray) -> np.ndarray:
         """Scan points that can be within ``cap`` of some pose (M', 2): a disc around the start."""
-        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
         if len(pts) == 0:
             return pts
-        st = traj.start
-        reach = float(np.sqrt(
-            ((traj.poses[..., 0] - st[0]) ** 2 + (traj.poses[..., 1] - st[1]) ** 2).max()
-        )) + self.cap
-        d2 = (pts[:, 0] - st[0]) ** 2 + (pts[:, 1] - st[1]) ** 2
-        return pts[d2 <= reach * reach]
+        return kernels.relevant_points(np.ascontiguousarray(traj.poses, dtype=float),
+                                       np.asarray(traj.start, dtype=float), pts, self.cap)
 
     def cost_of(self, c: np.ndarray) -> np.ndarray:
         """``C(c)``: 252 exp(-k (c - r)) inside the inflation radius, else 0 (float)."""
@@ -357,15 +405,9 @@ class PathAlignCritic(Critic):
 
     def forward_points(self, traj: Trajectories) -> np.ndarray:
         """The forward points ``f_i = e_i + d_f u_i`` (N, 2), m."""
-        end = traj.poses[:, -1]
-        if not self.heading:
-            prev = traj.poses[:, -2, :2] if traj.poses.shape[1] > 1 else traj.start[None, :2]
-            d = end[:, :2] - prev
-            norm = np.hypot(d[:, 0], d[:, 1])
-            u = np.where(norm[:, None] > 1e-6, d / np.maximum(norm, 1e-12)[:, None], 0.0)
-        else:
-            u = np.column_stack((np.cos(end[:, 2]), np.sin(end[:, 2])))
-        return end[:, :2] + self.forward_point_distance * u
+        return kernels.forward_points(np.ascontiguousarray(traj.poses, dtype=float),
+                                      np.asarray(traj.start, dtype=float),
+                                      self.forward_point_distance, self.heading)
 
     def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """Raw scores (N,), m."""

@@ -13,6 +13,10 @@ holonomic robot), or ``vx_samples x vtheta_samples`` for a differential base --
 and every candidate twist is held constant over ``sim_time`` and rolled out in closed form
 (:func:`rldwa.geometry.integrate_twist`) at ``t = dt, sim_step, 2 sim_step, ..., sim_time``
 (``dt``, the control period, is where the robot really is at the next cycle), all at once.
+
+The sampling and the rollouts run in compiled kernels (:mod:`rldwa.planning.dwa.kernels`), bit for
+bit equal to their NumPy references (:meth:`TrajectoryGenerator.samples_reference`,
+:meth:`TrajectoryGenerator.rollout_reference`).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rldwa.config import DwaConfig, RobotConfig
-from rldwa.geometry import integrate_twist
+from rldwa.planning.dwa import kernels
 
 
 class Trajectories(NamedTuple):
@@ -88,6 +92,9 @@ class TrajectoryGenerator:
         times[-1] = dwa.sim_time
         # The first control period is where the robot really goes next: check it too.
         self.times = np.unique(np.concatenate(([min(self.dt, dwa.sim_time)], times)))
+        self._counts = np.array([dwa.vx_samples, dwa.vy_samples, dwa.vtheta_samples],
+                                dtype=np.int64)
+        self._mode = 1 if self.sample_omega else (0 if self.holonomic else 2)
 
     # ------------------------------------------------------------------ window
     @staticmethod
@@ -103,13 +110,18 @@ class TrajectoryGenerator:
         ``velocity`` is the current body twist ``[vx, vy, omega]``; non-finite entries count as 0.
         For a differential base the vy window is ``[0, 0]``.
         """
-        v = np.nan_to_num(np.asarray(velocity, dtype=float).reshape(3), nan=0.0, posinf=0.0,
-                          neginf=0.0)
+        v = [float(a) for a in np.asarray(velocity, dtype=float).reshape(3)]
+        v = [a if math.isfinite(a) else 0.0 for a in v]
         r, dt = self.robot, self.dt
         wx = self._window(v[0], r.acc_lin, dt, self.min_vx, r.max_vx)
         wy = self._window(v[1], r.acc_lin, dt, -r.max_vy, r.max_vy) if self.holonomic else (0., 0.)
         ww = self._window(v[2], r.acc_ang, dt, -r.max_omega, r.max_omega)
         return np.array([wx, wy, ww], dtype=float)
+
+    @staticmethod
+    def _executed(win: np.ndarray, omega: float | None) -> float:
+        w = 0.0 if omega is None or not math.isfinite(omega) else float(omega)
+        return min(max(w, float(win[2, 0])), float(win[2, 1]))
 
     def executed_omega(self, velocity: np.ndarray, omega: float | None) -> float:
         """The yaw rate the base will actually run for a commanded ``omega`` (None: 0).
@@ -117,9 +129,7 @@ class TrajectoryGenerator:
         The command clipped to the yaw window around the current rate (acceleration limit over
         one period) and to ``max_omega``.
         """
-        w = 0.0 if omega is None or not math.isfinite(omega) else float(omega)
-        lo, hi = self.window(velocity)[2]
-        return min(max(w, lo), hi)
+        return self._executed(self.window(velocity), omega)
 
     def samples(self, velocity: np.ndarray, omega: float | None = None) -> np.ndarray:
         """Candidate twists (N, 3) on a regular grid over the window.
@@ -130,32 +140,27 @@ class TrajectoryGenerator:
         slowest, omega fastest.
         """
         win = self.window(velocity)
-        d = self.dwa
-        vx = np.linspace(win[0, 0], win[0, 1], d.vx_samples)
-        if self.sample_omega:
-            vy = np.linspace(win[1, 0], win[1, 1], d.vy_samples)
-            vw = np.linspace(win[2, 0], win[2, 1], d.vtheta_samples)
-            gx, gy, gw = np.meshgrid(vx, vy, vw, indexing="ij")
-            return np.column_stack((gx.ravel(), gy.ravel(), gw.ravel()))
-        if self.holonomic:
-            vy = np.linspace(win[1, 0], win[1, 1], d.vy_samples)
-            gx, gy = np.meshgrid(vx, vy, indexing="ij")
-            w = np.full(gx.size, self.executed_omega(velocity, omega))
-            return np.column_stack((gx.ravel(), gy.ravel(), w))
-        vw = np.linspace(win[2, 0], win[2, 1], d.vtheta_samples)
-        gx, gw = np.meshgrid(vx, vw, indexing="ij")
-        return np.column_stack((gx.ravel(), np.zeros(gx.size), gw.ravel()))
+        w = self._executed(win, omega) if self._mode == 0 else 0.0
+        return kernels.linspace_grid(win, self._counts, w, self._mode)
+
+    def samples_reference(self, velocity: np.ndarray, omega: float | None = None) -> np.ndarray:
+        """NumPy reference of :meth:`samples` (``np.linspace`` and ``np.meshgrid``)."""
+        win = self.window(velocity)
+        w = self._executed(win, omega) if self._mode == 0 else 0.0
+        return kernels.linspace_grid_reference(win, self._counts, w, self._mode)
 
     # ------------------------------------------------------------------ rollout
     def rollout(self, pose: np.ndarray, twists: np.ndarray) -> np.ndarray:
         """Poses (N, T, 3) of each constant twist from ``pose`` = ``[x, y, theta]`` at ``times``."""
         p = np.asarray(pose, dtype=float).reshape(3)
-        tw = np.asarray(twists, dtype=float).reshape(-1, 3)
-        t = self.times[None, :]
-        x, y, th = integrate_twist(
-            p[0], p[1], p[2], tw[:, 0:1], tw[:, 1:2], tw[:, 2:3], t  # type: ignore[arg-type]
-        )
-        return np.stack(np.broadcast_arrays(x, y, th), axis=-1)
+        tw = np.ascontiguousarray(twists, dtype=float).reshape(-1, 3)
+        return kernels.rollout(float(p[0]), float(p[1]), float(p[2]), tw, self.times)
+
+    def rollout_reference(self, pose: np.ndarray, twists: np.ndarray) -> np.ndarray:
+        """NumPy reference of :meth:`rollout` (:func:`~rldwa.geometry.integrate_twist`)."""
+        p = np.asarray(pose, dtype=float).reshape(3)
+        return kernels.rollout_reference(float(p[0]), float(p[1]), float(p[2]), twists,
+                                         self.times)
 
     def generate(
         self, pose: np.ndarray, velocity: np.ndarray, omega: float | None = None

@@ -35,7 +35,7 @@ from rldwa.planning.dwa.critics import (
     PathDistCritic,
 )
 from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
-from rldwa.planning.path import arc_length, clip_path, prune_path
+from rldwa.planning.path import arc_length, prune_path
 from rldwa.types import Command
 from rldwa.world.grid import OccupancyGrid
 
@@ -158,10 +158,14 @@ class _DwaPlanner:
         if len(p) == 0:
             return np.empty((0, 2)), 0.0
         p = prune_path(p[:, :2], pose[:2])
-        local = clip_path(p, self.local_path_length)
-        total = float(arc_length(p)[-1]) if len(p) > 1 else 0.0
-        done = float(arc_length(local)[-1]) if len(local) > 1 else 0.0
-        return local, max(total - done, 0.0)
+        if len(p) <= 1:
+            return p, 0.0
+        # clip_path(p, L) is a prefix of p, so its arc length is a prefix of p's.
+        s = arc_length(p)
+        n = len(p) if len(p) <= 2 else max(int(np.searchsorted(s, self.local_path_length,
+                                                               side="right")) + 1, 2)
+        n = min(n, len(p))
+        return p[:n].copy(), max(float(s[-1]) - float(s[n - 1]), 0.0)
 
     def plan(
         self,
@@ -214,27 +218,35 @@ class _DwaPlanner:
         n = len(traj.twists)
         total = np.zeros(n)
         parts: dict[str, np.ndarray] = {}
-        reasons = np.full(n, "", dtype=object)
-        for critic in self.critics:
-            raw = critic.score(traj, ctx)
+        # Index (into self.critics) of the first critic rejecting each candidate, -1 if none.
+        first_bad = np.full(n, -1, dtype=np.int64)
+        for k, critic in enumerate(self.critics):
+            raw = np.asarray(critic.score(traj, ctx), dtype=float)
             bad = ~np.isfinite(raw)
-            part = np.where(bad, np.inf, critic.scale * np.where(bad, 0.0, raw))
-            reasons[bad & (reasons == "")] = critic.reason
+            part = critic.scale * raw
+            if bad.any():
+                part[bad] = np.inf
+                first_bad[bad & (first_bad < 0)] = k
             parts[critic.name] = part
             total += part
         best = int(np.argmin(total))
+        names = [c.reason for c in self.critics]
+        if (first_bad < 0).all():
+            reasons: tuple[str, ...] = ("",) * n
+        else:
+            reasons = tuple("" if k < 0 else names[k] for k in first_bad.tolist())
         if not math.isfinite(total[best]):
-            counts = Counter(reasons.tolist())
+            counts = Counter(reasons)
             why = ", ".join(f"{k} x{c}" for k, c in counts.most_common())
             return DwaResult(Command(0.0, 0.0, 0.0), -1, traj.poses, traj.twists, total, parts,
-                             tuple(reasons.tolist()), "no_admissible",
+                             reasons, "no_admissible",
                              f"no admissible candidate ({why}): stopping")
         vx, vy, w = (float(a) for a in traj.twists[best])
         if self.holonomic and not self.sample_omega:
             m = self.robot.max_omega
             w = 0.0 if omega is None else min(max(float(omega), -m), m)
         return DwaResult(Command(vx, vy, w), best, traj.poses, traj.twists, total, parts,
-                         tuple(reasons.tolist()), "ok", "ok")
+                         reasons, "ok", "ok")
 
 
 class HolonomicDWA(_DwaPlanner):

@@ -1,0 +1,321 @@
+"""Compiled (numba) kernels of the DWA cycle, each beside the plain NumPy reference it replaces.
+
+Per-call overhead, not arithmetic, bounds a DWA cycle of 100 candidates in NumPy (DESIGN.md
+section 6): ~60 small array operations of a few microseconds each. These kernels do the same
+arithmetic in one compiled loop each and give **bit-identical** results to the NumPy references
+(the tests compare them with ``==``), so a seeded closed-loop run does not change by a bit:
+
+* no ``fastmath`` (no reassociation, no fused multiply-add), the same operation order as the
+  NumPy expressions;
+* only the transcendental functions that numba and NumPy take from the same library here
+  (``sin``, ``cos``, ``sqrt``, ``hypot``, ``%``); ``exp`` stays in NumPy (its SIMD ``exp`` differs
+  from libm's in the last bit), and so do NumPy's pairwise-summed means.
+
+Kernels
+-------
+:func:`linspace_grid`
+    The regular sample grid of the dynamic window (``np.linspace`` + ``np.meshgrid``).
+:func:`rollout`
+    Constant-twist rollouts (:func:`rldwa.geometry.integrate_twist` at every time), with the
+    trigonometry computed once per distinct yaw rate (one for the holonomic DWA, whose candidates
+    share the executed omega).
+:func:`nearest_vertex`
+    Nearest path vertex and its distance for many points.
+:func:`forward_points`
+    PathAlign's point ``d_f`` ahead of each rollout's end.
+:func:`relevant_points`
+    Scan points that can be within the obstacle critic's cap of some pose.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rldwa.geometry import integrate_twist
+
+
+# ---------------------------------------------------------------------------- samples
+@njit(cache=True)
+def _linspace(a: float, b: float, n: int) -> np.ndarray:
+    """``np.linspace(a, b, n)`` operation for operation (NumPy 2's algorithm)."""
+    out = np.empty(n)
+    div = n - 1
+    delta = b - a
+    if div > 0:
+        step = delta / div
+        for k in range(n):
+            out[k] = (k / div * delta if step == 0.0 else k * step) + a
+        out[n - 1] = b
+    else:
+        for k in range(n):
+            out[k] = k * delta + a
+    return out
+
+
+@njit(cache=True)
+def linspace_grid(window: np.ndarray, counts: np.ndarray, fixed_omega: float,
+                  mode: int) -> np.ndarray:
+    """Candidate twists (N, 3) on the regular grid over ``window`` (3, 2).
+
+    ``mode`` 0: holonomic, ``counts[0] x counts[1]`` (vx, vy) with ``omega = fixed_omega``;
+    1: holonomic sampling omega, ``counts[0] x counts[1] x counts[2]``; 2: differential,
+    ``counts[0] x counts[2]`` (vx, omega), vy = 0. Order: vx slowest, omega fastest.
+    """
+    vx = _linspace(window[0, 0], window[0, 1], counts[0])
+    nx = counts[0]
+    if mode == 0:
+        vy = _linspace(window[1, 0], window[1, 1], counts[1])
+        out = np.empty((nx * counts[1], 3))
+        k = 0
+        for i in range(nx):
+            for j in range(counts[1]):
+                out[k, 0] = vx[i]
+                out[k, 1] = vy[j]
+                out[k, 2] = fixed_omega
+                k += 1
+        return out
+    vw = _linspace(window[2, 0], window[2, 1], counts[2])
+    if mode == 1:
+        vy = _linspace(window[1, 0], window[1, 1], counts[1])
+        out = np.empty((nx * counts[1] * counts[2], 3))
+        k = 0
+        for i in range(nx):
+            for j in range(counts[1]):
+                for m in range(counts[2]):
+                    out[k, 0] = vx[i]
+                    out[k, 1] = vy[j]
+                    out[k, 2] = vw[m]
+                    k += 1
+        return out
+    out = np.empty((nx * counts[2], 3))
+    k = 0
+    for i in range(nx):
+        for m in range(counts[2]):
+            out[k, 0] = vx[i]
+            out[k, 1] = 0.0
+            out[k, 2] = vw[m]
+            k += 1
+    return out
+
+
+def linspace_grid_reference(window: np.ndarray, counts: np.ndarray, fixed_omega: float,
+                            mode: int) -> np.ndarray:
+    """NumPy reference of :func:`linspace_grid` (``np.linspace`` and ``np.meshgrid``)."""
+    vx = np.linspace(window[0, 0], window[0, 1], int(counts[0]))
+    if mode == 1:
+        vy = np.linspace(window[1, 0], window[1, 1], int(counts[1]))
+        vw = np.linspace(window[2, 0], window[2, 1], int(counts[2]))
+        gx, gy, gw = np.meshgrid(vx, vy, vw, indexing="ij")
+        return np.column_stack((gx.ravel(), gy.ravel(), gw.ravel()))
+    if mode == 0:
+        vy = np.linspace(window[1, 0], window[1, 1], int(counts[1]))
+        gx, gy = np.meshgrid(vx, vy, indexing="ij")
+        return np.column_stack((gx.ravel(), gy.ravel(), np.full(gx.size, fixed_omega)))
+    vw = np.linspace(window[2, 0], window[2, 1], int(counts[2]))
+    gx, gw = np.meshgrid(vx, vw, indexing="ij")
+    return np.column_stack((gx.ravel(), np.zeros(gx.size), gw.ravel()))
+
+
+# ---------------------------------------------------------------------------- rollout
+@njit(cache=True)
+def rollout(x: float, y: float, theta: float, twists: np.ndarray, times: np.ndarray
+            ) -> np.ndarray:
+    """Poses (N, T, 3) of each constant twist (N, 3) from ``(x, y, theta)`` at ``times`` (T,).
+
+    :func:`rldwa.geometry.integrate_twist` for every (candidate, time), with the trigonometric
+    terms (which depend on omega and t only) reused while consecutive candidates share omega.
+    """
+    n = twists.shape[0]
+    t_len = times.shape[0]
+    out = np.empty((n, t_len, 3))
+    s_th = math.sin(theta)
+    c_th = math.cos(theta)
+    two_pi = 2.0 * math.pi
+    # Trigonometric terms per distinct yaw rate (the holonomic DWA has one, the others a few
+    # dozen): s, c, cos(mid), sin(mid), wrapped theta, and the straight-line flag, per time.
+    max_k = 64
+    ws = np.empty(max_k)
+    table = np.empty((max_k, 5, t_len))
+    small = np.empty((max_k, t_len), dtype=np.bool_)
+    n_w = 0
+    for i in range(n):
+        vx = twists[i, 0]
+        vy = twists[i, 1]
+        w = twists[i, 2]
+        slot = -1
+        for m in range(n_w):
+            if ws[m] == w:
+                slot = m
+                break
+        if slot < 0:
+            slot = n_w if n_w < max_k else max_k - 1  # beyond max_k distinct: recompute
+            if n_w < max_k:
+                n_w += 1
+            ws[slot] = w
+            for k in range(t_len):
+                dt = times[k]
+                th1 = theta + w * dt
+                small[slot, k] = abs(w * dt) < 1e-6
+                table[slot, 0, k] = math.sin(th1) - s_th
+                table[slot, 1, k] = math.cos(th1) - c_th
+                mid = theta + 0.5 * w * dt
+                table[slot, 2, k] = math.cos(mid)
+                table[slot, 3, k] = math.sin(mid)
+                table[slot, 4, k] = (th1 + math.pi) % two_pi - math.pi
+        for k in range(t_len):
+            dt = times[k]
+            if small[slot, k]:
+                cm = table[slot, 2, k]
+                sm = table[slot, 3, k]
+                dx = (vx * cm - vy * sm) * dt
+                dy = (vx * sm + vy * cm) * dt
+            else:
+                s = table[slot, 0, k]
+                c = table[slot, 1, k]
+                dx = (vx * s + vy * c) / w
+                dy = (-vx * c + vy * s) / w
+            out[i, k, 0] = x + dx
+            out[i, k, 1] = y + dy
+            out[i, k, 2] = table[slot, 4, k]
+    return out
+
+
+def rollout_reference(x: float, y: float, theta: float, twists: np.ndarray, times: np.ndarray
+                      ) -> np.ndarray:
+    """NumPy reference of :func:`rollout`: :func:`integrate_twist` broadcast over (N, T)."""
+    tw = np.asarray(twists, dtype=float).reshape(-1, 3)
+    t = np.asarray(times, dtype=float)[None, :]
+    px, py, pth = integrate_twist(x, y, theta, tw[:, 0:1], tw[:, 1:2], tw[:, 2:3], t)  # type: ignore[arg-type]
+    return np.stack(np.broadcast_arrays(px, py, pth), axis=-1)
+
+
+# ---------------------------------------------------------------------------- path critics
+@njit(cache=True)
+def nearest_vertex(q: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For points q (N, 2): index (N,) of the nearest vertex of ``path`` (P >= 1, 2), distance."""
+    n = q.shape[0]
+    p_len = path.shape[0]
+    idx = np.empty(n, dtype=np.int64)
+    dist = np.empty(n)
+    for i in range(n):
+        qx = q[i, 0]
+        qy = q[i, 1]
+        best = math.inf
+        j_best = 0
+        for j in range(p_len):
+            dx = qx - path[j, 0]
+            dy = qy - path[j, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < best or (j == 0):
+                best = d2
+                j_best = j
+        idx[i] = j_best
+        dist[i] = math.sqrt(best)
+    return idx, dist
+
+
+def nearest_vertex_reference(q: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """NumPy reference of :func:`nearest_vertex` (an (N, P) distance matrix and ``argmin``)."""
+    dx = q[:, None, 0] - path[None, :, 0]
+    dy = q[:, None, 1] - path[None, :, 1]
+    d2 = dx * dx + dy * dy
+    j = np.argmin(d2, axis=1)
+    return j, np.sqrt(d2[np.arange(len(q)), j])
+
+
+@njit(cache=True)
+def forward_points(poses: np.ndarray, start: np.ndarray, distance: float, heading: bool
+                   ) -> np.ndarray:
+    """``f_i = e_i + d_f u_i`` (N, 2) for rollouts (N, T, 3); see ``PathAlignCritic``."""
+    n, t_len = poses.shape[0], poses.shape[1]
+    out = np.empty((n, 2))
+    for i in range(n):
+        ex = poses[i, t_len - 1, 0]
+        ey = poses[i, t_len - 1, 1]
+        if heading:
+            ux = math.cos(poses[i, t_len - 1, 2])
+            uy = math.sin(poses[i, t_len - 1, 2])
+        else:
+            if t_len > 1:
+                px = poses[i, t_len - 2, 0]
+                py = poses[i, t_len - 2, 1]
+            else:
+                px = start[0]
+                py = start[1]
+            dx = ex - px
+            dy = ey - py
+            norm = math.hypot(dx, dy)
+            if norm > 1e-6:
+                den = max(norm, 1e-12)
+                ux = dx / den
+                uy = dy / den
+            else:
+                ux = 0.0
+                uy = 0.0
+        out[i, 0] = ex + distance * ux
+        out[i, 1] = ey + distance * uy
+    return out
+
+
+def forward_points_reference(poses: np.ndarray, start: np.ndarray, distance: float,
+                             heading: bool) -> np.ndarray:
+    """NumPy reference of :func:`forward_points`."""
+    end = poses[:, -1]
+    if not heading:
+        prev = poses[:, -2, :2] if poses.shape[1] > 1 else start[None, :2]
+        d = end[:, :2] - prev
+        norm = np.hypot(d[:, 0], d[:, 1])
+        u = np.where(norm[:, None] > 1e-6, d / np.maximum(norm, 1e-12)[:, None], 0.0)
+    else:
+        u = np.column_stack((np.cos(end[:, 2]), np.sin(end[:, 2])))
+    return end[:, :2] + distance * u
+
+
+# ---------------------------------------------------------------------------- obstacle critic
+@njit(cache=True)
+def relevant_points(poses: np.ndarray, start: np.ndarray, points: np.ndarray, cap: float
+                    ) -> np.ndarray:
+    """The points (M', 2) within ``max_i,t |p_i(t) - start| + cap`` of ``start``, in order."""
+    n, t_len = poses.shape[0], poses.shape[1]
+    sx = start[0]
+    sy = start[1]
+    far = 0.0
+    for i in range(n):
+        for k in range(t_len):
+            dx = poses[i, k, 0] - sx
+            dy = poses[i, k, 1] - sy
+            d2 = dx * dx + dy * dy
+            if d2 > far:
+                far = d2
+    reach = math.sqrt(far) + cap
+    r2 = reach * reach
+    m = points.shape[0]
+    keep = np.empty(m, dtype=np.bool_)
+    count = 0
+    for k in range(m):
+        dx = points[k, 0] - sx
+        dy = points[k, 1] - sy
+        keep[k] = dx * dx + dy * dy <= r2
+        if keep[k]:
+            count += 1
+    out = np.empty((count, 2))
+    j = 0
+    for k in range(m):
+        if keep[k]:
+            out[j, 0] = points[k, 0]
+            out[j, 1] = points[k, 1]
+            j += 1
+    return out
+
+
+def relevant_points_reference(poses: np.ndarray, start: np.ndarray, points: np.ndarray,
+                              cap: float) -> np.ndarray:
+    """NumPy reference of :func:`relevant_points`."""
+    reach = float(np.sqrt(
+        ((poses[..., 0] - start[0]) ** 2 + (poses[..., 1] - start[1]) ** 2).max()
+    )) + cap
+    d2 = (points[:, 0] - start[0]) ** 2 + (points[:, 1] - start[1]) ** 2
+    return points[d2 <= reach * reach]

@@ -1,0 +1,80 @@
+"""The compiled DWA kernels equal their NumPy references bit for bit (random inputs)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rldwa.config import DwaConfig, RobotConfig
+from rldwa.planning.dwa import kernels
+from rldwa.planning.dwa.generator import TrajectoryGenerator
+
+
+@pytest.mark.parametrize("holonomic,sample_omega", [(True, False), (True, True), (False, False)])
+def test_samples_and_rollout_bitwise(holonomic: bool, sample_omega: bool, rng) -> None:
+    gen = TrajectoryGenerator(RobotConfig(), DwaConfig(vx_samples=7, vy_samples=4,
+                                                       vtheta_samples=5),
+                              holonomic=holonomic, sample_omega=sample_omega)
+    for _ in range(40):
+        vel = rng.uniform(-1, 1, 3) * [0.8, 0.8, 2.0]
+        omega = float(rng.uniform(-2, 2)) if rng.uniform() < 0.8 else None
+        tw = gen.samples(vel, omega)
+        assert np.array_equal(tw, gen.samples_reference(vel, omega))
+        pose = rng.uniform(-20, 20, 3)
+        tw[::5, 2] = 0.0  # the straight-line limit too
+        tw[1::7, 2] = 1e-8
+        assert np.array_equal(gen.rollout(pose, tw), gen.rollout_reference(pose, tw))
+
+
+def test_linspace_degenerate_windows() -> None:
+    for win in ([[0.2, 0.2], [0.0, 0.0], [-1.0, -1.0]], [[-0.6, 0.6], [0.1, 0.3], [1.5, 1.5]]):
+        w = np.array(win)
+        for mode in (0, 1, 2):
+            c = np.array([1 + mode, 3, 2])
+            assert np.array_equal(kernels.linspace_grid(w, c, 0.3, mode),
+                                  kernels.linspace_grid_reference(w, c, 0.3, mode))
+
+
+def test_path_and_obstacle_kernels_bitwise(rng) -> None:
+    for _ in range(40):
+        n, t, p = rng.integers(1, 60), rng.integers(1, 20), rng.integers(1, 80)
+        poses = rng.normal(0, 2, (n, t, 3))
+        start = rng.normal(0, 2, 3)
+        path = rng.normal(0, 3, (p, 2))
+        q = np.ascontiguousarray(poses[:, -1, :2])
+        j, d = kernels.nearest_vertex(q, path)
+        jr, dr = kernels.nearest_vertex_reference(q, path)
+        assert np.array_equal(j, jr) and np.array_equal(d, dr)
+        for heading in (True, False):
+            assert np.array_equal(kernels.forward_points(poses, start, 0.325, heading),
+                                  kernels.forward_points_reference(poses, start, 0.325, heading))
+        still = poses.copy()
+        still[:, -1] = still[:, -2] if t > 1 else still[:, -1]
+        assert np.array_equal(kernels.forward_points(still, start, 0.325, False),
+                              kernels.forward_points_reference(still, start, 0.325, False))
+        pts = rng.normal(0, 4, (rng.integers(0, 300), 2))
+        assert np.array_equal(kernels.relevant_points(poses, start, pts, 0.6),
+                              kernels.relevant_points_reference(poses, start, pts, 0.6))
+
+
+def test_sorted_clearance_kernel_equals_full_scan(box_world, rng) -> None:
+    from rldwa.config import CostmapConfig
+    from rldwa.planning.costmap import Costmap
+    from rldwa.planning.dwa.critics import _clearances_kernel, _clearances_sorted_kernel
+
+    cm = Costmap.from_grid(box_world, RobotConfig(), CostmapConfig())
+    edt, (ox, oy), res = cm.distance_cells, cm.origin, cm.resolution
+    for _ in range(30):
+        n, t, m = rng.integers(1, 50), rng.integers(1, 20), rng.integers(0, 400)
+        xs = rng.uniform(-0.5, 6.5, (n, t))
+        ys = rng.uniform(-0.5, 4.5, (n, t))
+        pts = rng.uniform(-0.5, 6.5, (m, 2))
+        pts[: m // 4] = np.round(pts[: m // 4], 1)  # ties in x
+        for cap in (0.3, 0.65, 5.0):
+            for e in (edt, np.zeros((0, 0))):
+                full = _clearances_kernel(xs, ys, e, ox, oy, res, True, pts[:, 0].copy(),
+                                          pts[:, 1].copy(), cap)
+                o = np.argsort(pts[:, 0], kind="stable")
+                fast = _clearances_sorted_kernel(xs, ys, e, ox, oy, res, True,
+                                                 pts[o, 0].copy(), pts[o, 1].copy(), cap)
+                assert np.array_equal(full, fast)
