@@ -327,6 +327,35 @@ def bench_perception(repeats: int = 5, frames: int = 200) -> dict[str, float]:
     return out
 
 
+def bench_maps(repeats: int = 3, steps: int = 600) -> dict[str, float]:
+    """``sim_steps_per_s_warehouse`` / ``_small_house`` and ``peak_rss_mb_warehouse`` / ``_small_house``.
+
+    The whole stack (ideal perception, proportional heading) in closed loop on the Nav2
+    warehouse map (1006 x 1674 cells at 0.03 m) and the small house (500 x 500 at 0.05 m), each
+    run in its own interpreter so the peak RSS is the run's (:mod:`rldwa.scale.bigmap`); steps/s
+    median over ``repeats`` runs. Skipped (no keys) when ``../shared/maps`` is absent.
+    """
+    from rldwa.scale.bigmap import measure_in_subprocess
+
+    base = _bench_map_dir()
+    if base is None:
+        return {}
+    out: dict[str, float] = {}
+    for name in ("small_house", "warehouse"):
+        runs = [measure_in_subprocess(base / f"{name}.yaml", steps) for _ in range(repeats)]
+        out[f"sim_steps_per_s_{name}"] = statistics.median(r["steps_per_s"] for r in runs)
+        out[f"peak_rss_mb_{name}"] = max(r["peak_rss_mb"] for r in runs)
+    return out
+
+
+def _bench_map_dir() -> Path | None:
+    for base in (Path.cwd(), Path(__file__).resolve().parents[2]):
+        p = base.parent / "shared" / "maps"
+        if (p / "warehouse.yaml").exists():
+            return p
+    return None
+
+
 BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "lidar": bench_lidar,
     "sim": bench_sim,
@@ -334,6 +363,7 @@ BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
     "rl": bench_rl,
     "planning": bench_planning,
     "perception": bench_perception,
+    "maps": bench_maps,
 }
 
 

@@ -134,12 +134,14 @@ def evaluate(
     jobs: int = 1,
     progress: bool = True,
     on_result: Callable[[RunResult], None] | None = None,
+    mapper: Callable[[Callable, list], Iterable] | None = None,
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
 
     Scenario names or files are loaded (and validated) before anything runs, so a bad name fails
-    at once. ``jobs > 1`` spreads the runs over worker processes; results come back in the
-    deterministic order scenario, controller, run.
+    at once. ``jobs > 1`` spreads the runs over worker processes; ``mapper(fn, tasks)``, if
+    given, runs them instead (an ordered map, e.g. :func:`rldwa.scale.cluster.ray_map` on a Ray
+    cluster). Results come back in the deterministic order scenario, controller, run.
     """
     from tqdm import tqdm
 
@@ -161,7 +163,7 @@ def evaluate(
     results: list[RunResult] = []
     bar = tqdm(total=len(tasks), desc="runs", unit="run", disable=not progress)
     try:
-        for res in _map(_job, tasks, jobs):
+        for res in (mapper(_job, tasks) if mapper is not None else _map(_job, tasks, jobs)):
             results.append(res)
             if on_result is not None:
                 on_result(res)

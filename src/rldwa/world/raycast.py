@@ -138,6 +138,26 @@ def _cast_many(
     return out
 
 
+@njit(cache=True)
+def _cast_fan(
+    blocked: np.ndarray,
+    edt: np.ndarray,
+    gx: float,
+    gy: float,
+    angles: np.ndarray,
+    max_t: float,
+    outside_blocks: bool,
+    resolution: float,
+) -> np.ndarray:
+    """Rays from one origin (cell units) along ``angles``; ranges in metres (the fan of a scan)."""
+    n = angles.shape[0]
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = cast_ray_cells(blocked, edt, gx, gy, math.cos(angles[k]), math.sin(angles[k]),
+                                max_t, outside_blocks) * resolution
+    return out
+
+
 def cast_rays(
     blocked: np.ndarray,
     edt_cells: np.ndarray,
@@ -169,6 +189,14 @@ def cast_rays(
     ndarray, shape (N,)
         Hit ranges, m, in ``[0, max_range]``.
     """
+    if (np.ndim(x) == 0 and np.ndim(y) == 0 and np.ndim(max_range) == 0
+            and isinstance(angles, np.ndarray) and angles.ndim == 1):
+        # One origin, one range (a LiDAR scan): no broadcasting, one compiled call.
+        a = angles if angles.dtype == np.float64 and angles.flags.c_contiguous else (
+            np.ascontiguousarray(angles, dtype=float))
+        return _cast_fan(blocked, edt_cells, (float(x) - origin_xy[0]) / resolution,
+                         (float(y) - origin_xy[1]) / resolution, a,
+                         float(max_range) / resolution, bool(outside_blocks), float(resolution))
     x, y, angles, max_range = np.broadcast_arrays(
         np.asarray(x, float),
         np.asarray(y, float),

@@ -1,0 +1,17 @@
+"""Large-map benchmark helpers: a valid follow scenario on any map, a measured run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rldwa.scale.bigmap import map_scenario, measure
+from rldwa.world.scenario import validate_scenario
+
+
+def test_map_scenario_is_valid_and_runs(tmp_path: Path, box_world) -> None:
+    path = box_world.to_yaml(tmp_path / "box.yaml")
+    sc = map_scenario(path, length=4.0)
+    validate_scenario(sc)  # start and route clear for the robot and person discs
+    assert sc.person.length > 0.5
+    r = measure(path, steps=30)
+    assert r["steps_per_s"] > 0 and r["setup_s"] > 0

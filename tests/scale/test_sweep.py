@@ -1,0 +1,110 @@
+"""Ray sweeps: same metrics as a local evaluate; a killed training task resumes; helpers."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from rldwa.errors import RldwaError
+from rldwa.scale.sweep import mean_std_ci, parse_grid, parse_seeds, seed_table
+
+
+def test_parse_seeds_and_grid() -> None:
+    assert parse_seeds("0-3,7") == [0, 1, 2, 3, 7]
+    assert parse_seeds("5") == [5]
+    for bad in ("3-1", "a", "-2", "1,,"):
+        with pytest.raises(RldwaError, match="--seeds"):
+            parse_seeds(bad)
+    assert parse_grid(["dwa.path_dist_scale=16,32"]) == {"dwa.path_dist_scale": [16.0, 32.0]}
+    with pytest.raises(RldwaError, match="--grid"):
+        parse_grid(["path_dist_scale=1"])
+
+
+def test_mean_std_ci_student_t() -> None:
+    s = mean_std_ci([1.0, 2.0, 3.0, 4.0, 5.0])
+    assert s["mean"] == 3.0 and s["std"] == pytest.approx(1.5811388)
+    assert s["ci95"] == pytest.approx(2.776445 * 1.5811388 / 5 ** 0.5, rel=1e-5)
+    assert mean_std_ci([2.0])["n"] == 1 and mean_std_ci([])["n"] == 0
+    rows = [{"seed": k, "steps": 10, "resumed_from": 0, "wall_time_s": 1.0,
+             "dtheta_mean_deg": float(k), "domega_mean": 0.1, "val_reward": 0.5} for k in (0, 1)]
+    table = seed_table(rows)
+    assert "| **mean** | | | | 0.500 |" in table and table.count("\n") == 2 + 2 + 3
+
+
+def test_sweep_without_ray_exits_2(tmp_path: Path) -> None:
+    code = ("import sys; sys.modules['ray'] = None\n"
+            "from rldwa.cli import main\n"
+            "sys.exit(main(['sweep', 'evaluate', '--scenario', 's1-u-path', '--runs', '1']))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert p.stderr.strip().count("\n") == 0 and "pip install 'rldwa[scale]'" in p.stderr
+
+
+ray = pytest.importorskip("ray")
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    from rldwa.scale.cluster import connect
+
+    connect(None, num_cpus=2)
+    yield ray
+    ray.shutdown()
+
+
+def test_sweep_evaluate_equals_local_evaluate(local_ray, tmp_path: Path) -> None:
+    from rldwa.eval.report import write_report
+    from rldwa.eval.runner import evaluate
+    from rldwa.scale.sweep import sweep_evaluate
+
+    args = (["s1-u-path"], ["omni-p", "diff"], 2)
+    local = evaluate(*args, seed=3, progress=False)
+    remote = sweep_evaluate(*args, seed=3)
+    write_report(local, json_path=tmp_path / "local.json")
+    write_report(remote, json_path=tmp_path / "ray.json")
+    assert (tmp_path / "local.json").read_bytes() == (tmp_path / "ray.json").read_bytes()
+    assert len(json.loads((tmp_path / "ray.json").read_text())["runs"]) == 4
+
+
+TINY = dict(net_arch=(8, 8), learning_starts=30, checkpoint_every=60, episode_steps=40,
+            batch_size=8, buffer_size=1000, eps_decay=0.5, start_every=1, val_every=0)
+
+
+def test_killed_training_task_resumes_from_its_checkpoint(local_ray, tmp_path: Path) -> None:
+    """SIGKILL the worker of seed 1 after its first checkpoint: Ray retries the task, which
+    resumes from that checkpoint (worker.json says so) and the sweep finishes both seeds."""
+    from rldwa.scale.sweep import sweep_train
+
+    out = tmp_path / "sweep"
+    killed: list[int] = []
+
+    def killer() -> None:
+        state, info = out / "seed_1" / "checkpoints" / "state.json", out / "seed_1" / "worker.json"
+        deadline = time.time() + 600
+        while time.time() < deadline and not killed:
+            if state.is_file() and info.is_file():
+                pid = json.loads(info.read_text())["pid"]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+            time.sleep(0.05)
+
+    t = threading.Thread(target=killer, daemon=True)
+    t.start()
+    rec = sweep_train([0, 1], out, preset="quick", steps=400, evaluate=False, **TINY)
+    t.join(timeout=1)
+    assert killed, "the training task finished before it could be killed"
+    rows = {r["seed"]: r for r in rec["rows"]}
+    assert rows[1]["steps"] == 400 and rows[1]["resumed_from"] >= 60
+    assert rows[0]["steps"] == 400 and rows[0]["resumed_from"] == 0
+    assert json.loads((out / "seed_1" / "worker.json").read_text())["pid"] != killed[0]
+    assert (out / "best" / "omni_yaw_sac.npz").is_file()
+    card = json.loads((out / "best" / "omni_yaw_sac.json").read_text())
+    assert card["sweep"]["seeds"] == [0, 1] and "| **95 % CI +-**" in (out / "table.md").read_text()
