@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rldwa.scale.bigmap import map_scenario, measure
-from rldwa.world.scenario import validate_scenario
+from rldwa.world.schema import validate_scenario
 
 
 def test_map_scenario_is_valid_and_runs(tmp_path: Path, box_world) -> None:

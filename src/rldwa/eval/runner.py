@@ -1,17 +1,8 @@
 """Closed-loop evaluation runs: a scenario, a controller, a seed -> metrics and a log.
 
-Controllers (DESIGN.md section 5):
-
-- ``omni-rl``: omnidirectional base, DWA for (vx, vy), the shipped SAC policy for omega (RL-DWA);
-- ``omni-p``: omnidirectional base, DWA for (vx, vy), the authors' heuristic
-  ``omega = clip(1.3 dtheta, +-1.5)``;
-- ``omni-dwa``: omnidirectional base, the DWA samples (vx, vy, omega) and its path-alignment
-  critic on the heading turns the robot (plain Nav2 DWB on a holonomic base, no heading
-  controller): the naive omnidirectional baseline RL-DWA's decoupled yaw is judged against;
-- ``diff``: the standard differential drive baseline, DWA for (vx, omega), vy = 0.
-
-:data:`CONTROLLERS` maps each name to the follower's drive; the simulated base is ``diff`` for
-``diff`` and ``omni`` otherwise (:func:`sim_drive`).
+Controllers (``omni-rl``, ``omni-p``, ``omni-dwa``, ``diff``) are built by
+:func:`rldwa.control.controllers.make_follower`; the simulated base is ``diff`` for ``diff`` and
+``omni`` otherwise (:func:`~rldwa.control.controllers.sim_drive`).
 
 The person's measured position (``ideal`` perception: true position plus noise while in view)
 is the follower's goal; the metrics use ground truth, as the paper's UWB system did. Run ``k`` of
@@ -25,23 +16,17 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from rldwa.config import Config
-from rldwa.control.follower import FollowerInput, PersonFollower
-from rldwa.control.heading import HeadingController, ProportionalHeading, SacHeading
+from rldwa.control.controllers import check_controller, load_policy, make_follower, sim_drive
+from rldwa.control.follower import FollowerInput, FollowerOutput
 from rldwa.errors import RldwaError
 from rldwa.eval.metrics import RunMetrics, compute_metrics
-from rldwa.world.scenario import Scenario, load_scenario
-
-CONTROLLERS: dict[str, str] = {
-    "omni-rl": "omni",
-    "omni-p": "omni",
-    "omni-dwa": "omni-dwa",
-    "diff": "diff",
-}
+from rldwa.world.registry import load_scenario
+from rldwa.world.scenario import Scenario
 
 SPEED_JITTER = 0.1
 
@@ -64,25 +49,6 @@ class RunResult(NamedTuple):
     scenario: str = ""
 
 
-def make_heading(controller: str, config: Config, policy: str | Path | None) -> HeadingController:
-    """The heading controller of a named controller (omni drives only)."""
-    if controller == "omni-rl":
-        return SacHeading.load(policy)
-    return ProportionalHeading(max_omega=config.robot.max_omega)
-
-
-def check_controller(name: str) -> str:
-    """Return the drive of a controller name, or raise a clear error."""
-    if name not in CONTROLLERS:
-        raise RldwaError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
-    return CONTROLLERS[name]
-
-
-def sim_drive(drive: str) -> str:
-    """The simulator's kinematics for a follower drive: ``diff`` stays, the rest are ``omni``."""
-    return "diff" if drive == "diff" else "omni"
-
-
 def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     """The run-to-run variation: the person's speed scaled by U(1 - j, 1 + j)."""
     factor = float(rng.uniform(1.0 - SPEED_JITTER, 1.0 + SPEED_JITTER))
@@ -97,8 +63,13 @@ def run_episode(
     config: Config | None = None,
     policy: str | Path | None = None,
     vary: bool = True,
+    on_step: Callable[[Any, FollowerOutput, Any], None] | None = None,
 ) -> RunResult:
-    """Run one closed-loop episode until the simulator is done and score it."""
+    """Run one closed-loop episode until the simulator is done and score it.
+
+    ``on_step(obs, out, sim)``, if given, sees every step before the command is executed (the
+    observation, the follower's output and the simulator): ``--bag-out`` writes it.
+    """
     from rldwa.sim.simulator import Simulator
 
     config = config or Config()
@@ -106,21 +77,31 @@ def run_episode(
     rng = np.random.default_rng(seed)
     if vary:
         scenario = vary_scenario(scenario, rng)
-    heading = make_heading(controller, config, policy) if drive == "omni" else None
-    follower = PersonFollower(scenario.grid, config, drive, heading)  # type: ignore[arg-type]
+    follower = make_follower(controller, scenario.grid, config, policy)
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
     obs = sim.reset()
     while not sim.done:
         out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
+        if on_step is not None:
+            on_step(obs, out, sim)
         obs = sim.step(out.command)
     log = sim.log.to_arrays()
     ref = str(scenario.source) if scenario.source is not None else scenario.name
     return RunResult(compute_metrics(log, scenario.name, controller, seed), log, ref)
 
 
-def _job(args: tuple[str, str, int, Config, str | None]) -> RunResult:
-    name, controller, seed, config, policy = args
-    res = run_episode(load_scenario(name), controller, seed, config, policy)
+def _job(args: tuple[str, str, int, Config, str | None, str | None]) -> RunResult:
+    name, controller, seed, config, policy, bag_dir = args
+    scenario = load_scenario(name)
+    if bag_dir is None:
+        res = run_episode(scenario, controller, seed, config, policy)
+    else:
+        from rldwa.ros2.export import RunBagWriter, bag_name, step_writer
+
+        path = Path(bag_dir) / bag_name(scenario.name, controller, seed)
+        with RunBagWriter(path, scenario.grid, config) as writer:
+            res = run_episode(scenario, controller, seed, config, policy,
+                              on_step=step_writer(writer))
     return res._replace(scenario=name)
 
 
@@ -134,6 +115,7 @@ def evaluate(
     jobs: int = 1,
     progress: bool = True,
     on_result: Callable[[RunResult], None] | None = None,
+    bag_out: str | Path | None = None,
     mapper: Callable[[Callable, list], Iterable] | None = None,
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
@@ -142,6 +124,7 @@ def evaluate(
     at once. ``jobs > 1`` spreads the runs over worker processes; ``mapper(fn, tasks)``, if
     given, runs them instead (an ordered map, e.g. :func:`rldwa.scale.cluster.ray_map` on a Ray
     cluster). Results come back in the deterministic order scenario, controller, run.
+    ``bag_out``: write each run as a rosbag2 there (:mod:`rldwa.ros2.export`).
     """
     from tqdm import tqdm
 
@@ -153,9 +136,10 @@ def evaluate(
     for s in scenarios:
         load_scenario(s)
     if policy is not None and any(c == "omni-rl" for c in controllers):
-        SacHeading.load(policy)  # fail early on a bad policy file
+        load_policy(policy)  # fail early on a bad policy file
     tasks = [
-        (s, c, seed + k, config, None if policy is None else str(policy))
+        (s, c, seed + k, config, None if policy is None else str(policy),
+         None if bag_out is None else str(bag_out))
         for s in scenarios
         for c in controllers
         for k in range(runs)
