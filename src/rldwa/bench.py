@@ -327,7 +327,7 @@ def bench_perception(repeats: int = 5, frames: int = 200) -> dict[str, float]:
 
 
 def bench_maps(repeats: int = 3, steps: int = 600) -> dict[str, float]:
-    """``sim_steps_per_s_warehouse`` / ``_small_house`` and ``peak_rss_mb_warehouse`` / ``_small_house``.
+    """``sim_steps_per_s_warehouse``, ``peak_rss_mb_warehouse`` and the same for the small house.
 
     The whole stack (ideal perception, proportional heading) in closed loop on the Nav2
     warehouse map (1006 x 1674 cells at 0.03 m) and the small house (500 x 500 at 0.05 m), each
