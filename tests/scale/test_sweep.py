@@ -78,6 +78,7 @@ TINY = dict(net_arch=(8, 8), learning_starts=30, checkpoint_every=60, episode_st
             batch_size=8, buffer_size=1000, eps_decay=0.5, start_every=1, val_every=0)
 
 
+@pytest.mark.slow  # a local Ray plus two tiny trainings and a retry: minutes on a shared machine
 def test_killed_training_task_resumes_from_its_checkpoint(local_ray, tmp_path: Path) -> None:
     """SIGKILL the worker of seed 1 after its first checkpoint: Ray retries the task, which
     resumes from that checkpoint (worker.json says so) and the sweep finishes both seeds."""
