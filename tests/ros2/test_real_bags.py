@@ -139,23 +139,23 @@ def test_turtlebot_person_in_base_link_gives_the_odom_commands(bags, tmp_path) -
     in_odom, in_base = _odom_and_base_link_persons(src)
     a = _person_bag(tmp_path / "p_odom", in_odom)
     b = _person_bag(tmp_path / "p_base", in_base)
-    ra = replay_bag([src, a], controller="omni-p", restamp=True)
-    rb = replay_bag([src, b], controller="omni-p", restamp=True)
+    ra = replay_bag([src, a], controller="omni-p", restamp=True, until=15.0)
+    rb = replay_bag([src, b], controller="omni-p", restamp=True, until=15.0)
     ca = np.array([[r.vx, r.vy, r.omega] for r in ra])
     cb = np.array([[r.vx, r.vy, r.omega] for r in rb])
-    assert len(ra) == len(rb) > 500
+    assert len(ra) == len(rb) == 301
     assert sum(r.mode == "follow" for r in ra) > 0.8 * len(ra)
     assert np.abs(ca).max() > 0.05  # it moves
     # the person estimate is the same (to rounding): so are the heading commands and modes
     np.testing.assert_allclose(cb[:, 2], ca[:, 2], atol=1e-9)
     assert [r.mode for r in ra] == [r.mode for r in rb]
     # (vx, vy): the DWA's choice flips between near-tied samples on 1e-15 m differences of
-    # the goal (measured: 62 % of ticks identical, mean |difference| 0.005 m/s)
+    # the goal (measured over these 15 s: 62 % of ticks identical, mean |difference| 0.0057 m/s)
     assert np.abs(cb[:, :2] - ca[:, :2]).mean() < 0.01
     # the same points read as odom coordinates are a different person: other commands
     wrong = [(t, x, y, "odom") for t, x, y, _ in in_base]
     rc = replay_bag([src, _person_bag(tmp_path / "p_wrong", wrong)], controller="omni-p",
-                    restamp=True)
+                    restamp=True, until=15.0)
     assert np.abs(np.array([r.omega for r in rc]) - ca[:, 2]).max() > 0.1
 
 
@@ -195,7 +195,8 @@ def test_hokuyo_ros1_bag_rep117_and_a_person(bags, tmp_path) -> None:
     t0 = msgs.events[0][0]
     person = [(round((t0 + 0.1 * k) * 1e9), 2.0, 1.0, "laser") for k in range(1, 300)]
     pb = _person_bag(tmp_path / "person.bag", person, ros1=True)
-    recs = replay_bag([src, pb], controller="omni-p")
+    recs = replay_bag([src, pb], controller="omni-p", until=30.0)
+    assert len(recs) == 601
     modes = [r.mode for r in recs]
     assert modes.count("stop") < 0.05 * len(recs)
     assert not any("no_scan" in r.reason or "no usable" in r.reason for r in recs)

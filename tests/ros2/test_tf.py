@@ -84,7 +84,8 @@ def test_scan_to_base_puts_points_where_the_transform_says(x, y, th, n) -> None:
         assert dist.min() <= d * 2 * math.sin(half) + 1e-9 or np.any(
             np.hypot(got[:, 0], got[:, 1]) < d - 1e-9)
         k = int(np.floor((b + math.pi) / out.angle_increment)) % len(out.ranges)
-        assert out.ranges[k] <= d + 1e-9
+        near = out.ranges[[k - 1, k, (k + 1) % len(out.ranges)]]  # its bin, up to edge rounding
+        assert np.nanmin(near) <= d + 1e-9
 
 
 def test_scan_to_base_identity_is_the_same_scan() -> None:

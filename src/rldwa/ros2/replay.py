@@ -115,11 +115,13 @@ def replay_messages(
     frames: FrameNames = DEFAULT_FRAMES,
     initial_pose: Pose2D | None = None,
     notices: list[str] | None = None,
+    until: float | None = None,
 ) -> list[ReplayRecord]:
     """Step ``follower`` over ``messages`` at ``rate`` Hz on the bag's clock (module docstring).
 
     ``notices`` (if given) receives one line per thing the user should know (skipped gaps,
-    dropped messages, a stationary robot).
+    dropped messages, a stationary robot); ``until`` ends the replay that many seconds after the
+    first message.
     """
     notes = notices if notices is not None else []
     no_odom = messages.counts.get("odom", 0) == 0
@@ -137,6 +139,8 @@ def replay_messages(
     }
     events = messages.events
     t0, t_end = messages.start, messages.end
+    if until is not None:
+        t_end = min(t_end, t0 + float(until))
     n_ticks = math.floor((t_end - t0) * rate + 1e-9) + 1
     records: list[ReplayRecord] = []
     i, k = 0, 0
@@ -178,6 +182,7 @@ def replay_bag(
     frames: FrameNames = DEFAULT_FRAMES,
     initial_pose: Pose2D | None = None,
     notices: list[str] | None = None,
+    until: float | None = None,
 ) -> list[ReplayRecord]:
     """Replay a bag through a follower and return one record per control tick.
 
@@ -207,6 +212,8 @@ def replay_bag(
         The robot's pose in the map at the first odometry (instead of ``map -> odom`` from TF).
     notices : list, optional
         Receives the replay's notices (:func:`replay_messages`).
+    until : float, optional
+        Replay only this many seconds from the first message.
 
     Raises
     ------
@@ -219,7 +226,7 @@ def replay_bag(
         if grid is None:
             grid = extent_grid(messages.positions(), margin=MAP_MARGIN)
         follower = make_follower(grid, controller, policy, config)
-    return replay_messages(messages, follower, rate, frames, initial_pose, notices)
+    return replay_messages(messages, follower, rate, frames, initial_pose, notices, until)
 
 
 def summarise(records: Sequence[ReplayRecord]) -> list[tuple[str, str, int]]:
