@@ -326,13 +326,21 @@ def bench_perception(repeats: int = 5, frames: int = 200) -> dict[str, float]:
     return out
 
 
-BENCHMARKS: dict[str, Callable[..., dict[str, float]]] = {
+def bench_camera(repeats: int = 5) -> dict[str, Any]:
+    """``perception_fps``, ``pose_ms``: real-frame perception, :mod:`rldwa.bench_camera`."""
+    from rldwa.bench_camera import bench_camera as run
+
+    return run(repeats=repeats)
+
+
+BENCHMARKS: dict[str, Callable[..., dict[str, Any]]] = {
     "lidar": bench_lidar,
     "sim": bench_sim,
     "stack": bench_stack,
     "rl": bench_rl,
     "planning": bench_planning,
     "perception": bench_perception,
+    "camera": bench_camera,
 }
 
 

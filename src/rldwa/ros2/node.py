@@ -15,6 +15,9 @@ Parameters: the fields of :class:`rldwa.ros2.params.NodeSettings` (``map``, ``co
 ``initial_pose``, ``tf_wait``) and any rldwa config group as ``group.field``
 (``follow.truncate_distance``); ``rldwa ros2 --params FILE`` reads a ``ros__parameters`` YAML
 (:mod:`rldwa.ros2.params`). Frames and the per-tick logic: :mod:`rldwa.ros2.core`.
+``camera_topics:=true`` adds the camera path (:mod:`rldwa.ros2.camera`: the person from colour,
+aligned depth and camera info, pose backend ``pose_backend``, mount and range from the YAML
+``camera_file``).
 
 Clock: each tick asks the node's clock for "now" and hands it to the follower, whose watchdog
 compares it with the message stamps (``stale_timeout``, 0.5 s). The node clock is ROS time, so with
@@ -217,6 +220,14 @@ def _node_class() -> type:
                 convert.odometry_to_odom(m), m.header.frame_id, m.child_frame_id), qos)
             self.create_subscription(PointStamped, "person", lambda m: core.on_person(
                 convert.point_to_person(m), m.header.frame_id), qos)
+            if self.has_parameter("camera_topics") and self.get_parameter("camera_topics").value:
+                from rldwa.ros2.camera import attach_camera  # the person from the camera
+
+                pose = self.get_parameter("pose_backend").value \
+                    if self.has_parameter("pose_backend") else "mediapipe"
+                cam = self.get_parameter("camera_file").value \
+                    if self.has_parameter("camera_file") else ""
+                attach_camera(self, core, str(pose), str(cam))
 
         def _subscribe_tf(self) -> None:
             """``/tf`` (volatile) and ``/tf_static`` (transient local, depth 100: tf2's QoS)."""
