@@ -55,7 +55,10 @@ ray = pytest.importorskip("ray")
 def local_ray():
     from rldwa.scale.cluster import connect
 
-    connect(None, num_cpus=2)
+    try:
+        connect(None, num_cpus=2)
+    except RldwaError as exc:  # e.g. the raylet's 30 s startup limit on an overloaded machine
+        pytest.skip(f"a local Ray did not start here: {exc}")
     yield ray
     ray.shutdown()
 

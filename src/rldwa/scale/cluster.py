@@ -47,7 +47,7 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> Any:
             ray.init(num_cpus=num_cpus or os.cpu_count() or 1, **kwargs)
         else:
             ray.init(address=address, **kwargs)
-    except (ConnectionError, ValueError, RuntimeError) as exc:
+    except Exception as exc:  # Ray raises bare Exceptions (e.g. its startup timeout)
         where = address or "a local Ray"
         raise RldwaError(f"cannot start or reach {where}: {str(exc).splitlines()[0]}") from None
     return ray
