@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rldwa.config import Config, config_to_dict, load_config, merge_config
@@ -61,3 +62,42 @@ def test_missing_and_broken_files(tmp_path: Path) -> None:
     (tmp_path / "bad.yaml").write_text("robot: [unclosed\n")
     with pytest.raises(ConfigError, match="cannot read config"):
         load_config(tmp_path / "bad.yaml")
+
+
+def test_target_and_navigation_groups_reach_the_stack() -> None:
+    from rldwa.control.follower import PersonFollower
+    from rldwa.world.grid import OccupancyGrid
+
+    cfg = load_config({"target": {"alpha": 0.3, "gate": 2.0},
+                       "navigation": {"replan_goal_shift": 0.25, "settle_time": 1.0}})
+    f = PersonFollower(OccupancyGrid.empty((3.0, 3.0), 0.1), cfg)
+    assert (f.target.alpha, f.target.beta, f.target.gate) == (0.3, 0.1, 2.0)
+    assert f.navigator.config.navigation.replan_goal_shift == 0.25
+    with pytest.raises(ConfigError, match="did you mean 'rotate_gain'"):
+        load_config({"navigation": {"rotate_gian": 2.0}})
+    with pytest.raises(ConfigError, match=r"target\.alpha"):
+        load_config({"target": {"alpha": 1.5}})
+
+
+def test_settle_time_ends_the_run() -> None:
+    """The end-of-run settling comes from ``navigation``: a longer wait, a longer run."""
+    from rldwa.geometry import Pose2D
+    from rldwa.sim.simulator import Simulator
+    from rldwa.types import Command
+    from rldwa.world.grid import OccupancyGrid
+    from rldwa.world.scenario import PersonRoute, Scenario
+
+    grid = OccupancyGrid.empty((6.0, 4.0), 0.05)
+    sc = Scenario("still", grid, Pose2D(1.0, 2.0, 0.0),
+                  PersonRoute(np.array([[3.0, 2.0], [3.5, 2.0]]), 0.5), duration=30.0)
+    steps = []
+    for settle in (0.5, 1.5):
+        sim = Simulator(sc, merge_config(Config(), {"navigation": {"settle_time": settle},
+                                                    "sim": {"perception": "ideal"}}),
+                        rng=np.random.default_rng(0))
+        n = 0
+        while not sim.done:
+            sim.step(Command())
+            n += 1
+        steps.append(n)
+    assert steps[1] - steps[0] == 20  # 1 s more at 20 Hz

@@ -83,7 +83,8 @@ def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
     for key, mode in (("world_steps_per_s", "ideal"), ("world_steps_per_s_keypoints", "keypoints")):
         cfg = merge_config(Config(), {"sim": {"perception": mode}})
         sim = Simulator(scenario, cfg, rng=np.random.default_rng(0))
-        figures[key] = steps / median_time(lambda s=sim: _drive(s, steps), 1, repeats)
+        runner = _trivial_runner(sim)
+        figures[key] = steps / median_time(lambda r=runner: r.run_steps(steps), 1, repeats)
     sim.reset()
     disc = np.array([[sim.person_state[0], sim.person_state[1], sim.config.person.radius]])
     rng = np.random.default_rng(1)
@@ -95,20 +96,21 @@ def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
     return figures
 
 
-def _drive(sim: Any, steps: int) -> None:
-    """``steps`` world steps under a trivial follower (keep 1 m, face the person)."""
+def _trivial_runner(sim: Any) -> Any:
+    """The simulator under a trivial follower (keep 1 m, face the person; ground truth)."""
     import math
 
+    from rldwa.sim.episode import EpisodeRunner
     from rldwa.types import Command
 
-    for _ in range(steps):
-        if sim.done:
-            sim.reset()
+    def control(obs: Any) -> Command:
         p, r = sim.person_state, sim.robot_pose
         dx, dy = p[0] - r[0], p[1] - r[1]
         b = (math.atan2(dy, dx) - r[2] + math.pi) % (2.0 * math.pi) - math.pi
         k = 0.8 * (math.hypot(dx, dy) - 1.0)
-        sim.step(Command(k * math.cos(b), k * math.sin(b), 1.3 * b))
+        return Command(k * math.cos(b), k * math.sin(b), 1.3 * b)
+
+    return EpisodeRunner(sim, control)
 
 
 def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
@@ -120,7 +122,7 @@ def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
     follower alone (perception estimate, heading, global replan at 1 Hz, DWA) per step.
     """
     from rldwa.control.controllers import make_follower
-    from rldwa.control.follower import FollowerInput
+    from rldwa.sim.episode import EpisodeRunner, follower_controller
     from rldwa.sim.simulator import Simulator
     from rldwa.world.registry import load_scenario
 
@@ -130,18 +132,19 @@ def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
     except RldwaError:
         follower = make_follower("omni-p", sc.grid)
     sim = Simulator(sc, rng=np.random.default_rng(0))
-    state = {"obs": sim.reset(), "follower_s": 0.0}
+    state = {"follower_s": 0.0}
+    control = follower_controller(follower)
+
+    def timed(obs: Any) -> Any:
+        t0 = time.perf_counter()
+        cmd = control(obs)
+        state["follower_s"] += time.perf_counter() - t0
+        return cmd
+
+    runner = EpisodeRunner(sim, timed, on_reset=follower.reset)
 
     def block() -> None:
-        for _ in range(steps):
-            if sim.done:
-                state["obs"] = sim.reset()
-                follower.reset()
-            obs = state["obs"]
-            t0 = time.perf_counter()
-            out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
-            state["follower_s"] += time.perf_counter() - t0
-            state["obs"] = sim.step(out.command)
+        runner.run_steps(steps)
 
     block()  # warm-up
     per_step, follower_s = [], []
@@ -352,11 +355,6 @@ def run_benchmarks(only: Iterable[str] | None = None, repeats: int = 5) -> dict[
 
 def write_json(results: dict[str, float], path: str | Path) -> None:
     """Write the figures as one JSON object (atomically: no half-written file)."""
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    try:
-        tmp.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise RldwaError(f"cannot write {path}: {exc.strerror}") from None
+    from rldwa.atomic import atomic_write_text
+
+    atomic_write_text(path, json.dumps(results, indent=2, sort_keys=True) + "\n")

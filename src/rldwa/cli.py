@@ -94,8 +94,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     print(f"trained {result.steps} steps in {result.wall_time_s:.0f} s; policy {result.policy}")
     ev = result.evaluation.get("summary", {})
     for name, s in ev.items():
-        print(f"  {name:<13s} mean |dtheta| {s['dtheta_mean_deg']:6.2f} deg, "
-              f"mean |delta omega| {s['domega_mean']:.4f} rad/s, collisions {s['collisions']:.1f}")
+        print(f"  {name:<13s} mean |dtheta| {s['dtheta_mae_deg']:6.2f} deg, "
+              f"mean |delta omega| {s['domega_abs_mean']:.4f} rad/s, "
+              f"collisions {s['collisions']:.1f}")
     return 0
 
 

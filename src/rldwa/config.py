@@ -14,9 +14,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +22,14 @@ from typing import Any, Literal
 
 import yaml
 
+from rldwa.dataclass_io import _nonnegative, _positive, merge_dataclass, suggest
 from rldwa.errors import ConfigError
+
+__all__ = [
+    "CameraConfig", "Config", "CostmapConfig", "DwaConfig", "FollowConfig", "LidarConfig",
+    "NavigationConfig", "PersonConfig", "RobotConfig", "SimConfig", "TargetConfig",
+    "config_to_dict", "load_config", "merge_config", "merge_dataclass", "suggest",
+]
 
 
 @dataclass(frozen=True)
@@ -253,6 +258,58 @@ class DwaConfig:
 
 
 @dataclass(frozen=True)
+class TargetConfig:
+    """Gains and limits of the person estimate, the alpha-beta filter of
+    :class:`rldwa.control.target.TargetEstimator` (its parameters of the same names): ``alpha``
+    and ``beta`` in (0, 1] correct position and velocity; ``max_speed`` (m/s) caps the velocity
+    estimate at a walking pace; a measurement farther than ``gate`` (m) from the prediction
+    starts a new track. ``follow.predict_horizon`` sets how long it is extrapolated.
+    """
+
+    alpha: float = 0.5
+    beta: float = 0.1
+    max_speed: float = 1.5
+    gate: float = 1.5
+
+    def __post_init__(self) -> None:
+        _positive(self, "alpha", "beta", "max_speed", "gate")
+        if self.alpha > 1.0 or self.beta > 1.0:
+            raise ConfigError("target.alpha and target.beta must lie in (0, 1]")
+
+
+@dataclass(frozen=True)
+class NavigationConfig:
+    """Replanning and end-of-run thresholds (:class:`rldwa.planning.navigator.Navigator`,
+    :class:`rldwa.sim.simulator.Simulator`).
+
+    Attributes
+    ----------
+    replan_goal_shift : float
+        Replan at once when the goal moved farther than this from the last planned goal, m.
+    replan_path_deviation : float
+        Replan at once when the robot is farther than this from the path, m.
+    rotate_gain : float
+        Proportional gain of the in-place rotation toward the goal once arrived (drives whose
+        DWA chooses omega), 1/s.
+    settle_time : float
+        A run ends when the person has finished the route and the robot has been still this
+        long, s.
+    still_speed : float
+        The robot counts as still below this linear speed, m/s.
+    """
+
+    replan_goal_shift: float = 0.5
+    replan_path_deviation: float = 0.5
+    rotate_gain: float = 1.3
+    settle_time: float = 2.0
+    still_speed: float = 0.05
+
+    def __post_init__(self) -> None:
+        _positive(self, "replan_goal_shift", "replan_path_deviation", "rotate_gain",
+                  "settle_time", "still_speed")
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """Simulator settings.
 
@@ -296,86 +353,8 @@ class Config:
     follow: FollowConfig = field(default_factory=FollowConfig)
     dwa: DwaConfig = field(default_factory=DwaConfig)
     sim: SimConfig = field(default_factory=SimConfig)
-
-
-def _positive(obj: Any, *names: str) -> None:
-    for n in names:
-        v = getattr(obj, n)
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ConfigError(f"{_group(obj)}.{n} must be a positive number, got {v!r}")
-
-
-def _nonnegative(obj: Any, *names: str) -> None:
-    for n in names:
-        v = getattr(obj, n)
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise ConfigError(f"{_group(obj)}.{n} must be a non-negative number, got {v!r}")
-
-
-def _group(obj: Any) -> str:
-    return type(obj).__name__.removesuffix("Config").lower() or "config"
-
-
-def suggest(name: str, valid: typing.Iterable[str]) -> str:
-    """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
-    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def _coerce(value: Any, tp: Any, where: str) -> Any:
-    """Check/convert a YAML scalar to the field's annotated type."""
-    origin = typing.get_origin(tp)
-    if origin is Literal:
-        if value not in typing.get_args(tp):
-            raise ConfigError(f"{where} must be one of {list(typing.get_args(tp))}, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where} must be a number, got {value!r}")
-        return float(value)
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
-                return int(value)
-            raise ConfigError(f"{where} must be an integer, got {value!r}")
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string, got {value!r}")
-        return value
-    return value
-
-
-def merge_dataclass(base: Any, overrides: Mapping[str, Any], where: str = "") -> Any:
-    """Return a copy of the frozen dataclass ``base`` with ``overrides`` applied recursively.
-
-    Raises
-    ------
-    ConfigError
-        On an unknown key (with the nearest valid key suggested) or a value of the wrong type.
-    """
-    if not isinstance(overrides, Mapping):
-        raise ConfigError(f"{where or 'config'} must be a mapping, got {type(overrides).__name__}")
-    hints = typing.get_type_hints(type(base))
-    fields = {f.name: f for f in dataclasses.fields(base)}
-    changes: dict[str, Any] = {}
-    for key, value in overrides.items():
-        path = f"{where}.{key}" if where else str(key)
-        if key not in fields:
-            raise ConfigError(f"unknown key {path!r}{suggest(str(key), fields)}")
-        current = getattr(base, key)
-        if dataclasses.is_dataclass(current):
-            changes[key] = merge_dataclass(current, value or {}, path)
-        else:
-            changes[key] = _coerce(value, hints[key], path)
-    try:
-        return dataclasses.replace(base, **changes)
-    except ConfigError as exc:
-        raise ConfigError(f"{where + ': ' if where else ''}{exc}") from None
+    target: TargetConfig = field(default_factory=TargetConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
 
 
 def merge_config(base: Config, overrides: Mapping[str, Any]) -> Config:

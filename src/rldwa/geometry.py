@@ -74,12 +74,6 @@ class Pose2D(NamedTuple):
         return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
 
 
-def body_to_world_velocity(theta: float, vx: float, vy: float) -> tuple[float, float]:
-    """Rotate a body-frame linear velocity into the world frame: ``R(theta) [vx, vy]``."""
-    c, s = math.cos(theta), math.sin(theta)
-    return c * vx - s * vy, s * vx + c * vy
-
-
 def integrate_twist(
     x: np.ndarray | float,
     y: np.ndarray | float,

@@ -6,9 +6,41 @@ and ``control`` can be driven identically from :mod:`rldwa.sim` and :mod:`rldwa.
 
 from __future__ import annotations
 
+from enum import Enum
 from typing import NamedTuple
 
 import numpy as np
+
+
+class Drive(str, Enum):
+    """How the follower drives the base (a ``str``: ``Drive.OMNI == "omni"``).
+
+    ``OMNI``: an omnidirectional base, the DWA gives (vx, vy) and a heading controller the yaw
+    rate (RL-DWA); ``OMNI_DWA``: an omnidirectional base whose DWA chooses (vx, vy, omega) (plain
+    Nav2 DWB); ``DIFF``: a differential base, the DWA gives (vx, omega), vy = 0.
+    """
+
+    OMNI = "omni"
+    OMNI_DWA = "omni-dwa"
+    DIFF = "diff"
+
+    def __str__(self) -> str:
+        return self.value
+
+    @property
+    def holonomic(self) -> bool:
+        """Whether the base moves sideways (the simulator's ``omni`` kinematics)."""
+        return self is not Drive.DIFF
+
+    @property
+    def base(self) -> str:
+        """The simulated kinematics: ``"omni"`` or ``"diff"``."""
+        return "omni" if self.holonomic else "diff"
+
+    @property
+    def external_heading(self) -> bool:
+        """Whether the yaw rate comes from a heading controller (not from the DWA)."""
+        return self is Drive.OMNI
 
 
 class Command(NamedTuple):

@@ -107,3 +107,64 @@ def test_shipped_policy_beats_the_heuristic_in_closed_loop() -> None:
     assert rl.collisions == 0
     assert rl.dtheta_mae_deg < p.dtheta_mae_deg
     assert rl.in_view_fraction >= 0.99
+
+
+def test_random_scenario_is_seeded_end_to_end(tmp_path: Path, monkeypatch) -> None:
+    """Two identical `evaluate --scenario random --seed 3` commands give the same metrics.json,
+    every run and every figure use the one apartment drawn from that seed."""
+    from rldwa.eval import report
+
+    drawn = []
+    monkeypatch.setattr(report, "plot_trajectory",
+                        lambda sc, log, path, title="": drawn.append((sc, log)))
+    docs = []
+    for k in range(2):
+        js = tmp_path / f"{k}.json"
+        assert main(["evaluate", "--scenario", "random", "--seed", "3", "--runs", "2",
+                     "--controller", "omni-p", "--json", str(js), "--plots",
+                     str(tmp_path / "plots"), "--quiet"]) == 0
+        docs.append(js.read_bytes())
+    assert docs[0] == docs[1]
+    runs = json.loads(docs[0])["runs"]
+    assert [r["scenario"] for r in runs] == ["random-3", "random-3"]
+    assert [r["seed"] for r in runs] == [3, 4]
+    apartment = load_scenario("random", seed=3)
+    assert len(drawn) == 4
+    for sc, log in drawn:  # the figure's world is the one the robot drove in
+        np.testing.assert_array_equal(sc.grid.data, apartment.grid.data)
+        np.testing.assert_allclose(log["robot"][0], list(apartment.robot_start), atol=1e-9)
+        np.testing.assert_allclose(log["person"][0], apartment.person.waypoints[0], atol=1e-9)
+
+
+def test_evaluate_loads_each_scenario_and_the_policy_once(monkeypatch) -> None:
+    from types import SimpleNamespace
+
+    from rldwa.eval import runner
+
+    calls: dict[str, list] = {"scenario": [], "policy": [], "runs": []}
+    real_scenario, real_policy = runner.load_scenario, runner.load_policy
+    monkeypatch.setattr(runner, "load_scenario",
+                        lambda *a, **k: calls["scenario"].append(a) or real_scenario(*a, **k))
+    monkeypatch.setattr(runner, "load_policy",
+                        lambda *a, **k: calls["policy"].append(a) or real_policy(*a, **k))
+
+    def fake_run(scenario, controller, seed, config, policy):
+        calls["runs"].append((scenario, policy))
+        return runner.RunResult(SimpleNamespace(scenario=scenario.name, controller=controller),
+                                {}, scenario)
+
+    monkeypatch.setattr(runner, "run_episode", fake_run)
+    res = evaluate(["s1-u-path", "s2-narrow"], ["omni-rl", "diff"], 3, progress=False)
+    assert len(calls["scenario"]) == 2 and len(calls["policy"]) == 1
+    assert len(calls["runs"]) == len(res) == 12
+    assert len({id(p) for _, p in calls["runs"]}) == 1  # one policy object for every run
+    assert [r.scenario.name for r in res[:6]] == ["s1-u-path"] * 6
+    assert len({id(r.scenario) for r in res}) == 2
+
+
+def test_scenarios_are_checked_with_the_runs_radii() -> None:
+    from rldwa.config import Config, merge_config
+
+    big = merge_config(Config(), {"robot": {"radius": 0.6}})
+    with pytest.raises(RldwaError, match="robot radius 0.60"):
+        evaluate(["s3-clutter"], ["diff"], 1, config=big, progress=False)

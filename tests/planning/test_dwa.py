@@ -10,6 +10,7 @@ import pytest
 
 from rldwa.config import CostmapConfig, DwaConfig, RobotConfig
 from rldwa.geometry import integrate_twist, wrap_angle
+from rldwa.limits import KinematicLimits
 from rldwa.planning.costmap import Costmap
 from rldwa.planning.dwa.critics import (
     CriticContext,
@@ -29,28 +30,32 @@ from rldwa.world.grid import OccupancyGrid
 
 ROBOT = RobotConfig()
 DWA = DwaConfig()
+OMNI = KinematicLimits.from_robot(ROBOT, holonomic=True)
+DIFF = KinematicLimits.from_robot(ROBOT, holonomic=False)
 
 
 def _traj(twists: np.ndarray, start=(0.0, 0.0, 0.0), holonomic=True) -> Trajectories:
-    gen = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic)
+    gen = TrajectoryGenerator(OMNI if holonomic else DIFF, DWA, 0.05)
     tw = np.asarray(twists, dtype=float).reshape(-1, 3)
     return Trajectories(tw, gen.rollout(np.array(start), tw), gen.times, np.array(start, float))
 
 
 # ---------------------------------------------------------------------------- generator
 def test_window_and_samples() -> None:
-    gen = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic=True)
+    gen = TrajectoryGenerator(OMNI, DWA, 0.05)
     win = gen.window(np.array([0.3, -0.59, 1.49]))
     np.testing.assert_allclose(win[0], [0.3 - 0.075, 0.3 + 0.075])
     np.testing.assert_allclose(win[1], [-0.6, -0.59 + 0.075])  # clipped at -max_vy
     np.testing.assert_allclose(win[2], [1.49 - 0.15, 1.5])
-    tw = gen.samples(np.array([0.3, -0.59, 1.49]), omega=-1.0)
+    w_exec = OMNI.executed_omega(1.49, -1.0, 0.05)  # what the base runs for a -1.0 command
+    assert w_exec == pytest.approx(1.49 - 0.15)  # one period of yaw acceleration
+    tw = gen.samples(np.array([0.3, -0.59, 1.49]), omega=w_exec)
     assert tw.shape == (DWA.vx_samples * DWA.vy_samples, 3)
-    np.testing.assert_allclose(tw[:, 2], 1.49 - 0.15)  # omega actually executed after a period
+    np.testing.assert_allclose(tw[:, 2], 1.49 - 0.15)  # every candidate rolls that omega out
     assert tw[:, 0].min() == pytest.approx(0.225) and tw[:, 0].max() == pytest.approx(0.375)
     # outside the limits (e.g. after a config change): the window is clipped into them
     np.testing.assert_allclose(gen.window(np.array([2.0, 0.0, 0.0]))[0], [0.6, 0.6])
-    diff = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic=False)
+    diff = TrajectoryGenerator(DIFF, DWA, 0.05)
     tw = diff.samples(np.array([0.0, 0.0, 0.0]))
     assert tw.shape == (DWA.vx_samples * DWA.vtheta_samples, 3)
     assert np.all(tw[:, 1] == 0) and tw[:, 0].min() == 0.0  # no reverse for a diff base
@@ -58,7 +63,7 @@ def test_window_and_samples() -> None:
 
 
 def test_sample_omega_covers_the_whole_window() -> None:
-    gen = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic=True, sample_omega=True)
+    gen = TrajectoryGenerator(OMNI, DWA, 0.05, sample_omega=True)
     v = np.array([0.3, -0.59, 1.49])
     win = gen.window(v)
     tw = gen.samples(v, omega=-1.0)  # the external omega is ignored
@@ -70,12 +75,12 @@ def test_sample_omega_covers_the_whole_window() -> None:
     assert len(np.unique(tw, axis=0)) == len(tw)  # a full grid, no repeats
     np.testing.assert_allclose(tw[:, 2].min(), 1.49 - 0.15)
     # a differential generator ignores the flag (it samples omega anyway, vy = 0)
-    diff = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic=False, sample_omega=True)
+    diff = TrajectoryGenerator(DIFF, DWA, 0.05, sample_omega=True)
     assert diff.samples(v).shape == (DWA.vx_samples * DWA.vtheta_samples, 3)
 
 
 def test_rollout_matches_stepwise_integration() -> None:
-    gen = TrajectoryGenerator(ROBOT, DWA, 0.05, holonomic=True)
+    gen = TrajectoryGenerator(OMNI, DWA, 0.05)
     assert gen.times[0] == pytest.approx(0.05) and gen.times[-1] == pytest.approx(DWA.sim_time)
     rng = np.random.default_rng(3)
     tw = rng.uniform(-1, 1, (7, 3)) * [0.6, 0.6, 1.5]
@@ -266,7 +271,7 @@ def _reference_plan(planner, pose, vel, path, pts, cm, omega):
     def lin(a, b, n):
         return [a + (b - a) * k / (n - 1) if n > 1 else a for k in range(n)]
 
-    min_vx = planner.generator.min_vx
+    min_vx = planner.limits.min_vx
     wx = window(vel[0], r.acc_lin, min_vx, r.max_vx)
     ww = window(vel[2], r.acc_ang, -r.max_omega, r.max_omega)
     cands = []
@@ -359,7 +364,8 @@ def test_vectorised_equals_reference(cls, box_world: OccupancyGrid) -> None:
         vel = (abs(vel[0]) if cls is DifferentialDWA else vel[0], vel[1], vel[2])
         pts = start + rng.normal(0, 0.6, (30, 2))
         omega = float(rng.uniform(-1.5, 1.5))
-        res = planner.plan(pose, vel, plan.path, pts, cm, omega=omega)
+        w_exec = planner.limits.executed_omega(vel[2], omega, planner.generator.dt)
+        res = planner.plan(pose, vel, plan.path, pts, cm, omega=w_exec)
         ref_cmd, ref_best, ref_totals = _reference_plan(planner, pose, vel, plan.path, pts, cm,
                                                         omega)
         np.testing.assert_allclose(res.scores, ref_totals, rtol=1e-9, atol=1e-9)

@@ -73,7 +73,12 @@ def test_bad_input_gives_finite_limited_command(drive, ranges, use_true, odom, g
     else:
         scan = LaserScan(r, -math.pi, 2 * math.pi / max(len(r), 1), 0.15, 12.0)
     out = nav.compute(0.0, o, scan, np.array([4.5, 3.0]), omega=omega)
-    assert _within_limits(out.command, drive), out
+    if drive == "omni":  # the heading controller's omega, carried as is (the follower clamps it)
+        w = 0.0 if omega is None or not math.isfinite(omega) else omega
+        assert out.command.omega in (0.0, w), out
+        assert _within_limits(out.command._replace(omega=0.0), drive), out
+    else:  # the DWA's omega: inside the dynamic window
+        assert _within_limits(out.command, drive), out
     with np.errstate(invalid="ignore"):
         n_valid = int(np.sum(np.isfinite(r) & (r >= 0.15) & (r <= 12.0))) if not (
             use_true and r.size == 0) else 360

@@ -30,8 +30,8 @@ def test_run_heading_figures() -> None:
     assert rec.inputs[0].omega_prev == 0.0
     assert rec.inputs[1].omega_prev == pytest.approx(1.3 * rec.inputs[0].dtheta)
     z = run_heading(ZeroHeading(), sc, max_steps=200)
-    assert z["domega_mean"] == 0.0
-    assert r["dtheta_mean_deg"] < z["dtheta_mean_deg"]
+    assert z["domega_abs_mean"] == 0.0
+    assert r["dtheta_mae_deg"] < z["dtheta_mae_deg"]
     assert 0.0 <= r["in_view_fraction"] <= 1.0 and r["collisions"] >= 0
     assert -4.0 <= r["reward_mean"] <= 1.0 and math.isfinite(r["reward_mean"])
 
@@ -43,8 +43,8 @@ def test_evaluate_heading_summary() -> None:
     assert len(res["runs"]) == 4
     s = res["summary"]
     assert set(s) == {"p", "zero"}
-    assert s["p"]["per_scenario"]["s2-narrow"]["dtheta_mean_deg"] == pytest.approx(
-        s["p"]["dtheta_mean_deg"])
-    assert s["p"]["dtheta_mean_deg"] < s["zero"]["dtheta_mean_deg"]
+    assert s["p"]["per_scenario"]["s2-narrow"]["dtheta_mae_deg"] == pytest.approx(
+        s["p"]["dtheta_mae_deg"])
+    assert s["p"]["dtheta_mae_deg"] < s["zero"]["dtheta_mae_deg"]
     text = format_summary(res)
     assert "zero" in text and "|dtheta| deg" in text

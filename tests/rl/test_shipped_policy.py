@@ -32,7 +32,7 @@ def test_tracks_better_than_the_heuristic_on_a_paper_scenario() -> None:
     sac = run_heading(SacHeading.load(), sc, max_steps=400)
     prop = run_heading(ProportionalHeading(), sc, max_steps=400)
     zero = run_heading(ZeroHeading(), sc, max_steps=400)
-    assert sac["dtheta_mean_deg"] < prop["dtheta_mean_deg"] < zero["dtheta_mean_deg"]
+    assert sac["dtheta_mae_deg"] < prop["dtheta_mae_deg"] < zero["dtheta_mae_deg"]
     assert sac["collisions"] == 0
 
 

@@ -118,7 +118,7 @@ def test_quick_preset_beats_zero_heading(tmp_path: Path) -> None:
     r = train("quick", out=tmp_path, progress=False, tensorboard=False)
     s = r.evaluation["summary"]
     assert r.evaluation["beats_zero"]
-    assert s["sac"]["dtheta_mean_deg"] < s["zero"]["dtheta_mean_deg"]
+    assert s["sac"]["dtheta_mae_deg"] < s["zero"]["dtheta_mae_deg"]
     assert s["sac"]["collisions"] == 0
 
 

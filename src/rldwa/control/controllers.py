@@ -23,13 +23,14 @@ from rldwa.control.follower import PersonFollower
 from rldwa.control.heading import HeadingController, ProportionalHeading, SacHeading
 from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.errors import RldwaError
+from rldwa.types import Drive
 from rldwa.world.grid import OccupancyGrid
 
-CONTROLLERS: dict[str, str] = {
-    "omni-rl": "omni",
-    "omni-p": "omni",
-    "omni-dwa": "omni-dwa",
-    "diff": "diff",
+CONTROLLERS: dict[str, Drive] = {
+    "omni-rl": Drive.OMNI,
+    "omni-p": Drive.OMNI,
+    "omni-dwa": Drive.OMNI_DWA,
+    "diff": Drive.DIFF,
 }
 """Controller name -> the follower's drive."""
 
@@ -37,16 +38,16 @@ PolicyLike = NumpyPolicy | str | Path | None
 """A loaded policy, a policy file, or None for the shipped one."""
 
 
-def check_controller(name: str) -> str:
+def check_controller(name: str) -> Drive:
     """Return the drive of a controller name, or raise a clear error."""
     if name not in CONTROLLERS:
         raise RldwaError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     return CONTROLLERS[name]
 
 
-def sim_drive(drive: str) -> str:
+def sim_drive(drive: Drive | str) -> str:
     """The base kinematics of a follower drive: ``diff`` stays, the rest are ``omni``."""
-    return "diff" if drive == "diff" else "omni"
+    return Drive(drive).base
 
 
 def load_policy(policy: PolicyLike = None) -> NumpyPolicy:
@@ -96,5 +97,5 @@ def make_follower(
     """
     config = config or Config()
     drive = check_controller(name)
-    heading = make_heading(name, config, policy) if drive == "omni" else None
+    heading = make_heading(name, config, policy) if drive.external_heading else None
     return PersonFollower(grid, config, drive, heading)  # type: ignore[arg-type]

@@ -6,7 +6,7 @@ Pipeline of DESIGN.md section 1 (the same object runs in the simulator and in th
     heading controller (SAC | proportional | none) on [d, dtheta, omega_prev]  -> omega
     Navigator: global path to the person, truncated before them, DWA rollouts with that omega
                                                                               -> (vx, vy)
-    merge [vx, vy, omega], clamp to the limits; watchdog on stale or invalid inputs
+    merge [vx, vy, omega], the one clamp to KinematicLimits; watchdog on stale or invalid inputs
 
 A differential drive cannot decouple heading from motion: its DWA chooses (vx, omega) and the
 heading controller is not used. Drive ``omni-dwa`` is the naive omnidirectional baseline (plain
@@ -26,14 +26,12 @@ from __future__ import annotations
 import math
 from typing import Literal, NamedTuple
 
-import numpy as np
-
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
 from rldwa.control.target import TargetEstimate, TargetEstimator
 from rldwa.geometry import bearing_error
 from rldwa.planning.navigator import Navigator, NavOutput
-from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
+from rldwa.types import STOP, Command, Drive, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.grid import OccupancyGrid
 
 Mode = Literal["follow", "search", "stop"]
@@ -105,16 +103,19 @@ class PersonFollower:
         self,
         grid: OccupancyGrid,
         config: Config | None = None,
-        drive: Literal["omni", "omni-dwa", "diff"] = "omni",
+        drive: Drive | str = Drive.OMNI,
         heading: HeadingController | None = None,
     ) -> None:
         self.config = config or Config()
-        self.drive = drive
-        self.heading = heading if heading is not None else ProportionalHeading(
-            max_omega=self.config.robot.max_omega
-        )
+        self.drive = Drive(drive)
         self.navigator = Navigator(grid, self.config, drive)
-        self.target = TargetEstimator(predict_horizon=self.config.follow.predict_horizon)
+        self.limits = self.navigator.limits
+        self.heading = heading if heading is not None else ProportionalHeading(
+            max_omega=self.limits.max_omega
+        )
+        t = self.config.target
+        self.target = TargetEstimator(t.alpha, t.beta, self.config.follow.predict_horizon,
+                                      t.max_speed, t.gate)
         self.reset()
 
     def reset(self) -> None:
@@ -143,15 +144,6 @@ class PersonFollower:
             return "scan is stale"
         return ""
 
-    def _clamp(self, cmd: Command) -> Command:
-        r = self.config.robot
-        vals = [cmd.vx, cmd.vy, cmd.omega]
-        if not all(math.isfinite(v) for v in vals):
-            return STOP
-        vy = 0.0 if self.drive == "diff" else float(np.clip(cmd.vy, -r.max_vy, r.max_vy))
-        return Command(float(np.clip(cmd.vx, -r.max_vx, r.max_vx)), vy,
-                       float(np.clip(cmd.omega, -r.max_omega, r.max_omega)))
-
     # ------------------------------------------------------------------ step
     def step(self, inp: FollowerInput) -> FollowerOutput:
         """One control step. Never raises on bad sensor data: it stops and says why."""
@@ -172,20 +164,14 @@ class PersonFollower:
         lost = est.age > self.config.follow.detection_timeout
 
         omega = None
-        if self.drive == "omni":
+        if self.drive.external_heading:
             d = math.hypot(est.x - odom.x, est.y - odom.y)
             omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan)))
-            if not math.isfinite(omega):
-                omega = 0.0
-            r = self.config.robot
-            omega = float(np.clip(omega, -r.max_omega, r.max_omega))
+        # omni: the navigator carries this omega (non-finite -> 0) beside the DWA's (vx, vy)
         nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
         if lost and nav.status != "ok":  # at the last seen place (or unreachable): look around
             return self._rotate(f"person unseen for {est.age:.1f} s ({nav.status})", est, nav)
-        cmd = nav.command
-        if self.drive == "omni":
-            cmd = Command(cmd.vx, cmd.vy, omega if omega is not None else 0.0)
-        cmd = self._clamp(cmd)
+        cmd = self.limits.clamp(nav.command)
         self._last = cmd
         if lost:
             why = f"person unseen for {est.age:.1f} s: going on from where they were last seen"
@@ -195,6 +181,7 @@ class PersonFollower:
     def _rotate(self, why: str, est: TargetEstimate | None, nav: NavOutput | None = None
                 ) -> FollowerOutput:
         """Stand and turn toward the side where the person was last seen."""
-        cmd = self._clamp(Command(0.0, 0.0, self._last_side * self.config.follow.search_omega))
+        cmd = self.limits.clamp(
+            Command(0.0, 0.0, self._last_side * self.config.follow.search_omega))
         self._last = cmd
         return FollowerOutput(cmd, "search", why, est, nav)

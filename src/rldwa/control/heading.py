@@ -16,7 +16,8 @@ import math
 from pathlib import Path
 from typing import NamedTuple, Protocol, runtime_checkable
 
-from rldwa.control.observation import OMEGA_MAX, build_observation
+from rldwa.config import RobotConfig
+from rldwa.control.observation import build_observation
 from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.types import LaserScan
 
@@ -72,14 +73,14 @@ class ProportionalHeading(_Stateful):
     ----------
     gain : float
         Proportional gain, 1/s.
-    max_omega : float
-        Saturation, rad/s.
+    max_omega : float, optional
+        Saturation, rad/s (default ``RobotConfig.max_omega``, 1.5).
     """
 
-    def __init__(self, gain: float = 1.3, max_omega: float = 1.5) -> None:
+    def __init__(self, gain: float = 1.3, max_omega: float | None = None) -> None:
         super().__init__()
         self.gain = float(gain)
-        self.max_omega = float(max_omega)
+        self.max_omega = float(RobotConfig().max_omega if max_omega is None else max_omega)
 
     def __call__(self, inp: HeadingInput) -> float:
         omega = min(self.max_omega, max(-self.max_omega, self.gain * float(inp.dtheta)))
@@ -122,12 +123,11 @@ class SacHeading(_Stateful):
 
     def observation(self, inp: HeadingInput):
         """The policy input (float32 array) for ``inp``."""
-        return build_observation(
-            self.kind, inp.d, inp.dtheta, self._prev(inp), inp.scan, self.range_max
-        )
+        return build_observation(self.kind, inp.d, inp.dtheta, self._prev(inp), inp.scan,
+                                 self.range_max, self.policy.action_scale)
 
     def __call__(self, inp: HeadingInput) -> float:
-        omega = float(self.policy.act(self.observation(inp)))
-        omega = min(OMEGA_MAX, max(-OMEGA_MAX, omega)) if math.isfinite(omega) else 0.0
+        omega = float(self.policy.act(self.observation(inp)))  # within +-action_scale (tanh)
+        omega = omega if math.isfinite(omega) else 0.0
         self.last_omega = omega
         return omega

@@ -5,7 +5,8 @@ Two layouts (``kind``), both ``float32``:
 ``paper``
     ``[d, dtheta, omega_prev]`` (3 values): distance robot -> person ``d`` in m, bounded to
     ``[0, 15]``; bearing error ``dtheta = wrap(atan2(y_p - y_r, x_p - x_r) - theta_r)`` in rad,
-    ``[-pi, pi]``; the previous yaw-rate command ``omega_prev`` in rad/s, ``[-1.5, 1.5]``.
+    ``[-pi, pi]``; the previous yaw-rate command ``omega_prev`` in rad/s, within the yaw-rate
+    limit (``RobotConfig.max_omega``, 1.5, unless given: a policy uses its action scale).
 ``lidar36``
     ``[s_0 ... s_35, d, dtheta, omega_prev]`` (39 values): the 360-degree scan min-pooled into 36
     sectors of 10 degrees (sector ``k`` covers sensor-frame angles
@@ -24,6 +25,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from rldwa.config import RobotConfig
 from rldwa.types import LaserScan
 
 ObsKind = Literal["paper", "lidar36"]
@@ -31,8 +33,6 @@ OBS_KINDS: tuple[str, ...] = ("paper", "lidar36")
 
 D_MAX = 15.0
 """Upper bound of the distance feature, m (the paper's bound)."""
-OMEGA_MAX = 1.5
-"""Yaw-rate bound, rad/s: the action scale and the bound of ``omega_prev``."""
 N_SECTORS = 36
 """LiDAR sectors of the ``lidar36`` observation."""
 
@@ -63,14 +63,17 @@ class ObsSpec(NamedTuple):
         return len(self.names)
 
 
-def obs_spec(kind: str, range_max: float = 12.0, omega_max: float = OMEGA_MAX) -> ObsSpec:
-    """Return the :class:`ObsSpec` of ``kind`` (``range_max``: LiDAR range, m, for ``lidar36``).
+def obs_spec(kind: str, range_max: float = 12.0, omega_max: float | None = None) -> ObsSpec:
+    """Return the :class:`ObsSpec` of ``kind`` (``range_max``: LiDAR range, m, for ``lidar36``;
+    ``omega_max``: bound of ``omega_prev``, rad/s, default ``RobotConfig.max_omega``).
 
     Raises
     ------
     ValueError
         Unknown ``kind``.
     """
+    if omega_max is None:
+        omega_max = RobotConfig().max_omega
     low3 = [0.0, -math.pi, -omega_max]
     high3 = [D_MAX, math.pi, omega_max]
     if kind == "paper":
@@ -125,6 +128,7 @@ def build_observation(
     omega_prev: float,
     scan: LaserScan | None = None,
     range_max: float = 12.0,
+    omega_max: float | None = None,
 ) -> np.ndarray:
     """Assemble one observation of ``kind``, clipped to its bounds.
 
@@ -142,12 +146,14 @@ def build_observation(
         Required for ``lidar36``.
     range_max : float
         Upper bound of the sectors, m (``LidarConfig.range_max``).
+    omega_max : float, optional
+        Bound of ``omega_prev``, rad/s (default ``RobotConfig.max_omega``).
 
     Returns
     -------
     ndarray of float32, shape (3,) or (39,)
     """
-    spec = obs_spec(kind, range_max)
+    spec = obs_spec(kind, range_max, omega_max)
     feats = np.array([d, dtheta, omega_prev], dtype=np.float32)
     if kind == "lidar36":
         if scan is None:

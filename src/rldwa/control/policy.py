@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from rldwa.atomic import atomic_open, atomic_write_text
+from rldwa.config import RobotConfig
 from rldwa.errors import PolicyError
 
 FORMAT = "rldwa-yaw-policy"
@@ -68,8 +69,9 @@ class NumpyPolicy:
         Hidden layers ``(W (out, in), b (out,))``, ReLU after each.
     mu : (ndarray, ndarray)
         Mean head ``(W (1, in), b (1,))``.
-    action_scale : float
-        Yaw rate of the action +1, rad/s.
+    action_scale : float, optional
+        Yaw rate of the action +1, rad/s (default: the yaw-rate limit ``RobotConfig.max_omega``,
+        the scale the training environment uses).
     card : mapping, optional
         The JSON card (observation spec, training record, ...).
     """
@@ -78,7 +80,7 @@ class NumpyPolicy:
         self,
         layers: list[tuple[np.ndarray, np.ndarray]],
         mu: tuple[np.ndarray, np.ndarray],
-        action_scale: float = 1.5,
+        action_scale: float | None = None,
         card: Mapping[str, Any] | None = None,
     ) -> None:
         # Stored transposed (in, out) so that a row batch is ``x @ W + b``.
@@ -86,7 +88,8 @@ class NumpyPolicy:
         self._b = [np.asarray(b, dtype=np.float32) for _, b in layers]
         self._mu_w = np.ascontiguousarray(np.asarray(mu[0], np.float32).T)
         self._mu_b = np.asarray(mu[1], dtype=np.float32)
-        self.action_scale = float(action_scale)
+        self.action_scale = float(RobotConfig().max_omega if action_scale is None
+                                  else action_scale)
         self.card: dict[str, Any] = dict(card or {})
         self.obs_size = int(self._w[0].shape[0]) if self._w else int(self._mu_w.shape[0])
 

@@ -267,25 +267,23 @@ def write_report(
 
     ``out``: ``metrics.json``, ``table.md`` and one trajectory figure per scenario and
     controller (its first run) in that folder. ``json_path``: ``metrics.json`` only.
-    ``plots``: one figure per run. Every file is written atomically.
+    ``plots``: one figure per run, each on the :class:`Scenario` its result carries (the world
+    that was run). Every file is written atomically.
     """
     import json
 
     from rldwa.eval.metrics import summarise
-    from rldwa.world.registry import load_scenario
 
     doc = metrics_document(results)
     text = json.dumps(doc, indent=2) + "\n"
-    scenarios: dict[str, Scenario] = {}
 
     def fig(res: Any, path: Path) -> None:
         m = res.metrics
-        ref = res.scenario or m.scenario
-        if ref not in scenarios:
-            scenarios[ref] = load_scenario(ref)
+        if res.scenario is None:
+            raise ValueError(f"run {m.scenario}/{m.controller}/{m.seed} carries no scenario")
         title = (f"{m.scenario} - {m.controller} (seed {m.seed}): |dtheta| {m.dtheta_mae_deg:.1f}"
                  f" deg, in view {100 * m.in_view_fraction:.0f} %")
-        plot_trajectory(scenarios[ref], res.log, path, title=title)
+        plot_trajectory(res.scenario, res.log, path, title=title)
 
     if out is not None:
         out = Path(out)

@@ -15,18 +15,24 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Iterable, Sequence
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from rldwa.config import Config
-from rldwa.control.controllers import check_controller, load_policy, make_follower, sim_drive
-from rldwa.control.follower import FollowerInput
+from rldwa.control.controllers import (
+    PolicyLike,
+    check_controller,
+    load_policy,
+    make_follower,
+    sim_drive,
+)
+from rldwa.control.policy import NumpyPolicy
 from rldwa.errors import RldwaError
 from rldwa.eval.metrics import RunMetrics, compute_metrics
 from rldwa.world.registry import load_scenario
 from rldwa.world.scenario import Scenario
+from rldwa.world.schema import validate_scenario
 
 SPEED_JITTER = 0.1
 
@@ -40,13 +46,13 @@ class RunResult(NamedTuple):
         Its figures.
     log : dict of ndarray
         Its ground-truth log (``SimLog.to_arrays()``).
-    scenario : str
-        The scenario name or file it was loaded from (to draw it again).
+    scenario : Scenario or None
+        The scenario that was run (before the run-to-run variation), to draw it.
     """
 
     metrics: RunMetrics
     log: dict[str, np.ndarray]
-    scenario: str = ""
+    scenario: Scenario | None = None
 
 
 def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
@@ -61,10 +67,15 @@ def run_episode(
     controller: str,
     seed: int,
     config: Config | None = None,
-    policy: str | Path | None = None,
+    policy: PolicyLike = None,
     vary: bool = True,
 ) -> RunResult:
-    """Run one closed-loop episode until the simulator is done and score it."""
+    """Run one closed-loop episode until the simulator is done and score it.
+
+    ``policy``: the yaw policy of ``omni-rl`` (a loaded :class:`NumpyPolicy`, a file, or None
+    for the shipped one).
+    """
+    from rldwa.sim.episode import EpisodeRunner, follower_controller
     from rldwa.sim.simulator import Simulator
 
     config = config or Config()
@@ -73,38 +84,37 @@ def run_episode(
     if vary:
         scenario = vary_scenario(scenario, rng)
     follower = make_follower(controller, scenario.grid, config, policy)
+    base = scenario
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
-    obs = sim.reset()
-    while not sim.done:
-        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
-        obs = sim.step(out.command)
+    EpisodeRunner(sim, follower_controller(follower)).run()
     log = sim.log.to_arrays()
-    ref = str(scenario.source) if scenario.source is not None else scenario.name
-    return RunResult(compute_metrics(log, scenario.name, controller, seed), log, ref)
+    return RunResult(compute_metrics(log, scenario.name, controller, seed), log, base)
 
 
-def _job(args: tuple[str, str, int, Config, str | None]) -> RunResult:
-    name, controller, seed, config, policy = args
-    res = run_episode(load_scenario(name), controller, seed, config, policy)
-    return res._replace(scenario=name)
+def _job(args: tuple[Scenario, str, int, Config, NumpyPolicy | None]) -> RunResult:
+    scenario, controller, seed, config, policy = args
+    # the parent holds the scenario: do not send it back with every result
+    return run_episode(scenario, controller, seed, config, policy)._replace(scenario=None)
 
 
 def evaluate(
-    scenarios: Sequence[str],
+    scenarios: Sequence[str | Scenario],
     controllers: Sequence[str],
     runs: int,
     seed: int = 0,
     config: Config | None = None,
-    policy: str | Path | None = None,
+    policy: PolicyLike = None,
     jobs: int = 1,
     progress: bool = True,
     on_result: Callable[[RunResult], None] | None = None,
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
 
-    Scenario names or files are loaded (and validated) before anything runs, so a bad name fails
-    at once. ``jobs > 1`` spreads the runs over worker processes; results come back in the
-    deterministic order scenario, controller, run.
+    Each scenario (a name, a file or a :class:`Scenario`) is loaded once, before anything runs,
+    so a bad name fails at once, and every run and figure uses that one object: a generated
+    scenario (``random``) is drawn from ``seed``. The policy is loaded once as well. ``jobs > 1``
+    spreads the runs over worker processes; results come back in the deterministic order
+    scenario, controller, run, each with its :class:`Scenario`.
     """
     from tqdm import tqdm
 
@@ -113,20 +123,22 @@ def evaluate(
         raise RldwaError("--runs must be at least 1")
     for c in controllers:
         check_controller(c)
-    for s in scenarios:
-        load_scenario(s)
-    if policy is not None and any(c == "omni-rl" for c in controllers):
-        load_policy(policy)  # fail early on a bad policy file
+    worlds = [s if isinstance(s, Scenario) else load_scenario(s, seed=seed) for s in scenarios]
+    for w in worlds:  # loading checked the default radii; the run's may differ
+        validate_scenario(w, robot_radius=config.robot.radius,
+                          person_radius=config.person.radius)
+    pol = load_policy(policy) if "omni-rl" in controllers else None
     tasks = [
-        (s, c, seed + k, config, None if policy is None else str(policy))
-        for s in scenarios
+        (w, c, seed + k, config, pol)
+        for w in worlds
         for c in controllers
         for k in range(runs)
     ]
     results: list[RunResult] = []
     bar = tqdm(total=len(tasks), desc="runs", unit="run", disable=not progress)
     try:
-        for res in _map(_job, tasks, jobs):
+        for task, res in zip(tasks, _map(_job, tasks, jobs), strict=True):
+            res = res._replace(scenario=task[0])
             results.append(res)
             if on_result is not None:
                 on_result(res)

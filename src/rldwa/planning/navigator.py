@@ -4,11 +4,15 @@
 period (DESIGN.md section 1, stages 3-5)::
 
     goal (person) --replan at replan_rate Hz, or when the goal moved / the robot left the path-->
-        GlobalPlanner.plan --truncate_path(truncate_distance)--> prune_path --> DWA --> clamp
+        GlobalPlanner.plan --truncate_path(truncate_distance)--> prune_path --> DWA
 
 The robot has *arrived* when it is within ``truncate_distance + goal_tolerance`` of the goal with
 a clear line of sight: the linear velocity is then zero. An omnidirectional base (``omni``) always
-carries the yaw rate passed in (the heading controller's; None -> 0). A differential base
+carries the yaw rate passed in (the heading controller's; None or non-finite -> 0), and its DWA
+rolls out the yaw rate the base will execute for it (:meth:`KinematicLimits.executed_omega`).
+The command is not clamped here: (vx, vy) and the DWA's omega lie in the dynamic window, the
+rotation toward the goal saturates at ``max_omega``, and the follower's output clamp
+(:meth:`KinematicLimits.clamp`) bounds the heading controller's omega. A differential base
 (``diff``), whose DWA chooses ``(vx, omega)``, and an omnidirectional base whose DWA chooses
 ``(vx, vy, omega)`` (``omni-dwa``, plain DWB, no heading controller) turn in place toward the goal
 once arrived (Nav2's ``RotateToGoal`` toward the truncated path's last pose, which faces the
@@ -28,17 +32,11 @@ from rldwa.planning.costmap import Costmap, scan_points
 from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA, OmniDWA
 from rldwa.planning.global_planner import GlobalPlanner, PlanResult
 from rldwa.planning.path import project_onto_path, prune_path, truncate_path
-from rldwa.types import Command, LaserScan, Odometry
+from rldwa.types import Command, Drive, LaserScan, Odometry
 from rldwa.world.grid import OccupancyGrid
 
-#: Replan at once when the goal moved farther than this from the last planned goal, m.
-REPLAN_GOAL_SHIFT = 0.5
-#: Replan at once when the robot is farther than this from the path, m.
-REPLAN_PATH_DEVIATION = 0.5
 #: The drives and their DWA planners.
-DRIVES = {"omni": HolonomicDWA, "omni-dwa": OmniDWA, "diff": DifferentialDWA}
-#: Proportional gain of the differential base's rotation toward the goal once arrived, 1/s.
-ROTATE_GAIN = 1.3
+DRIVES = {Drive.OMNI: HolonomicDWA, Drive.OMNI_DWA: OmniDWA, Drive.DIFF: DifferentialDWA}
 
 
 class NavOutput(NamedTuple):
@@ -47,7 +45,7 @@ class NavOutput(NamedTuple):
     Attributes
     ----------
     command : Command
-        Body twist to send, within the robot's limits, m/s and rad/s.
+        Body twist to send, m/s and rad/s (``omni``: the yaw rate passed in, not yet clamped).
     path : ndarray, shape (K, 3)
         The truncated, pruned path followed now (empty when there is none).
     status : str
@@ -75,7 +73,7 @@ class Navigator:
     grid : OccupancyGrid
         The static map.
     config : Config, optional
-        Parameters (robot, costmap, follow, dwa, sim.dt).
+        Parameters (robot, costmap, follow, navigation, dwa, sim.dt).
     drive : {"omni", "omni-dwa", "diff"}
         ``omni``: :class:`HolonomicDWA` over (vx, vy), the yaw rate from outside; ``omni-dwa``:
         :class:`OmniDWA` over (vx, vy, omega); ``diff``: :class:`DifferentialDWA` over
@@ -83,15 +81,16 @@ class Navigator:
     """
 
     def __init__(self, grid: OccupancyGrid, config: Config | None = None,
-                 drive: str = "omni") -> None:
+                 drive: Drive | str = Drive.OMNI) -> None:
         if drive not in DRIVES:
             raise ValueError(f"drive must be one of {', '.join(DRIVES)}, got {drive!r}")
         self.config = config or Config()
-        self.drive = drive
+        self.drive = Drive(drive)
         c = self.config
         self.costmap = Costmap.from_grid(grid, c.robot, c.costmap)
         self.planner = GlobalPlanner(self.costmap)
         self.dwa = DRIVES[drive](c.robot, c.dwa, c.costmap, dt=c.sim.dt)
+        self.limits = self.dwa.limits
         self.reset()
 
     def reset(self) -> None:
@@ -105,16 +104,6 @@ class Navigator:
     def _stop(self, status: str, omega: float = 0.0) -> NavOutput:
         return NavOutput(Command(0.0, 0.0, omega), self._path, status, None, self._plan)
 
-    def clamp(self, cmd: Command) -> Command:
-        """Clip a command to the velocity limits (vy = 0 and vx >= min_vx for a diff base)."""
-        r = self.config.robot
-        lo_x = self.dwa.generator.min_vx
-        vals = [0.0 if not math.isfinite(v) else float(v) for v in cmd]
-        vx = min(max(vals[0], lo_x), r.max_vx)
-        vy = min(max(vals[1], -r.max_vy), r.max_vy) if self.drive != "diff" else 0.0
-        w = min(max(vals[2], -r.max_omega), r.max_omega)
-        return Command(vx, vy, w)
-
     def _needs_replan(self, time: float, xy: np.ndarray, goal: np.ndarray) -> bool:
         if self._plan is None or not self._plan.ok or len(self._path) < 2:
             return True
@@ -123,9 +112,10 @@ class Navigator:
             return True
         if time < self._plan_time:  # clock went backwards (a new episode)
             return True
-        if np.hypot(*(goal - self._plan_goal)) > REPLAN_GOAL_SHIFT:
+        n = self.config.navigation
+        if np.hypot(*(goal - self._plan_goal)) > n.replan_goal_shift:
             return True
-        return project_onto_path(self._path, xy)[3] > REPLAN_PATH_DEVIATION
+        return project_onto_path(self._path, xy)[3] > n.replan_path_deviation
 
     def arrived(self, xy: np.ndarray, goal: np.ndarray) -> bool:
         """Within ``truncate_distance + goal_tolerance`` of the goal with a clear line of sight."""
@@ -166,9 +156,8 @@ class Navigator:
             Never raises on bad input: non-finite odometry or goal, or a scan without a valid
             return, give a zero command and the status.
         """
-        w_in = 0.0 if omega is None or not math.isfinite(omega) else float(omega)
-        w_in = min(max(w_in, -self.config.robot.max_omega), self.config.robot.max_omega)
-        w_keep = w_in if self.drive == "omni" else 0.0
+        external = self.drive.external_heading
+        w_keep = float(omega) if external and omega is not None and math.isfinite(omega) else 0.0
         pose = np.array([odom.x, odom.y, odom.theta], dtype=float)
         vel = np.array([odom.vx, odom.vy, odom.omega], dtype=float)
         if not (np.isfinite(pose).all() and np.isfinite(vel).all()):
@@ -181,10 +170,11 @@ class Navigator:
             return self._stop("no_scan")
         xy = pose[:2]
         if self.arrived(xy, goal):
-            if self.drive != "omni":
+            if not external:
                 err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
-                return NavOutput(self.clamp(Command(0.0, 0.0, ROTATE_GAIN * err)), self._path,
-                                 "arrived", None, self._plan)
+                m = self.limits.max_omega  # a saturating P law, as Nav2's RotateToGoal
+                w = min(max(self.config.navigation.rotate_gain * err, -m), m)
+                return NavOutput(Command(0.0, 0.0, w), self._path, "arrived", None, self._plan)
             return self._stop("arrived", w_keep)
         if self._needs_replan(time, xy, goal):
             plan = self.planner.plan(xy, goal)
@@ -196,8 +186,12 @@ class Navigator:
                 return self._stop(plan.status, w_keep)
             self._path = truncate_path(plan.path, self.config.follow.truncate_distance, goal)
         self._path = prune_path(self._path, xy)
-        res = self.dwa.plan(pose, vel, self._path, pts, self.costmap,
-                            omega=w_in if self.drive == "omni" else None)
+        w_exec = (self.limits.executed_omega(vel[2], w_keep, self.config.sim.dt)
+                  if external else None)
+        res = self.dwa.plan(pose, vel, self._path, pts, self.costmap, omega=w_exec)
         if res.status != "ok":
             return NavOutput(Command(0.0, 0.0, w_keep), self._path, res.status, res, self._plan)
-        return NavOutput(self.clamp(res.command), self._path, "ok", res, self._plan)
+        cmd = res.command
+        if external:
+            cmd = Command(cmd.vx, cmd.vy, w_keep)
+        return NavOutput(cmd, self._path, "ok", res, self._plan)

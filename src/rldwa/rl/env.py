@@ -8,7 +8,8 @@ chooses only the yaw rate ``omega`` (the paper's RL-DWA split).
 Spaces
 ------
 action
-    ``Box(-1, 1, (1,))``; the executed yaw rate is ``omega = 1.5 a`` rad/s.
+    ``Box(-1, 1, (1,))``; the executed yaw rate is ``omega = max_omega a`` rad/s
+    (:class:`~rldwa.limits.KinematicLimits`, 1.5 rad/s by default).
 observation
     ``paper``: ``[d, dtheta, omega_prev]`` or ``lidar36``: 36 LiDAR sectors + those 3
     (:mod:`rldwa.control.observation`), ``float32``; ``d`` and ``dtheta`` from ground truth,
@@ -48,9 +49,10 @@ import gymnasium as gym
 import numpy as np
 
 from rldwa.config import Config
-from rldwa.control.observation import OMEGA_MAX, build_observation, obs_spec
+from rldwa.control.observation import build_observation, obs_spec
 from rldwa.geometry import Pose2D, bearing_error
-from rldwa.types import Command, LaserScan
+from rldwa.limits import KinematicLimits
+from rldwa.types import Command, Drive, LaserScan
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import Scenario
 
@@ -138,6 +140,7 @@ class YawTask:
         rng: np.random.Generator,
         navigator_factory: NavigatorFactory | None = None,
     ) -> None:
+        from rldwa.sim.episode import EpisodeRunner
         from rldwa.sim.simulator import Simulator
 
         self.scenario = scenario
@@ -145,8 +148,10 @@ class YawTask:
         self._factory = navigator_factory or default_navigator
         # The task reads the person's true position: no perception pipeline is needed.
         ideal = dataclasses.replace(config, sim=dataclasses.replace(config.sim, perception="ideal"))
-        self.sim = Simulator(scenario, ideal, drive="omni", rng=rng)
-        self.navigator = self._factory(scenario.grid, config, "omni")
+        self.sim = Simulator(scenario, ideal, drive=Drive.OMNI.base, rng=rng)
+        self.navigator = self._factory(scenario.grid, config, Drive.OMNI)
+        self.runner = EpisodeRunner(self.sim, self._control, on_reset=self._reset_navigator)
+        self._omega = 0.0
         self.state: TaskState | None = None
 
     def _state(self, obs: Any, omega_prev: float) -> TaskState:
@@ -157,26 +162,30 @@ class YawTask:
         return TaskState(d, dth, omega_prev, obs.scan, bool(obs.collided),
                          bool(obs.person_visible), float(obs.time))
 
-    def reset(self, rng: np.random.Generator | None = None,
-              robot_start: Pose2D | None = None) -> TaskState:
-        """Restart the run (see :meth:`rldwa.sim.simulator.Simulator.reset`)."""
+    def _reset_navigator(self) -> None:
         if hasattr(self.navigator, "reset"):
             self.navigator.reset()
         else:  # a stateless-looking navigator: rebuild it so no plan leaks between episodes
-            self.navigator = self._factory(self.scenario.grid, self.config, "omni")
-        self._obs = self.sim.reset(rng=rng, robot_start=robot_start)
-        self.state = self._state(self._obs, 0.0)
+            self.navigator = self._factory(self.scenario.grid, self.config, Drive.OMNI)
+
+    def _control(self, obs: Any) -> Command:
+        """The navigator's ``(vx, vy)`` toward the true person with the external ``omega``."""
+        person = self.sim.person_state
+        nav = self.navigator.compute(obs.time, obs.odom, obs.scan, (person[0], person[1]),
+                                     omega=self._omega)
+        return Command(float(nav.command[0]), float(nav.command[1]), self._omega)
+
+    def reset(self, rng: np.random.Generator | None = None,
+              robot_start: Pose2D | None = None) -> TaskState:
+        """Restart the run (see :meth:`rldwa.sim.simulator.Simulator.reset`)."""
+        obs = self.runner.reset(rng=rng, robot_start=robot_start)
+        self.state = self._state(obs, 0.0)
         return self.state
 
     def step(self, omega: float) -> TaskState:
         """Execute yaw rate ``omega`` (rad/s) with the navigator's ``(vx, vy)`` for one period."""
-        obs = self._obs
-        person = self.sim.person_state
-        nav = self.navigator.compute(obs.time, obs.odom, obs.scan, (person[0], person[1]),
-                                     omega=omega)
-        cmd = Command(float(nav.command[0]), float(nav.command[1]), float(omega))
-        self._obs = self.sim.step(cmd)
-        self.state = self._state(self._obs, float(omega))
+        self._omega = float(omega)
+        self.state = self._state(self.runner.step(), self._omega)
         return self.state
 
     @property
@@ -228,7 +237,8 @@ class PersonFollowYawEnv(gym.Env):
             raise ValueError("episode_steps and start_every must be positive")
         self.config = config if config is not None else Config()
         self.obs_kind = obs
-        self.spec_obs = obs_spec(obs, self.config.lidar.range_max, OMEGA_MAX)
+        self.limits = KinematicLimits.from_robot(self.config.robot)
+        self.spec_obs = obs_spec(obs, self.config.lidar.range_max, self.limits.max_omega)
         self.observation_space = gym.spaces.Box(self.spec_obs.low, self.spec_obs.high,
                                                 dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
@@ -276,7 +286,7 @@ class PersonFollowYawEnv(gym.Env):
     # ------------------------------------------------------------------ gym API
     def _observe(self, s: TaskState) -> np.ndarray:
         return build_observation(self.obs_kind, s.d, s.dtheta, s.omega_prev, s.scan,
-                                 self.config.lidar.range_max)
+                                 self.config.lidar.range_max, self.limits.max_omega)
 
     def _info(self, s: TaskState) -> dict[str, Any]:
         return {"d": s.d, "dtheta": s.dtheta, "omega": s.omega_prev, "collided": s.collided,
@@ -296,9 +306,9 @@ class PersonFollowYawEnv(gym.Env):
         return self._observe(s), self._info(s)
 
     def step(self, action: np.ndarray):
-        """Execute ``omega = 1.5 action`` for one 0.05 s period."""
+        """Execute ``omega = max_omega action`` (1.5 rad/s) for one control period."""
         a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
-        omega = OMEGA_MAX * a
+        omega = self.limits.max_omega * a
         task = self.task
         prev = task.state.omega_prev if task.state is not None else 0.0
         s = task.step(omega)

@@ -6,7 +6,8 @@ omega from ``[d, dtheta, omega_prev]`` (and the scan). It runs each scenario fro
 until the simulator's end of run. This is the quality gate of the trained policy, not the full
 evaluation framework (:mod:`rldwa.eval`).
 
-Figures per run: ``dtheta_mean_deg`` (mean |dtheta| over the steps, deg), ``domega_mean``
+Figures per run: ``dtheta_mae_deg`` (mean |dtheta| over the steps, deg; the name of
+metrics.py, where ``dtheta_mean_deg`` is the signed mean), ``domega_abs_mean``
 (mean |omega_k - omega_{k-1}|, rad/s per step), ``in_view_fraction``, ``reward_mean`` (the
 training reward per step), ``collisions``, ``steps``.
 """
@@ -57,8 +58,8 @@ def run_heading(
         prev = omega
         steps += 1
     return {
-        "dtheta_mean_deg": math.degrees(float(np.mean(dth))) if dth else float("nan"),
-        "domega_mean": float(np.mean(dom)) if dom else float("nan"),
+        "dtheta_mae_deg": math.degrees(float(np.mean(dth))) if dth else float("nan"),
+        "domega_abs_mean": float(np.mean(dom)) if dom else float("nan"),
         "in_view_fraction": float(np.mean(view)) if view else float("nan"),
         "reward_mean": float(np.mean(rew)) if rew else float("nan"),
         "collisions": float(collisions),
@@ -91,7 +92,7 @@ def evaluate_heading(
                 r = run_heading(ctrl, sc, config, seed, navigator_factory)
                 runs.append({"controller": name, "scenario": sc.name, "seed": seed, **r})
     summary: dict[str, Any] = {}
-    keys = ("dtheta_mean_deg", "domega_mean", "in_view_fraction", "reward_mean", "collisions",
+    keys = ("dtheta_mae_deg", "domega_abs_mean", "in_view_fraction", "reward_mean", "collisions",
             "steps")
     for name in controllers:
         mine = [r for r in runs if r["controller"] == name]
@@ -109,6 +110,6 @@ def format_summary(result: Mapping[str, Any]) -> str:
     lines = [f"{'controller':<12s} {'|dtheta| deg':>12s} {'|domega|':>9s} {'in view':>8s} "
              f"{'reward':>7s} {'coll.':>6s}"]
     for name, s in result["summary"].items():
-        lines.append(f"{name:<12s} {s['dtheta_mean_deg']:12.2f} {s['domega_mean']:9.4f} "
+        lines.append(f"{name:<12s} {s['dtheta_mae_deg']:12.2f} {s['domega_abs_mean']:9.4f} "
                      f"{s['in_view_fraction']:8.3f} {s['reward_mean']:7.3f} {s['collisions']:6.1f}")
     return "\n".join(lines)

@@ -18,12 +18,13 @@ __all__ = ["NumpyPolicy", "default_policy_path", "from_sb3"]
 
 
 def from_sb3(
-    model: Any, card: Mapping[str, Any] | None = None, action_scale: float = 1.5
+    model: Any, card: Mapping[str, Any] | None = None, action_scale: float | None = None
 ) -> NumpyPolicy:
     """Extract the deterministic actor path of an SB3 SAC model (``latent_pi`` + ``mu``).
 
-    The actor's ``log_std`` head is not exported (the deterministic action does not use it).
-    Imports torch lazily (only here, at export time).
+    ``action_scale`` (rad/s; default the yaw-rate limit ``RobotConfig.max_omega``) is the
+    environment's. The actor's ``log_std`` head is not exported (the deterministic action does
+    not use it). Imports torch lazily (only here, at export time).
     """
     import torch.nn as nn
 

@@ -559,9 +559,9 @@ def evaluate_policy_card(
         "dtheta, one run per scenario (seed 0)",
         "scenarios": list(scen),
         "summary": _round(s),
-        "beats_proportional": bool(sac["dtheta_mean_deg"] < prop["dtheta_mean_deg"]),
-        "beats_zero": bool(sac["dtheta_mean_deg"] < zero["dtheta_mean_deg"]),
-        "smoother_than_proportional": bool(sac["domega_mean"] < prop["domega_mean"]),
+        "beats_proportional": bool(sac["dtheta_mae_deg"] < prop["dtheta_mae_deg"]),
+        "beats_zero": bool(sac["dtheta_mae_deg"] < zero["dtheta_mae_deg"]),
+        "smoother_than_proportional": bool(sac["domega_abs_mean"] < prop["domega_abs_mean"]),
     }
 
 

@@ -26,7 +26,8 @@ One :meth:`Simulator.step` advances the world by ``config.sim.dt`` (0.05 s, 20 H
      (SORT ages its tracks). The measurement is its output (``None`` when it has none).
 
 The run is :attr:`~Simulator.done` when ``time >= scenario.duration``, or when the person has
-finished its route and the robot has been nearly still (``|(vx, vy)| < 0.05`` m/s) for 2 s.
+finished its route and the robot has been nearly still (``|(vx, vy)| < 0.05`` m/s) for 2 s
+(``navigation.still_speed`` and ``navigation.settle_time``).
 
 Random draws, in order per step: ``beams`` standard normals (LiDAR), then, only while visible,
 ``ideal``: 2 normals; ``keypoints``: 34 normals (pixel noise) and 17 uniforms (drop-outs), then
@@ -51,11 +52,6 @@ from rldwa.sim.lidar import Lidar, grid_arrays
 from rldwa.sim.person import PersonState, WalkingPerson
 from rldwa.types import Command, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.scenario import Scenario
-
-#: Below this planar speed (m/s) the robot counts as still for the end-of-run test.
-STILL_SPEED = 0.05
-#: How long (s) the robot must be still after the person finished for the run to end.
-SETTLE_TIME = 2.0
 
 
 class Observation(NamedTuple):
@@ -144,10 +140,14 @@ class SimLog:
         }
 
     def save_npz(self, path: str | Path) -> Path:
-        """Write :meth:`to_arrays` to an uncompressed ``.npz`` file; return its path."""
+        """Write :meth:`to_arrays` to an uncompressed ``.npz`` file atomically; return its path."""
+        from rldwa.atomic import atomic_open
+
         path = Path(path)
-        np.savez(path, **self.to_arrays())
-        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+        path = path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+        with atomic_open(path, "wb", what="simulation log") as fh:
+            np.savez(fh, **self.to_arrays())
+        return path
 
 
 class Simulator:
@@ -235,7 +235,7 @@ class Simulator:
         """Duration reached, or the person finished and the robot has settled for 2 s."""
         return (
             self._time >= self.scenario.duration - 1e-9
-            or self._still_time >= SETTLE_TIME - 1e-9
+            or self._still_time >= self.config.navigation.settle_time - 1e-9
         )
 
     @property
@@ -318,7 +318,7 @@ class Simulator:
         else:
             self._pose = pose
         self._vel = vel
-        if person[5] and math.hypot(vel[0], vel[1]) < STILL_SPEED:
+        if person[5] and math.hypot(vel[0], vel[1]) < self.config.navigation.still_speed:
             self._still_time += dt
         else:
             self._still_time = 0.0

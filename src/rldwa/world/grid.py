@@ -306,6 +306,12 @@ class OccupancyGrid:
         """Rasterise one inline-map obstacle mapping (checked by :func:`shapes.parse_shape`)."""
         self.paint(shapes.parse_shape(spec))
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the caches (a worker process rebuilds them when needed)."""
+        state = self.__dict__.copy()
+        state["_cache"] = {}
+        return state
+
     def copy(self) -> OccupancyGrid:
         """A deep copy (caches are rebuilt lazily)."""
         return OccupancyGrid(

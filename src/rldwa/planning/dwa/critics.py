@@ -229,7 +229,6 @@ class ObstacleCritic(Critic):
         self.cost_scaling_factor = float(cost_scaling_factor)
         self.margin = float(margin)
         self.aggregate = aggregate
-        self.last_clearances: np.ndarray | None = None
 
     @property
     def cap(self) -> float:
@@ -262,7 +261,6 @@ class ObstacleCritic(Critic):
         pts = self.relevant_points(traj, ctx.obstacles)
         c0 = float(pose_clearances(traj.start[None, None, :], ctx.costmap, pts, self.cap)[0, 0])
         c = pose_clearances(traj.poses, ctx.costmap, pts, self.cap)
-        self.last_clearances = c
         limit = min(self.robot_radius + self.margin, c0)
         bad = c.min(axis=1) < limit
         cost = self.cost_of(c)
@@ -397,13 +395,3 @@ class GoalAlignCritic(PathAlignCritic):
             return np.zeros(traj.poses.shape[0])
         j, _ = ctx.nearest_vertex(self.forward_points(traj), cache=False)
         return ctx.path_s[-1] - ctx.path_s[j] + ctx.path_remaining
-
-
-class TwirlingCritic(Critic):
-    """Penalises spinning (DWB ``Twirling``): raw score ``|omega_i|``, rad/s."""
-
-    name = "twirling"
-
-    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
-        """Raw scores (N,), rad/s."""
-        return np.abs(traj.twists[:, 2])

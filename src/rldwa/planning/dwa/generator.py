@@ -7,9 +7,11 @@ current velocity ``v0`` under the acceleration limits, intersected with the velo
 
 (if ``v0`` lies outside the limits the window is clipped into them). The window is sampled on a
 regular grid -- ``vx_samples x vy_samples`` for an omnidirectional base, whose yaw rate is the one
-the heading controller will execute, ``vx_samples x vy_samples x vtheta_samples`` for an
-omnidirectional base whose DWA chooses the yaw rate too (``sample_omega``: plain Nav2 DWB on a
-holonomic robot), or ``vx_samples x vtheta_samples`` for a differential base --
+the base will execute for the heading controller's command (given by the caller:
+:meth:`rldwa.limits.KinematicLimits.executed_omega`), ``vx_samples x vy_samples x
+vtheta_samples`` for an omnidirectional base whose DWA chooses the yaw rate too
+(``sample_omega``: plain Nav2 DWB on a holonomic robot), or ``vx_samples x vtheta_samples``
+for a differential base --
 and every candidate twist is held constant over ``sim_time`` and rolled out in closed form
 (:func:`rldwa.geometry.integrate_twist`) at ``t = dt, sim_step, 2 sim_step, ..., sim_time``
 (``dt``, the control period, is where the robot really is at the next cycle), all at once.
@@ -22,8 +24,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rldwa.config import DwaConfig, RobotConfig
+from rldwa.config import DwaConfig
 from rldwa.geometry import integrate_twist
+from rldwa.limits import KinematicLimits
 
 
 class Trajectories(NamedTuple):
@@ -52,37 +55,30 @@ class TrajectoryGenerator:
 
     Parameters
     ----------
-    robot : RobotConfig
-        Velocity and acceleration limits.
+    limits : KinematicLimits
+        Velocity and acceleration limits; a base with ``max_vy > 0`` is holonomic: it samples
+        (vx, vy) with the given yaw rate, else (vx, omega) with vy = 0.
     dwa : DwaConfig
         Sample counts, ``sim_time`` and ``sim_step``.
     dt : float
         Control period over which the window is reachable, s.
-    holonomic : bool
-        ``True``: sample (vx, vy) with the given yaw rate; ``False``: sample (vx, omega), vy = 0.
     sample_omega : bool
         Holonomic only: sample (vx, vy, omega) over the whole window instead of taking the yaw rate
         from outside (ignored for a differential base, which always samples omega).
-    min_vx : float, optional
-        Lowest forward speed, m/s. Default ``-max_vx`` for a holonomic base (it may back up) and
-        0 for a differential one (Nav2's ``min_vel_x``).
     """
 
     def __init__(
         self,
-        robot: RobotConfig,
+        limits: KinematicLimits,
         dwa: DwaConfig,
         dt: float = 0.05,
-        holonomic: bool = True,
-        min_vx: float | None = None,
         sample_omega: bool = False,
     ) -> None:
-        self.robot = robot
+        self.limits = limits
         self.dwa = dwa
         self.dt = float(dt)
-        self.holonomic = bool(holonomic)
+        self.holonomic = limits.holonomic
         self.sample_omega = bool(sample_omega) and self.holonomic
-        self.min_vx = (-robot.max_vx if holonomic else 0.0) if min_vx is None else float(min_vx)
         n = max(1, round(dwa.sim_time / dwa.sim_step))
         times = dwa.sim_step * np.arange(1, n + 1, dtype=float)
         times[-1] = dwa.sim_time
@@ -90,41 +86,15 @@ class TrajectoryGenerator:
         self.times = np.unique(np.concatenate(([min(self.dt, dwa.sim_time)], times)))
 
     # ------------------------------------------------------------------ window
-    @staticmethod
-    def _window(v0: float, acc: float, dt: float, lo: float, hi: float) -> tuple[float, float]:
-        """``[max(lo, v0 - acc dt), min(hi, v0 + acc dt)]``, clipped into ``[lo, hi]``."""
-        a = min(max(v0 - acc * dt, lo), hi)
-        b = max(min(v0 + acc * dt, hi), lo)
-        return a, b
-
     def window(self, velocity: np.ndarray) -> np.ndarray:
-        """Dynamic window ``[[vx_lo, vx_hi], [vy_lo, vy_hi], [w_lo, w_hi]]`` (3, 2).
-
-        ``velocity`` is the current body twist ``[vx, vy, omega]``; non-finite entries count as 0.
-        For a differential base the vy window is ``[0, 0]``.
-        """
-        v = np.nan_to_num(np.asarray(velocity, dtype=float).reshape(3), nan=0.0, posinf=0.0,
-                          neginf=0.0)
-        r, dt = self.robot, self.dt
-        wx = self._window(v[0], r.acc_lin, dt, self.min_vx, r.max_vx)
-        wy = self._window(v[1], r.acc_lin, dt, -r.max_vy, r.max_vy) if self.holonomic else (0., 0.)
-        ww = self._window(v[2], r.acc_ang, dt, -r.max_omega, r.max_omega)
-        return np.array([wx, wy, ww], dtype=float)
-
-    def executed_omega(self, velocity: np.ndarray, omega: float | None) -> float:
-        """The yaw rate the base will actually run for a commanded ``omega`` (None: 0).
-
-        The command clipped to the yaw window around the current rate (acceleration limit over
-        one period) and to ``max_omega``.
-        """
-        w = 0.0 if omega is None or not math.isfinite(omega) else float(omega)
-        lo, hi = self.window(velocity)[2]
-        return min(max(w, lo), hi)
+        """Dynamic window (3, 2) over one control period: :meth:`KinematicLimits.window`."""
+        return self.limits.window(velocity, self.dt)
 
     def samples(self, velocity: np.ndarray, omega: float | None = None) -> np.ndarray:
         """Candidate twists (N, 3) on a regular grid over the window.
 
-        Holonomic: ``vx_samples x vy_samples`` with the executed yaw rate for ``omega``;
+        Holonomic: ``vx_samples x vy_samples`` with the yaw rate ``omega`` (the one the base will
+        execute; None or non-finite: 0);
         holonomic with ``sample_omega``: ``vx_samples x vy_samples x vtheta_samples`` (``omega``
         ignored); differential: ``vx_samples x vtheta_samples`` with ``vy = 0``. Order: vx varies
         slowest, omega fastest.
@@ -140,7 +110,7 @@ class TrajectoryGenerator:
         if self.holonomic:
             vy = np.linspace(win[1, 0], win[1, 1], d.vy_samples)
             gx, gy = np.meshgrid(vx, vy, indexing="ij")
-            w = np.full(gx.size, self.executed_omega(velocity, omega))
+            w = np.full(gx.size, 0.0 if omega is None or not math.isfinite(omega) else omega)
             return np.column_stack((gx.ravel(), gy.ravel(), w))
         vw = np.linspace(win[2, 0], win[2, 1], d.vtheta_samples)
         gx, gw = np.meshgrid(vx, vw, indexing="ij")

@@ -24,6 +24,7 @@ import numpy as np
 
 from rldwa.config import CostmapConfig, DwaConfig, RobotConfig
 from rldwa.geometry import Pose2D
+from rldwa.limits import KinematicLimits
 from rldwa.planning.costmap import Costmap
 from rldwa.planning.dwa.critics import (
     Critic,
@@ -77,11 +78,6 @@ class DwaResult(NamedTuple):
     status: DwaStatus
     message: str
 
-    @property
-    def best_trajectory(self) -> np.ndarray | None:
-        """The chosen rollout (T, 3), or None."""
-        return None if self.best_index < 0 else self.trajectories[self.best_index]
-
 
 def _empty(status: DwaStatus, message: str) -> DwaResult:
     return DwaResult(Command(0.0, 0.0, 0.0), -1, np.empty((0, 0, 3)), np.empty((0, 3)),
@@ -120,7 +116,8 @@ class _DwaPlanner:
         self.robot = robot or RobotConfig()
         self.dwa = dwa or DwaConfig()
         self.costmap_config = costmap or CostmapConfig()
-        self.generator = TrajectoryGenerator(self.robot, self.dwa, dt, self.holonomic, min_vx,
+        self.limits = KinematicLimits.from_robot(self.robot, self.holonomic, min_vx)
+        self.generator = TrajectoryGenerator(self.limits, self.dwa, dt,
                                              sample_omega=self.sample_omega)
         if critics is None:
             d, c = self.dwa, self.costmap_config
@@ -138,7 +135,7 @@ class _DwaPlanner:
                 # DWB's GoalAlign on the heading, weighted as GoalDist (Nav2's defaults: 24, 24).
                 critics = (*critics, GoalAlignCritic(d.goal_dist_scale))
         self.critics = tuple(critics)
-        vmax = math.hypot(self.robot.max_vx, self.robot.max_vy if self.holonomic else 0.0)
+        vmax = math.hypot(self.limits.max_vx, self.limits.max_vy)
         self.local_path_length = (
             vmax * self.dwa.sim_time + 1.0 if local_path_length is None else local_path_length
         )
@@ -187,8 +184,10 @@ class _DwaPlanner:
         costmap : Costmap or OccupancyGrid, optional
             The static map.
         omega : float, optional
-            :class:`HolonomicDWA` only: the yaw rate the heading controller will command
-            (None: 0); ignored by the planners that sample omega.
+            :class:`HolonomicDWA` only: the yaw rate the base will execute over the next period
+            for the heading controller's command (:meth:`KinematicLimits.executed_omega`; None:
+            0); every candidate is rolled out with it and the command carries it. Ignored by the
+            planners that sample omega.
 
         Returns
         -------
@@ -208,9 +207,9 @@ class _DwaPlanner:
         external = self.holonomic and not self.sample_omega
         traj = self.generator.generate(p, v, omega if external else None)
         ctx = CriticContext(local, pts, cm, path_remaining=remaining)
-        return self._select(traj, ctx, omega)
+        return self._select(traj, ctx)
 
-    def _select(self, traj: Trajectories, ctx: CriticContext, omega: float | None) -> DwaResult:
+    def _select(self, traj: Trajectories, ctx: CriticContext) -> DwaResult:
         n = len(traj.twists)
         total = np.zeros(n)
         parts: dict[str, np.ndarray] = {}
@@ -230,9 +229,6 @@ class _DwaPlanner:
                              tuple(reasons.tolist()), "no_admissible",
                              f"no admissible candidate ({why}): stopping")
         vx, vy, w = (float(a) for a in traj.twists[best])
-        if self.holonomic and not self.sample_omega:
-            m = self.robot.max_omega
-            w = 0.0 if omega is None else min(max(float(omega), -m), m)
         return DwaResult(Command(vx, vy, w), best, traj.poses, traj.twists, total, parts,
                          tuple(reasons.tolist()), "ok", "ok")
 
@@ -241,9 +237,10 @@ class HolonomicDWA(_DwaPlanner):
     """DWA over (vx, vy) for an omnidirectional base; the yaw rate comes from outside.
 
     ``vx_samples x vy_samples`` candidates rolled out with the yaw rate that will actually be
-    executed (the ``omega`` passed to :meth:`plan`, limited by the acceleration over one period),
-    so the predicted footprint path is the real one. The command carries that ``omega`` (clipped to
-    ``max_omega``). ``vx`` may be negative (``min_vx`` default ``-max_vx``).
+    executed (the ``omega`` passed to :meth:`plan`: the caller limits the heading controller's
+    command by the acceleration over one period with :meth:`KinematicLimits.executed_omega`), so
+    the predicted footprint path is the real one; the result is the chosen (vx, vy) with that
+    ``omega``. ``vx`` may be negative (``min_vx`` default ``-max_vx``).
     """
 
     holonomic = True
