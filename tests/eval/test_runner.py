@@ -166,5 +166,5 @@ def test_scenarios_are_checked_with_the_runs_radii() -> None:
     from rldwa.config import Config, merge_config
 
     big = merge_config(Config(), {"robot": {"radius": 0.6}})
-    with pytest.raises(RldwaError, match="robot radius 0.60"):
+    with pytest.raises(RldwaError, match=r"robot radius 0\.60"):
         evaluate(["s3-clutter"], ["diff"], 1, config=big, progress=False)

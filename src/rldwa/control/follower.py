@@ -169,6 +169,9 @@ class PersonFollower:
             omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan)))
         # omni: the navigator carries this omega (non-finite -> 0) beside the DWA's (vx, vy)
         nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
+        if nav.status == "no_scan":  # REP 117: only NaN / out-of-range beams, nothing usable
+            self._last = STOP
+            return FollowerOutput(STOP, "stop", "scan has no usable beam (NaN or out of range)")
         if lost and nav.status != "ok":  # at the last seen place (or unreachable): look around
             return self._rotate(f"person unseen for {est.age:.1f} s ({nav.status})", est, nav)
         cmd = self.limits.clamp(nav.command)

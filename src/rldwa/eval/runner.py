@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Iterable, Sequence
-from typing import NamedTuple
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from rldwa.control.controllers import (
     make_follower,
     sim_drive,
 )
+from rldwa.control.follower import FollowerInput, FollowerOutput
 from rldwa.control.policy import NumpyPolicy
 from rldwa.errors import RldwaError
 from rldwa.eval.metrics import RunMetrics, compute_metrics
@@ -69,13 +71,16 @@ def run_episode(
     config: Config | None = None,
     policy: PolicyLike = None,
     vary: bool = True,
+    on_step: Callable[[Any, FollowerOutput, Any], None] | None = None,
 ) -> RunResult:
     """Run one closed-loop episode until the simulator is done and score it.
 
     ``policy``: the yaw policy of ``omni-rl`` (a loaded :class:`NumpyPolicy`, a file, or None
-    for the shipped one).
+    for the shipped one). ``on_step(obs, out, sim)``, if given, sees every step before the
+    command is executed (the observation, the follower's output and the simulator):
+    ``--bag-out`` writes it.
     """
-    from rldwa.sim.episode import EpisodeRunner, follower_controller
+    from rldwa.sim.episode import EpisodeRunner
     from rldwa.sim.simulator import Simulator
 
     config = config or Config()
@@ -86,15 +91,31 @@ def run_episode(
     follower = make_follower(controller, scenario.grid, config, policy)
     base = scenario
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
-    EpisodeRunner(sim, follower_controller(follower)).run()
+
+    def control(obs: Any) -> Any:
+        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
+        if on_step is not None:
+            on_step(obs, out, sim)
+        return out.command
+
+    EpisodeRunner(sim, control).run()
     log = sim.log.to_arrays()
     return RunResult(compute_metrics(log, scenario.name, controller, seed), log, base)
 
 
-def _job(args: tuple[Scenario, str, int, Config, NumpyPolicy | None]) -> RunResult:
-    scenario, controller, seed, config, policy = args
+def _job(args: tuple[Scenario, str, int, Config, NumpyPolicy | None, str | None]) -> RunResult:
+    scenario, controller, seed, config, policy, bag_dir = args
+    if bag_dir is None:
+        res = run_episode(scenario, controller, seed, config, policy)
+    else:
+        from rldwa.ros2.export import RunBagWriter, bag_name, step_writer
+
+        path = Path(bag_dir) / bag_name(scenario.name, controller, seed)
+        with RunBagWriter(path, scenario.grid, config) as writer:
+            res = run_episode(scenario, controller, seed, config, policy,
+                              on_step=step_writer(writer))
     # the parent holds the scenario: do not send it back with every result
-    return run_episode(scenario, controller, seed, config, policy)._replace(scenario=None)
+    return res._replace(scenario=None)
 
 
 def evaluate(
@@ -107,6 +128,7 @@ def evaluate(
     jobs: int = 1,
     progress: bool = True,
     on_result: Callable[[RunResult], None] | None = None,
+    bag_out: str | Path | None = None,
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
 
@@ -114,7 +136,8 @@ def evaluate(
     so a bad name fails at once, and every run and figure uses that one object: a generated
     scenario (``random``) is drawn from ``seed``. The policy is loaded once as well. ``jobs > 1``
     spreads the runs over worker processes; results come back in the deterministic order
-    scenario, controller, run, each with its :class:`Scenario`.
+    scenario, controller, run, each with its :class:`Scenario`. ``bag_out``: write each run as
+    a rosbag2 there (:mod:`rldwa.ros2.export`).
     """
     from tqdm import tqdm
 
@@ -129,7 +152,7 @@ def evaluate(
                           person_radius=config.person.radius)
     pol = load_policy(policy) if "omni-rl" in controllers else None
     tasks = [
-        (w, c, seed + k, config, pol)
+        (w, c, seed + k, config, pol, None if bag_out is None else str(bag_out))
         for w in worlds
         for c in controllers
         for k in range(runs)
