@@ -33,8 +33,10 @@ def test_write_json_is_atomic_and_reports_bad_paths(tmp_path: Path) -> None:
     write_json({"lidar_scan_us": 1.0}, out)
     assert json.loads(out.read_text()) == {"lidar_scan_us": 1.0}
     assert not list(tmp_path.glob("*.tmp"))
+    write_json({"a": 1.0}, tmp_path / "new" / "b.json")  # folders are made, as for every output
+    assert json.loads((tmp_path / "new" / "b.json").read_text()) == {"a": 1.0}
     with pytest.raises(Exception, match="cannot write"):
-        write_json({"a": 1.0}, tmp_path / "missing" / "b.json")
+        write_json({"a": 1.0}, out / "b.json")  # under a file: one clear error
 
 
 def test_bench_cli_writes_json(tmp_path: Path, capsys) -> None:
