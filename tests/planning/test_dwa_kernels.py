@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 
 from rldwa.config import DwaConfig, RobotConfig
+from rldwa.limits import KinematicLimits
 from rldwa.planning.dwa import kernels
 from rldwa.planning.dwa.generator import TrajectoryGenerator
 
 
 @pytest.mark.parametrize("holonomic,sample_omega", [(True, False), (True, True), (False, False)])
 def test_samples_and_rollout_bitwise(holonomic: bool, sample_omega: bool, rng) -> None:
-    gen = TrajectoryGenerator(RobotConfig(), DwaConfig(vx_samples=7, vy_samples=4,
-                                                       vtheta_samples=5),
-                              holonomic=holonomic, sample_omega=sample_omega)
+    limits = KinematicLimits.from_robot(RobotConfig(), holonomic=holonomic)
+    gen = TrajectoryGenerator(limits, DwaConfig(vx_samples=7, vy_samples=4, vtheta_samples=5),
+                              sample_omega=sample_omega)
     for _ in range(40):
         vel = rng.uniform(-1, 1, 3) * [0.8, 0.8, 2.0]
         omega = float(rng.uniform(-2, 2)) if rng.uniform() < 0.8 else None

@@ -34,7 +34,7 @@ def test_mean_std_ci_student_t() -> None:
     assert s["ci95"] == pytest.approx(2.776445 * 1.5811388 / 5 ** 0.5, rel=1e-5)
     assert mean_std_ci([2.0])["n"] == 1 and mean_std_ci([])["n"] == 0
     rows = [{"seed": k, "steps": 10, "resumed_from": 0, "wall_time_s": 1.0,
-             "dtheta_mean_deg": float(k), "domega_mean": 0.1, "val_reward": 0.5} for k in (0, 1)]
+             "dtheta_mae_deg": float(k), "domega_abs_mean": 0.1, "val_reward": 0.5} for k in (0, 1)]
     table = seed_table(rows)
     assert "| **mean** | | | | 0.500 |" in table and table.count("\n") == 2 + 2 + 3
 

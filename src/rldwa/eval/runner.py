@@ -21,12 +21,20 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rldwa.config import Config
-from rldwa.control.controllers import check_controller, load_policy, make_follower, sim_drive
+from rldwa.control.controllers import (
+    PolicyLike,
+    check_controller,
+    load_policy,
+    make_follower,
+    sim_drive,
+)
 from rldwa.control.follower import FollowerInput, FollowerOutput
+from rldwa.control.policy import NumpyPolicy
 from rldwa.errors import RldwaError
 from rldwa.eval.metrics import RunMetrics, compute_metrics
 from rldwa.world.registry import load_scenario
 from rldwa.world.scenario import Scenario
+from rldwa.world.schema import validate_scenario
 
 SPEED_JITTER = 0.1
 
@@ -40,13 +48,13 @@ class RunResult(NamedTuple):
         Its figures.
     log : dict of ndarray
         Its ground-truth log (``SimLog.to_arrays()``).
-    scenario : str
-        The scenario name or file it was loaded from (to draw it again).
+    scenario : Scenario or None
+        The scenario that was run (before the run-to-run variation), to draw it.
     """
 
     metrics: RunMetrics
     log: dict[str, np.ndarray]
-    scenario: str = ""
+    scenario: Scenario | None = None
 
 
 def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
@@ -65,15 +73,18 @@ def run_episode(
     controller: str,
     seed: int,
     config: Config | None = None,
-    policy: str | Path | None = None,
+    policy: PolicyLike = None,
     vary: bool = True,
     on_step: Callable[[Any, FollowerOutput, Any], None] | None = None,
 ) -> RunResult:
     """Run one closed-loop episode until the simulator is done and score it.
 
-    ``on_step(obs, out, sim)``, if given, sees every step before the command is executed (the
-    observation, the follower's output and the simulator): ``--bag-out`` writes it.
+    ``policy``: the yaw policy of ``omni-rl`` (a loaded :class:`NumpyPolicy`, a file, or None
+    for the shipped one). ``on_step(obs, out, sim)``, if given, sees every step before the
+    command is executed (the observation, the follower's output and the simulator):
+    ``--bag-out`` writes it.
     """
+    from rldwa.sim.episode import EpisodeRunner
     from rldwa.sim.simulator import Simulator
 
     config = config or Config()
@@ -82,21 +93,22 @@ def run_episode(
     if vary:
         scenario = vary_scenario(scenario, rng)
     follower = make_follower(controller, scenario.grid, config, policy)
+    base = scenario
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
-    obs = sim.reset()
-    while not sim.done:
+
+    def control(obs: Any) -> Any:
         out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
         if on_step is not None:
             on_step(obs, out, sim)
-        obs = sim.step(out.command)
+        return out.command
+
+    EpisodeRunner(sim, control).run()
     log = sim.log.to_arrays()
-    ref = str(scenario.source) if scenario.source is not None else scenario.name
-    return RunResult(compute_metrics(log, scenario.name, controller, seed), log, ref)
+    return RunResult(compute_metrics(log, scenario.name, controller, seed), log, base)
 
 
-def _job(args: tuple[str, str, int, Config, str | None, str | None]) -> RunResult:
-    name, controller, seed, config, policy, bag_dir = args
-    scenario = load_scenario(name)
+def _job(args: tuple[Scenario, str, int, Config, NumpyPolicy | None, str | None]) -> RunResult:
+    scenario, controller, seed, config, policy, bag_dir = args
     if bag_dir is None:
         res = run_episode(scenario, controller, seed, config, policy)
     else:
@@ -106,16 +118,17 @@ def _job(args: tuple[str, str, int, Config, str | None, str | None]) -> RunResul
         with RunBagWriter(path, scenario.grid, config) as writer:
             res = run_episode(scenario, controller, seed, config, policy,
                               on_step=step_writer(writer))
-    return res._replace(scenario=name)
+    # the parent holds the scenario: do not send it back with every result
+    return res._replace(scenario=None)
 
 
 def evaluate(
-    scenarios: Sequence[str],
+    scenarios: Sequence[str | Scenario],
     controllers: Sequence[str],
     runs: int,
     seed: int = 0,
     config: Config | None = None,
-    policy: str | Path | None = None,
+    policy: PolicyLike = None,
     jobs: int = 1,
     progress: bool = True,
     on_result: Callable[[RunResult], None] | None = None,
@@ -124,10 +137,12 @@ def evaluate(
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
 
-    Scenario names or files are loaded (and validated) before anything runs, so a bad name fails
-    at once. ``jobs > 1`` spreads the runs over worker processes; ``mapper(fn, tasks)``, if
-    given, runs them instead (an ordered map, e.g. :func:`rldwa.scale.cluster.ray_map` on a Ray
-    cluster). Results come back in the deterministic order scenario, controller, run.
+    Each scenario (a name, a file or a :class:`Scenario`) is loaded once, before anything runs,
+    so a bad name fails at once, and every run and figure uses that one object: a generated
+    scenario (``random``) is drawn from ``seed``. The policy is loaded once as well. ``jobs > 1``
+    spreads the runs over worker processes (``mapper(fn, tasks)``, if given, runs them
+    instead: an ordered map such as :func:`rldwa.scale.cluster.ray_map`); results come back in
+    the deterministic order scenario, controller, run, each with its :class:`Scenario`.
     ``bag_out``: write each run as a rosbag2 there (:mod:`rldwa.ros2.export`).
     """
     from tqdm import tqdm
@@ -137,21 +152,23 @@ def evaluate(
         raise RldwaError(f"--runs must lie in [1, {MAX_RUNS}], got {runs}")
     for c in controllers:
         check_controller(c)
-    for s in scenarios:
-        load_scenario(s)
-    if policy is not None and any(c == "omni-rl" for c in controllers):
-        load_policy(policy)  # fail early on a bad policy file
+    worlds = [s if isinstance(s, Scenario) else load_scenario(s, seed=seed) for s in scenarios]
+    for w in worlds:  # loading checked the default radii; the run's may differ
+        validate_scenario(w, robot_radius=config.robot.radius,
+                          person_radius=config.person.radius)
+    pol = load_policy(policy) if "omni-rl" in controllers else None
     tasks = [
-        (s, c, seed + k, config, None if policy is None else str(policy),
-         None if bag_out is None else str(bag_out))
-        for s in scenarios
+        (w, c, seed + k, config, pol, None if bag_out is None else str(bag_out))
+        for w in worlds
         for c in controllers
         for k in range(runs)
     ]
     results: list[RunResult] = []
     bar = tqdm(total=len(tasks), desc="runs", unit="run", disable=not progress)
     try:
-        for res in (mapper(_job, tasks) if mapper is not None else _map(_job, tasks, jobs)):
+        runs = mapper(_job, tasks) if mapper is not None else _map(_job, tasks, jobs)
+        for task, res in zip(tasks, runs, strict=True):
+            res = res._replace(scenario=task[0])
             results.append(res)
             if on_result is not None:
                 on_result(res)

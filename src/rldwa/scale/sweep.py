@@ -32,7 +32,7 @@ from rldwa.errors import RldwaError
 from rldwa.scale.cluster import connect, ray_map
 
 #: The per-seed quality columns of the training table (key in the row, label).
-QUALITY = (("dtheta_mean_deg", "mean |dtheta| deg"), ("domega_mean", "mean |d omega| rad/s"),
+QUALITY = (("dtheta_mae_deg", "mean |dtheta| deg"), ("domega_abs_mean", "mean |d omega| rad/s"),
            ("val_reward", "validation reward"))
 
 
@@ -114,13 +114,14 @@ def train_seed(spec: Mapping[str, Any]) -> dict[str, Any]:
     return {"seed": int(spec["seed"]), "steps": int(res.steps),
             "wall_time_s": float(res.wall_time_s), "resumed_from": resumed_from,
             "policy": str(res.policy), "val_reward": card.get("selection", {}).get("reward"),
-            "dtheta_mean_deg": sac.get("dtheta_mean_deg"), "domega_mean": sac.get("domega_mean")}
+            "dtheta_mae_deg": sac.get("dtheta_mae_deg"),
+            "domega_abs_mean": sac.get("domega_abs_mean")}
 
 
 def best_row(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
     """Least mean |dtheta| of the closed-loop check, else the highest validation reward."""
-    if all(r.get("dtheta_mean_deg") is not None for r in rows):
-        return min(rows, key=lambda r: (r["dtheta_mean_deg"], r["seed"]))
+    if all(r.get("dtheta_mae_deg") is not None for r in rows):
+        return min(rows, key=lambda r: (r["dtheta_mae_deg"], r["seed"]))
     return max(rows, key=lambda r: (r.get("val_reward") or -math.inf, -r["seed"]))
 
 
