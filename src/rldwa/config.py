@@ -142,13 +142,23 @@ class PersonConfig:
         Disc radius seen by the LiDAR and used for collisions, m.
     speed : float
         Default walking speed along the route, m/s (a scenario may override it).
+    behaviour : {"scripted", "yielding"}
+        How the person and the scenario's other walkers move (:mod:`rldwa.sim.pedestrians`):
+        ``scripted`` walks the route and never yields (the worst case); ``yielding`` is the
+        social force model (Helbing & Molnar 1995) steering around the robot, the others and
+        the walls.
     """
 
     radius: float = 0.25
     speed: float = 0.5
+    behaviour: Literal["scripted", "yielding"] = "scripted"
 
     def __post_init__(self) -> None:
         _positive(self, "radius", "speed")
+        if self.behaviour not in ("scripted", "yielding"):
+            raise ConfigError(
+                f"person.behaviour must be 'scripted' or 'yielding', got {self.behaviour!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -196,6 +206,12 @@ class FollowConfig:
         The robot has arrived within ``truncate_distance + goal_tolerance`` of the person (with
         a clear line of sight), m (Nav2's goal checker ``xy_goal_tolerance`` around the truncated
         path's end).
+    min_distance : float
+        Personal space kept from the person, between body centres, m (0: off). 0.8 m lies in
+        Hall's personal zone (0.45-1.2 m; Hall 1966, as surveyed for robot navigation by
+        Rios-Martinez et al., Int. J. Social Robotics 7:137-153, 2015). When the person's
+        predicted motion would bring them closer, the robot backs away or steps aside
+        (:mod:`rldwa.planning.dwa.proximity`).
     """
 
     truncate_distance: float = 1.0
@@ -205,11 +221,12 @@ class FollowConfig:
     search_omega: float = 0.8
     stale_timeout: float = 0.5
     goal_tolerance: float = 0.1
+    min_distance: float = 0.8
 
     def __post_init__(self) -> None:
         _positive(self, "replan_rate", "detection_timeout", "stale_timeout")
         _nonnegative(self, "truncate_distance", "search_omega", "goal_tolerance",
-                     "predict_horizon")
+                     "predict_horizon", "min_distance")
 
 
 @dataclass(frozen=True)
@@ -231,6 +248,10 @@ class DwaConfig:
         (the ``omni-dwa`` baseline, whose heading only the critics decide); Nav2 DWB's PathAlign
         default, 32. Measured on s1-u-path / s3-clutter (seed 0): MAE 45 / 76 deg at 8,
         22 / 18 deg at 32, 20 / 15 deg at 96 with the robot falling 3.2 m behind.
+    person_scale : float
+        Weight of the person-proximity critic, per m of intrusion into ``follow.min_distance``
+        (:class:`~rldwa.planning.dwa.proximity.PersonProximityCritic`); 100: 0.1 m of intrusion
+        outweighs 0.4 m of goal distance (a design choice, not a Nav2 value).
     """
 
     vx_samples: int = 20
@@ -243,12 +264,13 @@ class DwaConfig:
     goal_dist_scale: float = 24.0
     path_align_scale: float = 8.0
     heading_align_scale: float = 32.0
+    person_scale: float = 100.0
 
     def __post_init__(self) -> None:
         _positive(self, "vx_samples", "vy_samples", "vtheta_samples", "sim_time", "sim_step")
         _nonnegative(
             self, "obstacle_scale", "path_dist_scale", "goal_dist_scale", "path_align_scale",
-            "heading_align_scale",
+            "heading_align_scale", "person_scale",
         )
 
 

@@ -13,12 +13,15 @@ heading controller is not used. Drive ``omni-dwa`` is the naive omnidirectional 
 Nav2 DWB on a holonomic base): its DWA chooses (vx, vy, omega) and the heading controller is not
 used either. Modes (``FollowerOutput.mode``):
 
-- ``follow``: navigating toward the person estimate;
-- ``search``: the person has been unseen longer than ``detection_timeout``: first go on to where
-  they are predicted to be (their last velocity carried ``predict_horizon`` s past the last
-  sighting), then, once there or if it cannot be reached, stand and rotate toward the side
-  where they were last seen (also when they were never seen);
-- ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command.
+- ``follow``: navigating toward the person estimate, keeping ``min_distance`` from their
+  predicted motion (reason ``retreat`` while backing away or stepping aside);
+- ``search``: the person has been unseen longer than ``detection_timeout``
+  (:mod:`rldwa.control.search`): go to where they are predicted to be (their last velocity
+  carried ``predict_horizon`` s past the last sighting), then on along their way through the
+  nearest doorway or frontier, then stand and rotate toward the side where they were last seen
+  for a full turn (rotating also when they were never seen);
+- ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command;
+  or the search gave up (the reason says what was searched).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
+from rldwa.control.search import Search
 from rldwa.control.target import TargetEstimate, TargetEstimator
 from rldwa.geometry import bearing_error
 from rldwa.planning.navigator import Navigator, NavOutput
@@ -37,6 +41,8 @@ from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.grid import OccupancyGrid
 
 Mode = Literal["follow", "search", "stop"]
+#: Navigator statuses after which a search goal counts as unreachable.
+UNREACHABLE = ("no_path", "start_blocked", "invalid_input", "invalid_goal")
 
 
 class FollowerInput(NamedTuple):
@@ -115,6 +121,8 @@ class PersonFollower:
         )
         self.navigator = Navigator(grid, self.config, drive)
         self.target = TargetEstimator(predict_horizon=self.config.follow.predict_horizon)
+        self.search = Search(grid, self.navigator.planner, self.config.robot.radius,
+                             self.config.follow.search_omega)
         self.reset()
 
     def reset(self) -> None:
@@ -122,6 +130,8 @@ class PersonFollower:
         self.target.reset()
         self.heading.reset()
         self.navigator.reset()
+        self.search.reset()
+        self._nav_status = ""
         self._last = STOP
         self._last_side = 1.0
 
@@ -170,26 +180,41 @@ class PersonFollower:
         if inp.person is not None and abs(dth) > 1e-3:
             self._last_side = math.copysign(1.0, dth)
         lost = est.age > self.config.follow.detection_timeout
+        goal = np.array([est.x, est.y])
+        search = None
+        if not lost:
+            self.search.reset()
+        else:
+            search = self.search.step(inp.time, np.array([odom.x, odom.y]), est,
+                                      self._nav_status == "arrived",
+                                      self._nav_status in UNREACHABLE)
+            if search.goal is None:
+                self._nav_status = ""
+                if search.phase == "gave_up":
+                    self._last = STOP
+                    return FollowerOutput(STOP, "stop", search.reason, est)
+                return self._rotate(search.reason, est)
+            goal = search.goal
+            dth = bearing_error((odom.x, odom.y, odom.theta), (goal[0], goal[1]))
 
         omega = None
         if self.drive == "omni":
-            d = math.hypot(est.x - odom.x, est.y - odom.y)
+            d = math.hypot(goal[0] - odom.x, goal[1] - odom.y)
             omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan)))
             if not math.isfinite(omega):
                 omega = 0.0
             r = self.config.robot
             omega = float(np.clip(omega, -r.max_omega, r.max_omega))
-        nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
-        if lost and nav.status != "ok":  # at the last seen place (or unreachable): look around
-            return self._rotate(f"person unseen for {est.age:.1f} s ({nav.status})", est, nav)
+        person = None if lost else np.array([est.x, est.y, est.vx, est.vy])
+        nav = self.navigator.compute(inp.time, odom, scan, goal, omega=omega, person=person)
+        self._nav_status = nav.status
         cmd = nav.command
         if self.drive == "omni":
             cmd = Command(cmd.vx, cmd.vy, omega if omega is not None else 0.0)
         cmd = self._clamp(cmd)
         self._last = cmd
-        if lost:
-            why = f"person unseen for {est.age:.1f} s: going on from where they were last seen"
-            return FollowerOutput(cmd, "search", why, est, nav)
+        if search is not None:
+            return FollowerOutput(cmd, "search", search.reason, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
 
     def _rotate(self, why: str, est: TargetEstimate | None, nav: NavOutput | None = None

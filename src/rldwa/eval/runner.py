@@ -33,6 +33,7 @@ from rldwa.config import Config
 from rldwa.control.follower import FollowerInput, PersonFollower
 from rldwa.control.heading import HeadingController, ProportionalHeading, SacHeading
 from rldwa.errors import RldwaError
+from rldwa.eval.follow_metrics import FollowTrace
 from rldwa.eval.metrics import RunMetrics, compute_metrics
 from rldwa.world.scenario import Scenario, load_scenario
 
@@ -110,12 +111,17 @@ def run_episode(
     follower = PersonFollower(scenario.grid, config, drive, heading)  # type: ignore[arg-type]
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
     obs = sim.reset()
+    trace = FollowTrace()
     while not sim.done:
         out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
         obs = sim.step(out.command)
+        trace.append(out.mode, out.reason, None if out.target is None else out.target[:2])
     log = sim.log.to_arrays()
     ref = str(scenario.source) if scenario.source is not None else scenario.name
-    return RunResult(compute_metrics(log, scenario.name, controller, seed), log, ref)
+    f = config.follow
+    metrics = compute_metrics(log, scenario.name, controller, seed, trace.to_arrays(),
+                              f.min_distance, f.truncate_distance)
+    return RunResult(metrics, log, ref)
 
 
 def _job(args: tuple[str, str, int, Config, str | None]) -> RunResult:

@@ -20,8 +20,12 @@
    - while the locked track lives (reported, or coasting up to SORT's ``max_age``) nothing else
      is considered; a coasting frame gives no measurement;
    - once SORT deletes it, the lock goes to the reported track whose measured position is
-     nearest the last locked position, within ``reacquire_gate + max_person_speed * elapsed``
-     (m); none within that gate: no measurement, try again next frame;
+     nearest the target's predicted position, within ``reacquire_gate + max_person_speed *
+     elapsed`` (m), and whose appearance matches (:class:`~rldwa.perception.identity.
+     TargetIdentity`); none within that gate: no measurement, try again next frame;
+   - every measurement of the locked track passes the same check: when SORT has handed the
+     track to someone else (two people crossing), it fails, the lock is dropped and the
+     candidates are searched as above (``rejected_switches`` counts these);
 
 4. the locked person's centre C (:func:`~rldwa.perception.keypoints.centre_point`), its depth
    (median over a small window, :func:`~rldwa.perception.localize.depth_at`) and the camera model
@@ -39,6 +43,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from rldwa.config import CameraConfig
+from rldwa.perception.identity import TargetIdentity
 from rldwa.perception.keypoints import MIN_SCORE, Keypoints, bbox_from_keypoints, centre_point
 from rldwa.perception.localize import DepthLookup, depth_at, image_lookup, pixel_to_map
 from rldwa.perception.sort import SortTracker
@@ -67,6 +72,8 @@ class PersonLocalizer:
         Base radius around the last locked position in which a new track can take the lock, m.
     max_person_speed : float
         Growth rate of that radius while the person is unseen, m/s.
+    min_similarity : float
+        Least cosine similarity of a detection's appearance feature to the target's signature.
     """
 
     def __init__(
@@ -81,6 +88,7 @@ class PersonLocalizer:
         surface_offset: float = SURFACE_OFFSET,
         reacquire_gate: float = 0.75,
         max_person_speed: float = 1.5,
+        min_similarity: float = 0.8,
     ) -> None:
         self.camera = camera
         self.min_score = float(min_score)
@@ -89,6 +97,7 @@ class PersonLocalizer:
         self.reacquire_gate = float(reacquire_gate)
         self.max_person_speed = float(max_person_speed)
         self.tracker = SortTracker(max_age, min_hits, iou_threshold)
+        self.identity = TargetIdentity(reacquire_gate, max_person_speed, min_similarity)
         self.reset()
 
     def reset(self) -> None:
@@ -98,6 +107,8 @@ class PersonLocalizer:
         self._locked: int | None = None
         self._last_xy: np.ndarray | None = None
         self._last_stamp = -math.inf
+        self.identity.reset()
+        self.rejected_switches = 0
 
     @property
     def locked_id(self) -> int | None:
@@ -142,6 +153,7 @@ class PersonLocalizer:
         depth: np.ndarray | DepthLookup | None,
         robot_pose: tuple[float, float, float],
         stamp: float,
+        appearance: Sequence[np.ndarray | None] | None = None,
     ) -> PersonMeasurement | None:
         """Process one frame (see the module docstring).
 
@@ -156,6 +168,10 @@ class PersonLocalizer:
             Robot pose ``(x, y, theta)`` in the map frame at the frame's time, m and rad.
         stamp : float
             Frame time, s.
+        appearance : sequence of ndarray, optional
+            One appearance feature per entry of ``keypoints`` (a fixed-length vector, e.g.
+            :func:`~rldwa.perception.identity.colour_histogram` of its box; None entries or
+            None: position gating only).
 
         Returns
         -------
@@ -197,13 +213,24 @@ class PersonLocalizer:
                 return None
             return self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
 
+        def feature(j: int) -> np.ndarray | None:
+            k = owners[det_rows[j]]
+            return None if appearance is None or k >= len(appearance) else appearance[k]
+
+        ident = self.identity
         if self._locked is not None:
             hit = np.flatnonzero(ids == self._locked)
             if len(hit):
-                return self._emit(measure(int(hit[0])), self._locked, stamp)
-            if np.any(self.tracker.track_ids == self._locked):
+                j = int(hit[0])
+                p, f = measure(j), feature(j)
+                if p is None or math.isfinite(ident.cost(p, f, stamp)):
+                    return self._emit(p, self._locked, stamp, f)
+                self.rejected_switches += 1  # SORT gave the track to someone else
+                self._locked = None
+            elif np.any(self.tracker.track_ids == self._locked):
                 return None  # coasting: SORT may still re-associate it
-            self._locked = None
+            else:
+                self._locked = None
         if len(ids) == 0:
             return None
         if self._last_xy is None:
@@ -212,25 +239,26 @@ class PersonLocalizer:
                 p = measure(int(j))
                 if p is not None:
                     self._locked = int(ids[j])
-                    return self._emit(p, self._locked, stamp)
+                    return self._emit(p, self._locked, stamp, feature(int(j)))
             return None
-        gate = self.reacquire_gate + self.max_person_speed * max(stamp - self._last_stamp, 0.0)
-        best, best_d, best_p = -1, math.inf, None
+        best, best_c, best_p = -1, math.inf, None
         for j in range(len(ids)):
             p = measure(j)
             if p is None:
                 continue
-            dist = float(np.hypot(*(p - self._last_xy)))
-            if dist <= gate and dist < best_d:
-                best, best_d, best_p = j, dist, p
+            c = ident.cost(p, feature(j), stamp)
+            if c < best_c:
+                best, best_c, best_p = j, c, p
         if best < 0:
             return None
         self._locked = int(ids[best])
-        return self._emit(best_p, self._locked, stamp)
+        return self._emit(best_p, self._locked, stamp, feature(best))
 
-    def _emit(self, p: np.ndarray | None, track_id: int, stamp: float) -> PersonMeasurement | None:
+    def _emit(self, p: np.ndarray | None, track_id: int, stamp: float,
+              feature: np.ndarray | None = None) -> PersonMeasurement | None:
         if p is None:
             return None
+        self.identity.accept(p, feature, stamp)
         self._last_xy = p
         self._last_stamp = float(stamp)
         return PersonMeasurement(float(p[0]), float(p[1]), float(stamp), int(track_id))

@@ -13,6 +13,14 @@ carries the yaw rate passed in (the heading controller's; None -> 0). A differen
 ``(vx, vy, omega)`` (``omni-dwa``, plain DWB, no heading controller) turn in place toward the goal
 once arrived (Nav2's ``RotateToGoal`` toward the truncated path's last pose, which faces the
 person).
+
+Personal space (``follow.min_distance``): the DWA scores the person's predicted motion
+(:class:`~rldwa.planning.dwa.proximity.PersonProximityCritic`), and when the robot has arrived
+but a standing robot would have the person closer than ``min_distance`` within the DWA horizon
+(they turn back, or pass it), a *retreat* DWA runs instead of stopping: no path, critics obstacle
+(admissibility: never into a wall), person proximity and speed (the least motion that keeps the
+distance); status ``retreat``. A differential base may reverse in a retreat (its kinematics
+allow it; Nav2's ``min_vel_x: 0`` holds for forward driving only).
 """
 
 from __future__ import annotations
@@ -25,7 +33,9 @@ import numpy as np
 from rldwa.config import Config
 from rldwa.geometry import bearing_error
 from rldwa.planning.costmap import Costmap, scan_points
+from rldwa.planning.dwa.critics import ObstacleCritic
 from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA, OmniDWA
+from rldwa.planning.dwa.proximity import PersonProximityCritic, SpeedCritic, threatened
 from rldwa.planning.global_planner import GlobalPlanner, PlanResult
 from rldwa.planning.path import project_onto_path, prune_path, truncate_path
 from rldwa.types import Command, LaserScan, Odometry
@@ -39,6 +49,8 @@ REPLAN_PATH_DEVIATION = 0.5
 DRIVES = {"omni": HolonomicDWA, "omni-dwa": OmniDWA, "diff": DifferentialDWA}
 #: Proportional gain of the differential base's rotation toward the goal once arrived, 1/s.
 ROTATE_GAIN = 1.3
+#: Weight of the retreat planner's speed critic, per m/s (it only breaks ties in favour of rest).
+RETREAT_SPEED_SCALE = 1.0
 
 
 class NavOutput(NamedTuple):
@@ -53,7 +65,8 @@ class NavOutput(NamedTuple):
     status : str
         ``ok``, ``arrived``, ``no_admissible`` (DWA found nothing safe), a planner failure
         (``no_path``, ``start_blocked``, ``invalid_input``), ``invalid_odometry``,
-        ``invalid_goal`` or ``no_scan`` (no valid return in the scan).
+        ``invalid_goal``, ``no_scan`` (no valid return in the scan) or ``retreat`` (backing
+        away or stepping aside from the person).
     dwa : DwaResult or None
         The DWA's debug record when it ran.
     plan : PlanResult or None
@@ -91,7 +104,17 @@ class Navigator:
         c = self.config
         self.costmap = Costmap.from_grid(grid, c.robot, c.costmap)
         self.planner = GlobalPlanner(self.costmap)
-        self.dwa = DRIVES[drive](c.robot, c.dwa, c.costmap, dt=c.sim.dt)
+        m = c.follow.min_distance
+        self.dwa = DRIVES[drive](c.robot, c.dwa, c.costmap, dt=c.sim.dt, min_person_distance=m)
+        self.retreat_dwa = DRIVES[drive](
+            c.robot, c.dwa, c.costmap, dt=c.sim.dt, min_vx=-c.robot.max_vx,
+            critics=(
+                ObstacleCritic(c.dwa.obstacle_scale, c.robot.radius, c.costmap.inflation_radius,
+                               c.costmap.cost_scaling_factor),
+                PersonProximityCritic(max(c.dwa.person_scale, 1.0), m),
+                SpeedCritic(RETREAT_SPEED_SCALE),
+            ),
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -114,6 +137,12 @@ class Navigator:
         vy = min(max(vals[1], -r.max_vy), r.max_vy) if self.drive != "diff" else 0.0
         w = min(max(vals[2], -r.max_omega), r.max_omega)
         return Command(vx, vy, w)
+
+    def _clamp_retreat(self, cmd: Command) -> Command:
+        """Clip a retreat command as :meth:`clamp`, except that any base may reverse."""
+        r = self.config.robot
+        vx = cmd.vx if math.isfinite(cmd.vx) else 0.0
+        return self.clamp(cmd)._replace(vx=min(max(vx, -r.max_vx), r.max_vx))
 
     def _needs_replan(self, time: float, xy: np.ndarray, goal: np.ndarray) -> bool:
         if self._plan is None or not self._plan.ok or len(self._path) < 2:
@@ -143,6 +172,7 @@ class Navigator:
         scan: LaserScan,
         goal_xy: np.ndarray,
         omega: float | None = None,
+        person: np.ndarray | None = None,
     ) -> NavOutput:
         """The command for this control period.
 
@@ -159,6 +189,9 @@ class Navigator:
         omega : float, optional
             ``omni`` only: the heading controller's yaw rate, carried in the command (None: 0);
             ignored by the drives whose DWA chooses omega.
+        person : ndarray, shape (4,), optional
+            The person's estimate ``[x, y, vx, vy]`` (m, m/s) for the personal space; None (or
+            not finite): no personal space is kept.
 
         Returns
         -------
@@ -180,6 +213,23 @@ class Navigator:
         if len(pts) == 0:
             return self._stop("no_scan")
         xy = pose[:2]
+        if person is not None:
+            person = np.asarray(person, dtype=float).reshape(-1)
+            if person.size != 4 or not np.isfinite(person).all():
+                person = None
+        m = self.config.follow.min_distance
+        if person is not None and threatened(xy, person, m, self.config.dwa.sim_time):
+            res = self.retreat_dwa.plan(pose, vel, None, pts, self.costmap,
+                                        omega=w_in if self.drive == "omni" else None,
+                                        person=person)
+            if res.status == "ok":
+                cmd = res.command
+                if self.drive != "omni":  # turn toward the person while backing off
+                    err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
+                    if self.drive == "omni-dwa":
+                        cmd = Command(cmd.vx, cmd.vy, ROTATE_GAIN * err)
+                return NavOutput(self._clamp_retreat(cmd), self._path, "retreat", res,
+                                 self._plan)
         if self.arrived(xy, goal):
             if self.drive != "omni":
                 err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
@@ -197,7 +247,7 @@ class Navigator:
             self._path = truncate_path(plan.path, self.config.follow.truncate_distance, goal)
         self._path = prune_path(self._path, xy)
         res = self.dwa.plan(pose, vel, self._path, pts, self.costmap,
-                            omega=w_in if self.drive == "omni" else None)
+                            omega=w_in if self.drive == "omni" else None, person=person)
         if res.status != "ok":
             return NavOutput(Command(0.0, 0.0, w_keep), self._path, res.status, res, self._plan)
         return NavOutput(self.clamp(res.command), self._path, "ok", res, self._plan)

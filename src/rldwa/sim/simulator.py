@@ -48,6 +48,8 @@ from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.camera import Camera
 from rldwa.sim.kinematics import make_kinematics
 from rldwa.sim.lidar import Lidar, grid_arrays
+from rldwa.sim.pedestrians import make_walker
+from rldwa.sim.people import People
 from rldwa.sim.person import PersonState, WalkingPerson
 from rldwa.types import Command, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.scenario import Scenario
@@ -96,6 +98,8 @@ class SimLog:
 
     def __init__(self) -> None:
         self._rows: list[tuple[float, ...]] = []
+        #: Positions (K, 2) of the other walkers per record (empty without others).
+        self.others: list[np.ndarray] = []
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -108,9 +112,12 @@ class SimLog:
         person: PersonState,
         cmd: Command,
         visible: bool,
-        collided: bool,
+        collided: bool | int,
     ) -> None:
-        """Add one record (times s, poses m/rad, velocities m/s and rad/s)."""
+        """Add one record (times s, poses m/rad, velocities m/s and rad/s).
+
+        ``collided``: a bool, or the contact code (1 map, 2 person, 3 both).
+        """
         self._rows.append(
             (t, pose[0], pose[1], pose[2], vel[0], vel[1], vel[2], person[0], person[1],
              person[2], cmd[0], cmd[1], cmd[2], float(visible), float(collided))
@@ -119,6 +126,7 @@ class SimLog:
     def clear(self) -> None:
         """Drop every record."""
         self._rows.clear()
+        self.others.clear()
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The log as arrays (N records).
@@ -129,10 +137,13 @@ class SimLog:
             ``t`` (N,) s; ``robot`` (N, 3) x, y, theta; ``robot_vel`` (N, 3) body vx, vy, omega;
             ``person`` (N, 2) x, y; ``person_heading`` (N,) rad; ``command`` (N, 3) the command
             received at that step (zeros for the reset record); ``visible`` (N,) bool;
-            ``collision`` (N,) bool.
+            ``collision`` (N,) bool; ``wall_collision``, ``person_contact`` (N,) bool: which
+            body the robot disc overlapped (a person: the target or another walker); with other
+            walkers ``others`` (N, K, 2) their positions, m.
         """
         a = np.array(self._rows, dtype=float).reshape(-1, _LOG_COLUMNS)
-        return {
+        extra = {"others": np.array(self.others, dtype=float)} if self.others else {}
+        return {**extra,
             "t": a[:, 0].copy(),
             "robot": a[:, 1:4].copy(),
             "robot_vel": a[:, 4:7].copy(),
@@ -141,6 +152,8 @@ class SimLog:
             "command": a[:, 10:13].copy(),
             "visible": a[:, 13] > 0.5,
             "collision": a[:, 14] > 0.5,
+            "wall_collision": (a[:, 14].astype(int) & 1) > 0,
+            "person_contact": (a[:, 14].astype(int) & 6) > 0,
         }
 
     def save_npz(self, path: str | Path) -> Path:
@@ -190,12 +203,16 @@ class Simulator:
             self.localizer = PersonLocalizer(self.config.camera)
         self.person = WalkingPerson(scenario.person, self.config.person.radius)
         self.grid = scenario.grid
+        pc = self.config.person
+        self.people = People(
+            make_walker(scenario.person, pc.radius, pc.behaviour, scenario.grid),
+            [make_walker(o, pc.radius, pc.behaviour, scenario.grid) for o in scenario.others],
+            self.config.robot.radius,
+        )
         self._rng = rng if rng is not None else np.random.default_rng()
         self._dt = float(self.config.sim.dt)
         self._r_robot = float(self.config.robot.radius)
         self._r_contact = self._r_robot + float(self.config.person.radius)
-        self._disc = np.zeros((1, 3))
-        self._disc[0, 2] = self.config.person.radius
         self.log = SimLog()
         self.reset()
 
@@ -264,10 +281,16 @@ class Simulator:
 
     def in_collision(self, pose: Pose2D, person: PersonState | None = None) -> bool:
         """Whether the robot disc at ``pose`` overlaps the map or the person disc."""
-        if self.clearance(pose[0], pose[1]) < self._r_robot:
-            return True
+        return self.contact_code(pose, person) > 0
+
+    def contact_code(self, pose: Pose2D, person: PersonState | None = None) -> int:
+        """What the robot disc at ``pose`` overlaps: 0 nothing, +1 the map, +2 the person
+        (+4 another walker: :meth:`People.contact_code <rldwa.sim.people.People.contact_code>`)."""
+        code = 1 if self.clearance(pose[0], pose[1]) < self._r_robot else 0
         p = self._person if person is None else person
-        return math.hypot(pose[0] - p[0], pose[1] - p[1]) < self._r_contact
+        if math.hypot(pose[0] - p[0], pose[1] - p[1]) < self._r_contact:
+            code += 2
+        return code
 
     # ------------------------------------------------------------------ stepping
     def reset(
@@ -297,7 +320,7 @@ class Simulator:
         self._time = 0.0
         self._collisions = 0
         self._still_time = 0.0
-        self._person = self.person.state(0.0)
+        self._person = self.people.reset(self._rng)
         self.log.clear()
         if self.localizer is not None:
             self.localizer.reset()
@@ -310,8 +333,9 @@ class Simulator:
         pose, vel = self.kinematics.step(self._pose, cmd, self._vel, dt)
         self._k += 1
         self._time = self._k * dt
-        self._person = person = self.person.state(self._time)
-        collided = self.in_collision(pose, person)
+        self._person = person = self.people.advance(self._time, dt, self._pose)
+        code = self.contact_code(pose, person) | self.people.contact_code(pose)
+        collided = code > 0
         if collided:
             self._collisions += 1
             vel = Command(0.0, 0.0, 0.0)
@@ -322,21 +346,23 @@ class Simulator:
             self._still_time += dt
         else:
             self._still_time = 0.0
-        self._obs = self._sense(cmd, collided)
+        self._obs = self._sense(cmd, code)
         return self._obs
 
-    def _sense(self, cmd: Command, collided: bool) -> Observation:
+    def _sense(self, cmd: Command, collided: bool | int) -> Observation:
         t = self._time
         pose = self._pose
         vel = self._vel
         person = self._person
-        disc = self._disc
-        disc[0, 0] = person[0]
-        disc[0, 1] = person[1]
-        scan = self.lidar.scan(self.grid, pose, self._rng, disc, t)
+        scan = self.lidar.scan(self.grid, pose, self._rng, self.people.discs(), t)
         visible = self.camera.sees(self.grid, pose, (person[0], person[1]))
+        if visible and self.people.others:
+            visible = not self.people.occluded(pose, 0)
         meas = None
-        if self.localizer is not None:
+        if self.localizer is not None and self.people.others:
+            meas = self.people.perceive(self.camera, self.localizer, self.grid, pose, t,
+                                        self._rng, visible)
+        elif self.localizer is not None:
             meas = self._keypoints_measurement(visible)
         elif visible:
             sigma = self.config.sim.ideal_noise
@@ -345,8 +371,10 @@ class Simulator:
                 person[0] + sigma * float(n[0]), person[1] + sigma * float(n[1]), t, 0
             )
         self.log.append(t, pose, vel, person, cmd, visible, collided)
+        if self.people.others:
+            self.log.others.append(self.people.positions()[1:])
         odom = Odometry(pose[0], pose[1], pose[2], vel[0], vel[1], vel[2], t)
-        return Observation(t, odom, scan, visible, meas, collided)
+        return Observation(t, odom, scan, visible, meas, bool(collided))
 
     def _keypoints_measurement(self, visible: bool) -> PersonMeasurement | None:
         """The ``keypoints`` perception: synthetic frame -> :class:`PersonLocalizer`."""

@@ -35,6 +35,7 @@ from rldwa.planning.dwa.critics import (
     PathDistCritic,
 )
 from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
+from rldwa.planning.dwa.proximity import PersonProximityCritic
 from rldwa.planning.path import arc_length, clip_path, prune_path
 from rldwa.types import Command
 from rldwa.world.grid import OccupancyGrid
@@ -116,6 +117,7 @@ class _DwaPlanner:
         local_path_length: float | None = None,
         obstacle_margin: float = 0.02,
         min_vx: float | None = None,
+        min_person_distance: float = 0.0,
     ) -> None:
         self.robot = robot or RobotConfig()
         self.dwa = dwa or DwaConfig()
@@ -137,6 +139,8 @@ class _DwaPlanner:
             if self.sample_omega and self.holonomic:
                 # DWB's GoalAlign on the heading, weighted as GoalDist (Nav2's defaults: 24, 24).
                 critics = (*critics, GoalAlignCritic(d.goal_dist_scale))
+            if min_person_distance > 0 and d.person_scale > 0:
+                critics = (*critics, PersonProximityCritic(d.person_scale, min_person_distance))
         self.critics = tuple(critics)
         vmax = math.hypot(self.robot.max_vx, self.robot.max_vy if self.holonomic else 0.0)
         self.local_path_length = (
@@ -171,6 +175,7 @@ class _DwaPlanner:
         scan_points: np.ndarray | None = None,
         costmap: Costmap | OccupancyGrid | None = None,
         omega: float | None = None,
+        person: np.ndarray | None = None,
     ) -> DwaResult:
         """Choose the velocity command for this control period.
 
@@ -189,6 +194,8 @@ class _DwaPlanner:
         omega : float, optional
             :class:`HolonomicDWA` only: the yaw rate the heading controller will command
             (None: 0); ignored by the planners that sample omega.
+        person : ndarray, shape (4,), optional
+            The person ``[x, y, vx, vy]`` (m, m/s) for the person-proximity critic.
 
         Returns
         -------
@@ -207,7 +214,7 @@ class _DwaPlanner:
         pts = _finite_rows(scan_points, 2)[:, :2]
         external = self.holonomic and not self.sample_omega
         traj = self.generator.generate(p, v, omega if external else None)
-        ctx = CriticContext(local, pts, cm, path_remaining=remaining)
+        ctx = CriticContext(local, pts, cm, path_remaining=remaining, person=person)
         return self._select(traj, ctx, omega)
 
     def _select(self, traj: Trajectories, ctx: CriticContext, omega: float | None) -> DwaResult:
