@@ -9,9 +9,9 @@ import pytest
 
 import worlds
 from rldwa.config import Config
+from rldwa.planning.dwa.critics import CriticContext
 from rldwa.planning.dwa.generator import TrajectoryGenerator
 from rldwa.planning.dwa.proximity import PersonProximityCritic, intrusion, threatened
-from rldwa.planning.dwa.critics import CriticContext
 from rldwa.planning.navigator import Navigator
 from rldwa.types import LaserScan, Odometry
 from rldwa.world.grid import OccupancyGrid

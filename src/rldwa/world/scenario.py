@@ -484,7 +484,6 @@ def load_scenario(
     """
     if isinstance(name_or_path, str) and name_or_path == RANDOM:
         from rldwa.world.apartment import random_apartment
-
         from rldwa.world.home import add_home_life
 
         scenario = random_apartment(np.random.default_rng(seed), seed=seed)
