@@ -21,7 +21,8 @@ import dataclasses
 import numpy as np
 
 from rldwa.errors import ScenarioError
-from rldwa.world.scenario import Pause, PersonRoute, Scenario, route_segment_problem
+from rldwa.world.scenario import Pause, PersonRoute, Scenario
+from rldwa.world.schema import route_segment_problem
 
 TURN_BACK_P = 0.3
 MAX_TURN_BACKS = 2
