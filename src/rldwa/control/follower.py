@@ -121,8 +121,9 @@ class PersonFollower:
         )
         self.navigator = Navigator(grid, self.config, drive)
         self.target = TargetEstimator(predict_horizon=self.config.follow.predict_horizon)
+        f = self.config.follow
         self.search = Search(grid, self.navigator.planner, self.config.robot.radius,
-                             self.config.follow.search_omega)
+                             f.search_omega, f.predict_horizon)
         self.reset()
 
     def reset(self) -> None:

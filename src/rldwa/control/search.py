@@ -3,8 +3,9 @@
 Phases (:class:`Search`; the reason of each step names the phase):
 
 1. ``last_seen``: go to where the person was predicted to be (the follower's estimate: the last
-   sighting carried ``predict_horizon`` s on with their last velocity), until arrived there or
-   it is unreachable;
+   sighting carried ``predict_horizon`` s on with their last velocity), cut back along that
+   line to the last point a robot fits (the prediction does not know walls), until arrived
+   there or it is unreachable;
 2. ``onward``: go on in the direction they were walking, through the nearest doorway or
    frontier that way: the goal is the free cell (clearance >= ``robot.radius + ONWARD_MARGIN``)
    within ``ONWARD_RANGE`` m of that place and ``ONWARD_CONE`` of their heading that the global
@@ -72,10 +73,13 @@ class Search:
         m.
     search_omega : float
         Rotation speed of the ``look`` phase, rad/s.
+    predict_horizon : float
+        How long the follower's estimate extrapolates the last sighting, s.
     """
 
     def __init__(self, grid: OccupancyGrid, planner: GlobalPlanner, robot_radius: float,
-                 search_omega: float) -> None:
+                 search_omega: float, predict_horizon: float = 3.0) -> None:
+        self.predict_horizon = float(predict_horizon)
         self.grid = grid
         self.planner = planner
         self.robot_radius = float(robot_radius)
@@ -89,11 +93,25 @@ class Search:
         self._look_start = math.nan
         self._start = math.nan
         self._searched: list[str] = []
+        self._place = np.full(2, np.nan)
 
     @property
     def active(self) -> bool:
         """Whether a search is under way."""
         return self.phase != "idle"
+
+    def predicted_place(self, est: TargetEstimate) -> np.ndarray:
+        """The estimate cut back to free space along the prediction line (module docstring)."""
+        v = np.array([est.vx, est.vy], dtype=float)
+        end = np.array([est.x, est.y], dtype=float)
+        start = end - v * min(est.age, self.predict_horizon)
+        n = max(2, math.ceil(float(np.hypot(*(end - start))) / (0.5 * self.grid.resolution)) + 1)
+        pts = start + np.linspace(0.0, 1.0, n)[:, None] * (end - start)
+        ok = self.grid.clearance(pts) >= self.robot_radius + ONWARD_MARGIN
+        if ok.all():
+            return end
+        first_bad = int(np.argmin(ok))
+        return pts[max(first_bad - 1, 0)] if first_bad > 0 else start
 
     def onward_goal(self, place: np.ndarray, heading: float, robot_xy: np.ndarray
                     ) -> np.ndarray | None:
@@ -136,7 +154,9 @@ class Search:
             Whether the navigator, driving to the current goal last step, has arrived there
             or found it unreachable.
         """
-        place = np.array([est.x, est.y], dtype=float)
+        if self.phase == "idle":
+            self._place = self.predicted_place(est)
+        place = self._place
         if self.phase == "idle":
             self.phase, self._goal, self._start = "last_seen", place, time
             self._searched = []
