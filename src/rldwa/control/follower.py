@@ -33,6 +33,7 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
+from rldwa.control.others import OthersTracker
 from rldwa.control.search import Search
 from rldwa.control.target import TargetEstimate, TargetEstimator
 from rldwa.geometry import bearing_error
@@ -58,12 +59,16 @@ class FollowerInput(NamedTuple):
         Latest LiDAR scan, robot frame.
     person : PersonMeasurement or None
         A new person measurement in the map frame, or ``None`` if not seen this step.
+    others : tuple of PersonMeasurement
+        Other people the perception located this step (map frame); the robot keeps its
+        personal-space distance from them too (:mod:`rldwa.control.others`).
     """
 
     time: float
     odom: Odometry | None
     scan: LaserScan | None
     person: PersonMeasurement | None = None
+    others: tuple[PersonMeasurement, ...] = ()
 
 
 class FollowerOutput(NamedTuple):
@@ -122,6 +127,7 @@ class PersonFollower:
         self.navigator = Navigator(grid, self.config, drive)
         self.target = TargetEstimator(predict_horizon=self.config.follow.predict_horizon)
         f = self.config.follow
+        self.others = OthersTracker()
         self.search = Search(grid, self.navigator.planner, self.config.robot.radius,
                              f.search_omega, f.predict_horizon)
         self.reset()
@@ -132,6 +138,7 @@ class PersonFollower:
         self.heading.reset()
         self.navigator.reset()
         self.search.reset()
+        self.others.reset()
         self._nav_status = ""
         self._last = STOP
         self._last_side = 1.0
@@ -206,7 +213,11 @@ class PersonFollower:
                 omega = 0.0
             r = self.config.robot
             omega = float(np.clip(omega, -r.max_omega, r.max_omega))
-        person = None if lost else np.array([est.x, est.y, est.vx, est.vy])
+        self.others.update(inp.time, inp.others or ())
+        people = self.others.states(inp.time)
+        if not lost:
+            people = np.vstack((np.array([[est.x, est.y, est.vx, est.vy]]), people))
+        person = people if len(people) else None
         nav = self.navigator.compute(inp.time, odom, scan, goal, omega=omega, person=person)
         self._nav_status = nav.status
         cmd = nav.command

@@ -80,7 +80,7 @@ def run_episode(
     searching = False
     # a robot turning in place while it searches is not "settled": run on to the duration
     while not sim.done or (searching and sim.time < scenario.duration - 1e-9):
-        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
+        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person, obs.others))
         obs = sim.step(out.command)
         trace.append(out.mode, out.reason, None if out.target is None else out.target[:2])
         searching = out.mode == "search"

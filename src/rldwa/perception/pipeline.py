@@ -38,7 +38,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -109,6 +109,8 @@ class PersonLocalizer:
         self._last_stamp = -math.inf
         self.identity.reset()
         self.rejected_switches = 0
+        #: The other people located in the last frame (map frame, their track ids).
+        self.others: list[PersonMeasurement] = []
 
     @property
     def locked_id(self) -> int | None:
@@ -208,15 +210,35 @@ class PersonLocalizer:
         if len(ids) and depth is not None and isinstance(depth, np.ndarray):
             depth = image_lookup(depth)
 
-        def measure(j: int) -> np.ndarray | None:
+        located: dict[int, np.ndarray | None] = {}
+
+        def measure(j: int) -> np.ndarray | None:  # once per track and frame (depth draws)
             if depth is None:
                 return None
-            return self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
+            if j not in located:
+                located[j] = self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
+            return located[j]
 
         def feature(j: int) -> np.ndarray | None:
             k = owners[det_rows[j]]
             return None if appearance is None or k >= len(appearance) else appearance[k]
 
+        self.others = []
+        result = self._select(ids, tracks, centre_col, measure, feature, stamp)
+        locked = self._locked
+        for j in range(len(ids)):  # everyone else located this frame (for personal space)
+            if int(ids[j]) != locked:
+                p = measure(j)
+                if p is not None:
+                    self.others.append(PersonMeasurement(float(p[0]), float(p[1]),
+                                                         float(stamp), int(ids[j])))
+        return result
+
+    def _select(self, ids: np.ndarray, tracks: np.ndarray, centre_col: float,
+                measure: Callable[[int], np.ndarray | None],
+                feature: Callable[[int], np.ndarray | None], stamp: float
+                ) -> PersonMeasurement | None:
+        """The lock and the followed person's measurement (module docstring, step 3)."""
         ident = self.identity
         if self._locked is not None:
             hit = np.flatnonzero(ids == self._locked)

@@ -189,9 +189,9 @@ class Navigator:
         omega : float, optional
             ``omni`` only: the heading controller's yaw rate, carried in the command (None: 0);
             ignored by the drives whose DWA chooses omega.
-        person : ndarray, shape (4,), optional
-            The person's estimate ``[x, y, vx, vy]`` (m, m/s) for the personal space; None (or
-            not finite): no personal space is kept.
+        person : ndarray, shape (4,) or (K, 4), optional
+            The person's estimate ``[x, y, vx, vy]`` (m, m/s) for the personal space, and rows
+            for other people nearby; None (or no finite row): no personal space is kept.
 
         Returns
         -------
@@ -214,9 +214,13 @@ class Navigator:
             return self._stop("no_scan")
         xy = pose[:2]
         if person is not None:
-            person = np.asarray(person, dtype=float).reshape(-1)
-            if person.size != 4 or not np.isfinite(person).all():
+            person = np.asarray(person, dtype=float)
+            if person.size == 0 or person.size % 4:
                 person = None
+            else:
+                person = person.reshape(-1, 4)
+                person = person[np.isfinite(person).all(axis=1)]
+                person = person if len(person) else None
         m = self.config.follow.min_distance
         if person is not None and threatened(xy, person, m, self.config.dwa.sim_time):
             res = self.retreat_dwa.plan(pose, vel, None, pts, self.costmap,

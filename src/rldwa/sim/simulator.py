@@ -77,6 +77,9 @@ class Observation(NamedTuple):
         The perception's measurement (see the module docstring), else ``None``.
     collided : bool
         Whether this step collided (see the module docstring).
+    others : tuple of PersonMeasurement
+        The other people the ``keypoints`` perception located this step (empty without
+        others in the scenario).
     """
 
     time: float
@@ -85,6 +88,7 @@ class Observation(NamedTuple):
     person_visible: bool
     person: PersonMeasurement | None
     collided: bool
+    others: tuple[PersonMeasurement, ...] = ()
 
 
 _LOG_COLUMNS = 15  # t, robot x y th, vel vx vy w, person x y heading, cmd vx vy w, visible, coll
@@ -374,7 +378,9 @@ class Simulator:
         if self.people.others:
             self.log.others.append(self.people.positions()[1:])
         odom = Odometry(pose[0], pose[1], pose[2], vel[0], vel[1], vel[2], t)
-        return Observation(t, odom, scan, visible, meas, bool(collided))
+        others = tuple(self.localizer.others) if self.localizer is not None and \
+            self.people.others else ()
+        return Observation(t, odom, scan, visible, meas, bool(collided), others)
 
     def _keypoints_measurement(self, visible: bool) -> PersonMeasurement | None:
         """The ``keypoints`` perception: synthetic frame -> :class:`PersonLocalizer`."""

@@ -32,16 +32,19 @@ from rldwa.planning.dwa.generator import Trajectories
 
 
 def predicted_person(person: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Constant-velocity prediction ``q(t) = q_0 + v t`` (T, 2) from ``[x, y, vx, vy]``."""
-    p = np.asarray(person, dtype=float).reshape(4)
-    t = np.asarray(times, dtype=float).reshape(-1, 1)
-    return p[None, :2] + p[None, 2:] * t
+    """Constant-velocity predictions ``q(t) = q_0 + v t`` (K, T, 2) from ``[x, y, vx, vy]`` rows
+    (shape (4,) or (K, 4): the followed person and any other people)."""
+    p = np.asarray(person, dtype=float).reshape(-1, 4)
+    t = np.asarray(times, dtype=float).reshape(1, -1, 1)
+    return p[:, None, :2] + p[:, None, 2:] * t
 
 
 def predicted_distances(traj: Trajectories, person: np.ndarray) -> np.ndarray:
-    """Centre distances ``d_ik`` (N, T) of every rollout pose to the predicted person, m."""
-    q = predicted_person(person, traj.times)
-    return np.hypot(traj.poses[..., 0] - q[None, :, 0], traj.poses[..., 1] - q[None, :, 1])
+    """Centre distances ``d_ik`` (N, T) of every rollout pose to the nearest predicted person, m."""
+    q = predicted_person(person, traj.times)  # (K, T, 2)
+    d = np.hypot(traj.poses[None, ..., 0] - q[:, None, :, 0],
+                 traj.poses[None, ..., 1] - q[:, None, :, 1])
+    return d.min(axis=0)
 
 
 def intrusion(d: np.ndarray, min_distance: float) -> np.ndarray:
@@ -53,7 +56,9 @@ def intrusion(d: np.ndarray, min_distance: float) -> np.ndarray:
 class PersonProximityCritic(Critic):
     """Intrusion into the person's personal space over the horizon (module docstring), m.
 
-    Reads ``ctx.person`` (``[x, y, vx, vy]`` in the map frame, m and m/s, or None: all zeros).
+    Reads ``ctx.person`` (``[x, y, vx, vy]`` rows in the map frame, m and m/s: the followed
+    person and any other people tracked, (4,) or (K, 4); None: all zeros). With several people
+    ``d_ik`` is the distance to the nearest of them.
 
     Parameters
     ----------
@@ -94,14 +99,15 @@ class SpeedCritic(Critic):
 
 def threatened(xy: np.ndarray, person: np.ndarray | None, min_distance: float,
                horizon: float, steps: int = 18) -> bool:
-    """Whether a robot standing at ``xy`` would have the person within ``min_distance``.
+    """Whether a robot standing at ``xy`` would have a person (rows of ``person``) within
+    ``min_distance``.
 
     Checks the constant-velocity prediction at ``steps`` times over ``[0, horizon]`` s.
     """
     if person is None or min_distance <= 0:
         return False
     q = predicted_person(person, np.linspace(0.0, horizon, steps))
-    d = np.hypot(q[:, 0] - xy[0], q[:, 1] - xy[1])
+    d = np.hypot(q[..., 0] - xy[0], q[..., 1] - xy[1])
     return bool(d.min() < min_distance)
 
 
