@@ -46,6 +46,7 @@ def test_search_goes_to_the_place_then_looks_around_then_gives_up_with_a_reason(
     step = s.step(1.0 + turn + 0.1, xy, est, False, False)
     assert step.phase == "gave_up"
     assert "last seen place" in step.reason and "full turn" in step.reason
+    assert step.reason.startswith("gave up the search")
 
 
 def test_a_lost_person_is_found_again_after_leaving_through_a_door() -> None:

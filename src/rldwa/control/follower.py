@@ -20,8 +20,9 @@ used either. Modes (``FollowerOutput.mode``):
   carried ``predict_horizon`` s past the last sighting), then on along their way through the
   nearest doorway or frontier, then stand and rotate toward the side where they were last seen
   for a full turn (rotating also when they were never seen);
-- ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command;
-  or the search gave up (the reason says what was searched).
+  once all that failed the reason says the search gave up (and what was searched), and the
+  robot goes on turning in place toward that side until the person is seen again;
+- ``stop``: inputs missing, stale (older than ``stale_timeout``) or not finite: zero command.
 """
 
 from __future__ import annotations
@@ -196,11 +197,8 @@ class PersonFollower:
             search = self.search.step(inp.time, np.array([odom.x, odom.y]), est,
                                       self._nav_status == "arrived",
                                       self._nav_status in UNREACHABLE)
-            if search.goal is None:
+            if search.goal is None:  # look around (also once given up: the reason says so)
                 self._nav_status = ""
-                if search.phase == "gave_up":
-                    self._last = STOP
-                    return FollowerOutput(STOP, "stop", search.reason, est)
                 return self._rotate(search.reason, est)
             goal = search.goal
             dth = bearing_error((odom.x, odom.y, odom.theta), (goal[0], goal[1]))

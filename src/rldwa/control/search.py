@@ -14,7 +14,9 @@ Phases (:class:`Search`; the reason of each step names the phase):
    person who walked out of view is). Skipped when they were standing still or nothing fits;
 3. ``look``: stand and rotate toward the side where they were last seen for one full turn
    (``2 pi / search_omega`` s);
-4. ``gave_up``: stop, with the reason (what was searched and for how long).
+4. ``gave_up``: the reason says what was searched and for how long; the follower keeps turning
+   in place (a version that stood still instead gave the differential baseline 30 % in view
+   on s2-narrow, seed 0, against 65 % before this search existed).
 
 Any new sighting ends the search (the follower calls :meth:`Search.reset`).
 """
@@ -192,7 +194,7 @@ class Search:
         if self.phase == "look":
             return SearchStep("look", None, f"{unseen}: looking around")
         return SearchStep("gave_up", None, f"gave up the search after {time - self._start:.0f} s "
-                          f"({', '.join(self._searched)}): {unseen}")
+                          f"({', '.join(self._searched)}): {unseen}; turning in place")
 
 
 __all__ = ["Search", "SearchStep"]
