@@ -16,6 +16,7 @@ from rldwa.geometry import Pose2D
 from rldwa.planning.costmap import Costmap
 from rldwa.planning.global_planner import GlobalPlanner
 from rldwa.world.registry import load_scenario
+from rldwa.world.scenario import Pause
 
 CFG = merge_config(Config(), {"sim": {"perception": "ideal"}})
 
@@ -54,8 +55,9 @@ def test_a_lost_person_is_found_again_after_leaving_through_a_door() -> None:
     # behind the partition wall and then east: the robot loses them and must search
     sc = load_scenario("h4-door-and-back")
     person = dataclasses.replace(
-        sc.person, waypoints=np.array([[4.0, 2.5], [7.0, 2.5], [7.0, 4.3], [8.5, 4.3]]),
-        speed=1.3, pauses=(), start_delay=0.0)
+        sc.person, waypoints=np.array([[4.0, 2.5], [7.0, 2.5], [7.0, 4.3], [8.5, 4.3],
+                                       [8.6, 4.3]]),
+        speed=1.3, pauses=(Pause(3, 20.0),), start_delay=0.0)  # stands there, not finished
     sc = dataclasses.replace(sc, person=person, duration=30.0, robot_start=Pose2D(1.0, 2.5, 0.0))
     for controller in ("omni-p", "diff"):
         r = run_episode(sc, controller, 0, CFG, vary=False)

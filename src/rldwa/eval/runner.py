@@ -77,13 +77,10 @@ def run_episode(
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
     obs = sim.reset()
     trace = FollowTrace()
-    searching = False
-    # a robot turning in place while it searches is not "settled": run on to the duration
-    while not sim.done or (searching and sim.time < scenario.duration - 1e-9):
+    while not sim.done:
         out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person, obs.others))
         obs = sim.step(out.command)
         trace.append(out.mode, out.reason, None if out.target is None else out.target[:2])
-        searching = out.mode == "search"
     log = sim.log.to_arrays()
     ref = str(scenario.source) if scenario.source is not None else scenario.name
     f = config.follow
