@@ -15,8 +15,7 @@ Phases (:class:`Search`; the reason of each step names the phase):
 3. ``look``: stand and rotate toward the side where they were last seen for one full turn
    (``2 pi / search_omega`` s);
 4. ``gave_up``: the reason says what was searched and for how long; the follower keeps turning
-   in place (a version that stood still instead gave the differential baseline 30 % in view
-   on s2-narrow, seed 0, against 65 % before this search existed).
+   in place toward the last seen side until the person is seen again.
 
 Any new sighting ends the search (the follower calls :meth:`Search.reset`).
 """
