@@ -118,43 +118,58 @@ def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
     with the shipped SAC policy (the proportional heuristic if no policy is installed): world
     step + follower step per simulated step (DESIGN.md section 5). ``follower_step_ms`` is the
     follower alone (perception estimate, heading, global replan at 1 Hz, DWA) per step.
+    ``sim_steps_per_s_real`` is the same loop under the ``real`` profile (timed 30 Hz
+    perception, latency, misses, lag, drift, gait, 5.5 Hz LiDAR) and ``real_step_overhead``
+    its cost per step relative to ``ideal`` (0.15: 15 % slower); the two are timed in
+    interleaved blocks so that other load on the machine hits both alike.
     """
+    from rldwa.config import load_config
     from rldwa.control.follower import FollowerInput, PersonFollower
     from rldwa.control.heading import ProportionalHeading, SacHeading
     from rldwa.sim.simulator import Simulator
     from rldwa.world.scenario import load_scenario
 
     sc = load_scenario("s1-u-path")
-    try:
-        heading = SacHeading.load()
-    except RldwaError:
-        heading = ProportionalHeading()
-    follower = PersonFollower(sc.grid, drive="omni", heading=heading)
-    sim = Simulator(sc, rng=np.random.default_rng(0))
-    state = {"obs": sim.reset(), "follower_s": 0.0}
 
-    def block() -> None:
-        for _ in range(steps):
-            if sim.done:
-                state["obs"] = sim.reset()
-                follower.reset()
-            obs = state["obs"]
+    def loop(cfg: Any) -> Callable[[], tuple[float, float]]:
+        try:
+            heading = SacHeading.load()
+        except RldwaError:
+            heading = ProportionalHeading()
+        follower = PersonFollower(sc.grid, cfg, drive="omni", heading=heading)
+        sim = Simulator(sc, cfg, rng=np.random.default_rng(0))
+        state = {"obs": sim.reset()}
+
+        def block() -> tuple[float, float]:
+            fol = 0.0
             t0 = time.perf_counter()
-            out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
-            state["follower_s"] += time.perf_counter() - t0
-            state["obs"] = sim.step(out.command)
+            for _ in range(steps):
+                if sim.done:
+                    state["obs"] = sim.reset()
+                    follower.reset()
+                obs = state["obs"]
+                t1 = time.perf_counter()
+                out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
+                fol += time.perf_counter() - t1
+                state["obs"] = sim.step(out.command)
+            return (time.perf_counter() - t0) / steps, fol / steps
 
-    block()  # warm-up
-    per_step, follower_s = [], []
+        return block
+
+    ideal, real = loop(load_config(profile="ideal")), loop(load_config(profile="real"))
+    ideal()  # warm-up
+    real()
+    per_step, follower_s, per_real = [], [], []
     for _ in range(repeats):
-        state["follower_s"] = 0.0
-        t0 = time.perf_counter()
-        block()
-        per_step.append((time.perf_counter() - t0) / steps)
-        follower_s.append(state["follower_s"] / steps)
+        a, f = ideal()
+        per_step.append(a)
+        follower_s.append(f)
+        per_real.append(real()[0])
     return {
         "sim_steps_per_s": 1.0 / statistics.median(per_step),
         "follower_step_ms": statistics.median(follower_s) * 1e3,
+        "sim_steps_per_s_real": 1.0 / statistics.median(per_real),
+        "real_step_overhead": statistics.median(per_real) / statistics.median(per_step) - 1.0,
     }
 
 

@@ -45,17 +45,46 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _config(args: argparse.Namespace):
+    """The run's Config: ``--profile`` and ``--params FILE``, then every ``--set KEY=VALUE``."""
+    from rldwa.config import file_profile, load_config, read_params
+    from rldwa.eval.sweep import parse_assignment, set_key
+
+    data = read_params(args.params) if args.params else {}
+    profile = args.profile or file_profile(data) or args.default_profile
+    cfg = load_config(data, profile=profile)
+    for item in getattr(args, "set", None) or []:
+        key, value = parse_assignment(item)
+        cfg = set_key(cfg, key, value)
+    return cfg
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rldwa.atomic import check_writable_dir
     from rldwa.eval.metrics import summarise
     from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
-    for folder in (args.json.parent if args.json else None, args.plots):
+    config = _config(args)
+    outs = (args.json.parent if args.json else None, args.plots,
+            args.figure.parent if args.figure else None)
+    for folder in outs:
         if folder is not None:
             check_writable_dir(folder)  # fail before the runs, not after
-    results = evaluate(args.scenario, args.controller, args.runs, args.seed, policy=args.policy,
-                       jobs=args.jobs, progress=not args.quiet)
+    if args.sweep:
+        from rldwa.eval.sweep import format_sweep, parse_sweep, run_sweep, write_sweep
+
+        key, values = parse_sweep(args.sweep, config)
+        rows = run_sweep(args.scenario, args.controller, args.runs, args.seed, config, key,
+                         values, policy=args.policy, jobs=args.jobs, progress=not args.quiet,
+                         gain=args.gain)
+        print(format_sweep(rows, key))
+        write_sweep(rows, key, json_path=args.json, figure=args.figure)
+        return 0
+    results = evaluate(args.scenario, args.controller, args.runs, args.seed, config=config,
+                       policy=args.policy, jobs=args.jobs, progress=not args.quiet,
+                       gain=args.gain)
+    print(f"profile {config.sim.profile}; dtheta in degrees (MAE exact and as measured by UWB)")
     print(format_table(summarise([r.metrics for r in results])))
     write_report(results, json_path=args.json, plots=args.plots)
     return 0
@@ -70,10 +99,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
+    config = _config(args)
     check_writable_dir(args.out)  # fail before the runs, not after
-    results = evaluate(PAPER_SCENARIOS, ("omni-rl", "diff"), args.runs, args.seed,
+    results = evaluate(PAPER_SCENARIOS, ("omni-rl", "diff"), args.runs, args.seed, config=config,
                        policy=args.policy, jobs=args.jobs, progress=not args.quiet)
-    print("dtheta in degrees; 'Paper' columns: Table 1 of the paper (real robot, UWB ground truth)")
+    print(f"profile {config.sim.profile}; dtheta in degrees (MAE exact and as measured by UWB); "
+          "'Paper' columns: Table 1 of the paper (real robot, UWB ground truth)")
     print(format_table(summarise([r.metrics for r in results])))
     write_report(results, out=args.out)
     print(f"wrote {args.out / 'metrics.json'}, {args.out / 'table.md'} and "
@@ -86,7 +117,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     result = train(args.preset, obs=args.obs, out=args.out, seed=args.seed, resume=args.resume,
                    device=args.device, steps=args.steps, threads=args.threads,
-                   evaluate=not args.no_eval, progress=not args.quiet)
+                   evaluate=not args.no_eval, progress=not args.quiet, config=_config(args),
+                   randomize=not args.no_randomize)
     if result.interrupted:
         print(f"interrupted at step {result.steps}; checkpoint {result.checkpoint} "
               f"(continue with --resume)")
@@ -158,6 +190,28 @@ def _jobs(value: str) -> int:
     return n
 
 
+def _gain(value: str) -> float:
+    import math
+
+    try:
+        g = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {value!r}") from None
+    if not (math.isfinite(g) and g > 0):
+        raise argparse.ArgumentTypeError("must be a positive number")
+    return g
+
+
+def _profile_args(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--profile", choices=("ideal", "real"), default=None,
+                   help=f"sensing and actuation profile (default: the --params file's "
+                   f"sim.profile, else {default})")
+    p.add_argument("--params", type=Path, help="rldwa parameter YAML (merged over the profile)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override one parameter, e.g. perception.sync=latest (repeatable)")
+    p.set_defaults(default_profile=default)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``rldwa`` command."""
     from rldwa import __version__
@@ -180,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--jobs", type=_jobs, default=2, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _profile_args(p, "real")
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("evaluate", help="run scenarios x controllers and report the metrics")
@@ -193,13 +248,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plots", type=Path, help="write one trajectory figure per run here")
     p.add_argument("--jobs", type=_jobs, default=1, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--gain", type=_gain, help="omni-p's proportional gain, 1/s (default 1.3)")
+    p.add_argument("--sweep", metavar="KEY=V1,V2,...",
+                   help="repeat the evaluation for each value of one parameter "
+                   "(e.g. perception.latency_s=0,0.05,0.1); prints MAE and mean |d omega| "
+                   "per value")
+    p.add_argument("--figure", type=Path,
+                   help="with --sweep: write its figure here (.png/.pdf/.svg)")
+    _profile_args(p, "real")
     p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("train", help="train the SAC yaw policy (checkpoints, resume, export)")
     p.add_argument("--preset", choices=("paper", "quick"), default="quick",
                    help="paper: 3300 episodes x 300 steps; quick: minutes on a CPU")
-    p.add_argument("--obs", choices=("paper", "lidar36"), default="paper",
-                   help="observation: [d, dtheta, omega_prev] or 36 LiDAR sectors + those 3")
+    p.add_argument("--obs", choices=("paper", "lidar36", "delay"), default="paper",
+                   help="observation: [d, dtheta, omega_prev], 36 LiDAR sectors + those 3, or "
+                   "those 3 + five earlier commands + the line-of-sight rate (delay)")
     p.add_argument("--out", type=Path, default=Path("runs/yaw"), help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of torch, env and exploration")
     p.add_argument("--resume", action="store_true", help="continue from OUT's latest checkpoint")
@@ -208,6 +272,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=_jobs, help="override the preset's torch threads")
     p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-randomize", action="store_true",
+                   help="train on the profile's values only (no domain randomisation)")
+    _profile_args(p, "real")
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("replay", help="replay a rosbag2 through the follower (commands out)")

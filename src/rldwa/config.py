@@ -43,6 +43,15 @@ class RobotConfig:
         Linear acceleration limit per axis, m/s^2.
     acc_ang : float
         Yaw acceleration limit, rad/s^2.
+    actuator_tau_s : float
+        Time constant of the first-order lag between the commanded and the executed twist, s
+        (0: executed at once, the ``ideal`` profile).
+    slip_vy, slip_omega : float
+        Mecanum slip: fraction of the commanded lateral speed and yaw rate lost at the floor,
+        [0, 1) (0: no slip).
+    odom_drift : float
+        Odometry scale error: each run draws per-run factors ``1 + N(0, odom_drift^2)`` for the
+        travelled distance and the turned angle that the odometry reports (0: exact odometry).
     """
 
     radius: float = 0.22
@@ -51,9 +60,15 @@ class RobotConfig:
     max_omega: float = 1.5
     acc_lin: float = 1.5
     acc_ang: float = 3.0
+    actuator_tau_s: float = 0.0
+    slip_vy: float = 0.0
+    slip_omega: float = 0.0
+    odom_drift: float = 0.0
 
     def __post_init__(self) -> None:
         _positive(self, "radius", "max_vx", "max_vy", "max_omega", "acc_lin", "acc_ang")
+        _nonnegative(self, "actuator_tau_s", "odom_drift")
+        _fraction(self, "slip_vy", "slip_omega")
 
 
 @dataclass(frozen=True)
@@ -70,6 +85,12 @@ class LidarConfig:
         Valid range, m.
     noise_std : float
         Standard deviation of the additive Gaussian range noise, m.
+    noise_frac : float
+        Further Gaussian range noise proportional to the range: sigma = ``noise_frac * r``
+        (0: none).
+    rate_hz : float
+        Scan rate, Hz; a scan completes at the first control step at or after each scan time
+        and is held until the next (0: a scan every control step, the ``ideal`` profile).
     """
 
     beams: int = 360
@@ -77,10 +98,12 @@ class LidarConfig:
     range_min: float = 0.15
     range_max: float = 12.0
     noise_std: float = 0.01
+    noise_frac: float = 0.0
+    rate_hz: float = 0.0
 
     def __post_init__(self) -> None:
         _positive(self, "beams", "fov", "range_max")
-        _nonnegative(self, "range_min", "noise_std")
+        _nonnegative(self, "range_min", "noise_std", "noise_frac", "rate_hz")
         if self.range_min >= self.range_max:
             raise ConfigError("lidar.range_min must be below lidar.range_max")
 
@@ -105,6 +128,11 @@ class CameraConfig:
         Standard deviation of synthetic keypoint pixel noise, px.
     keypoint_dropout : float
         Probability that a synthetic keypoint is missing, [0, 1].
+    depth_frame_corr : float
+        Share of the depth noise variance common to every pixel of one frame, [0, 1] (the D435's
+        error is largely a per-frame offset of the stereo match; 0: independent pixels).
+    depth_hole_prob : float
+        Probability that a depth pixel reads 0 (no stereo match), [0, 1].
     """
 
     width: int = 640
@@ -119,12 +147,15 @@ class CameraConfig:
     depth_noise: float = 0.002
     pixel_noise: float = 2.0
     keypoint_dropout: float = 0.05
+    depth_frame_corr: float = 0.0
+    depth_hole_prob: float = 0.0
 
     def __post_init__(self) -> None:
         _positive(self, "width", "height", "fx", "fy", "range_max")
         _nonnegative(self, "range_min", "depth_noise", "pixel_noise", "keypoint_dropout")
         if not 0.0 <= self.keypoint_dropout <= 1.0:
             raise ConfigError("camera.keypoint_dropout must lie in [0, 1]")
+        _fraction(self, "depth_frame_corr", "depth_hole_prob", closed=True)
 
     @property
     def hfov(self) -> float:
@@ -142,13 +173,31 @@ class PersonConfig:
         Disc radius seen by the LiDAR and used for collisions, m.
     speed : float
         Default walking speed along the route, m/s (a scenario may override it).
+    sway_amplitude : float
+        Lateral sway of the body centre while walking, m (amplitude; 0: none).
+    sway_freq_hz : float
+        Frequency of that sway, Hz (once per stride).
+    speed_jitter : float
+        Relative standard deviation of the walking speed around the route's speed (a smooth
+        random modulation, correlation time ~2 s; 0: constant speed).
+    stop_rate_hz : float
+        Rate of short unscripted stops while walking, 1/s (0: none).
+    stop_s : float
+        Mean length of such a stop (exponential), s.
     """
 
     radius: float = 0.25
     speed: float = 0.5
+    sway_amplitude: float = 0.0
+    sway_freq_hz: float = 0.9
+    speed_jitter: float = 0.0
+    stop_rate_hz: float = 0.0
+    stop_s: float = 1.0
 
     def __post_init__(self) -> None:
-        _positive(self, "radius", "speed")
+        _positive(self, "radius", "speed", "sway_freq_hz", "stop_s")
+        _nonnegative(self, "sway_amplitude", "stop_rate_hz")
+        _fraction(self, "speed_jitter")
 
 
 @dataclass(frozen=True)
@@ -253,6 +302,85 @@ class DwaConfig:
 
 
 @dataclass(frozen=True)
+class PerceptionConfig:
+    """Timing and failures of the person detections (camera + pose estimator) in simulation.
+
+    Attributes
+    ----------
+    rate_hz : float
+        Frame rate of the camera + pose estimator, Hz; frames are captured at ``k / rate_hz``
+        (between control steps too) (0: one frame at every control step, the ``ideal`` profile).
+    latency_s : float
+        Capture-to-use latency: a frame's detection reaches the follower this long after its
+        capture stamp, s.
+    sync : {"capture", "latest"}
+        How the follower places a detection given in the robot frame: with its odometry pose at
+        the detection's capture stamp (a ``tf2`` lookup at the message stamp) or with the latest
+        pose (``tf2`` "latest", wrong by whatever the robot moved during the latency).
+    miss_prob : float
+        Long-run fraction of frames in which the pose estimator finds nobody, [0, 1).
+    miss_burst_s : float
+        Mean length of a burst of missed frames, s: misses follow a two-state Markov chain whose
+        "miss" state lasts ``miss_burst_s`` on average.
+    false_prob : float
+        Probability per frame that the detection handed on is a false one (a point at a random
+        place inside the camera's view), [0, 1).
+    """
+
+    rate_hz: float = 0.0
+    latency_s: float = 0.0
+    sync: Literal["capture", "latest"] = "capture"
+    miss_prob: float = 0.0
+    miss_burst_s: float = 0.2
+    false_prob: float = 0.0
+
+    def __post_init__(self) -> None:
+        _nonnegative(self, "rate_hz", "latency_s")
+        _positive(self, "miss_burst_s")
+        _fraction(self, "miss_prob", "false_prob")
+        if self.sync not in ("capture", "latest"):
+            raise ConfigError(
+                f"perception.sync must be 'capture' or 'latest', got {self.sync!r}"
+            )
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    """SORT track management of the perception pipeline.
+
+    Attributes
+    ----------
+    max_age, min_hits : int
+        The SORT reference's frame counts: a track unmatched for more than ``max_age`` frames is
+        deleted; it is reported after ``min_hits`` consecutive matches. Used when
+        ``max_age_s`` is 0.
+    iou_threshold : float
+        Minimum IoU of a detection-track match.
+    max_age_s : float
+        When positive, track age is a duration: a track unmatched for longer than this is
+        deleted, s (frame-rate independent).
+    confirm_s : float
+        With ``max_age_s``: a track is reported once it has been matched over at least this
+        long, s.
+    keep_confirmed : bool
+        With ``max_age_s``: a confirmed track stays confirmed while it lives (DeepSORT's track
+        states), instead of needing ``confirm_s`` again after every missed frame (the SORT
+        reference's hit streak).
+    """
+
+    max_age: int = 1
+    min_hits: int = 3
+    iou_threshold: float = 0.3
+    max_age_s: float = 0.0
+    confirm_s: float = 0.1
+    keep_confirmed: bool = False
+
+    def __post_init__(self) -> None:
+        _nonnegative(self, "max_age", "min_hits", "max_age_s", "confirm_s")
+        _fraction(self, "iou_threshold", closed=True)
+
+
+@dataclass(frozen=True)
 class SimConfig:
     """Simulator settings.
 
@@ -269,11 +397,18 @@ class SimConfig:
         and runs its simulator with ``ideal`` (cheaper by ~0.5 ms per step).
     ideal_noise : float
         Standard deviation of the position noise of the ``ideal`` perception, m.
+    profile : {"ideal", "real"}
+        Which sensing and actuation defaults the configuration was built on
+        (:mod:`rldwa.profiles`): ``ideal`` (every sensor each step, no latency, exact odometry,
+        commands executed at once) or ``real`` (the paper's hardware). Set it in a parameter
+        file or with ``--profile``; :func:`load_config` then merges the profile's values under
+        the file's own.
     """
 
     dt: float = 0.05
     perception: Literal["ideal", "keypoints"] = "keypoints"
     ideal_noise: float = 0.03
+    profile: Literal["ideal", "real"] = "ideal"
 
     def __post_init__(self) -> None:
         _positive(self, "dt")
@@ -296,6 +431,8 @@ class Config:
     follow: FollowConfig = field(default_factory=FollowConfig)
     dwa: DwaConfig = field(default_factory=DwaConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
 
 
 def _positive(obj: Any, *names: str) -> None:
@@ -310,6 +447,16 @@ def _nonnegative(obj: Any, *names: str) -> None:
         v = getattr(obj, n)
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
             raise ConfigError(f"{_group(obj)}.{n} must be a non-negative number, got {v!r}")
+
+
+def _fraction(obj: Any, *names: str, closed: bool = False) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        ok = isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v and (
+            v <= 1.0 if closed else v < 1.0)
+        if not ok:
+            raise ConfigError(
+                f"{_group(obj)}.{n} must lie in [0, 1{']' if closed else ')'}, got {v!r}")
 
 
 def _group(obj: Any) -> str:
@@ -383,29 +530,72 @@ def merge_config(base: Config, overrides: Mapping[str, Any]) -> Config:
     return merge_dataclass(base, overrides)
 
 
-def load_config(
-    source: str | Path | Mapping[str, Any] | None = None, base: Config | None = None
-) -> Config:
-    """Load parameters from a YAML file or mapping, merged over ``base`` (the defaults).
+def read_params(path: str | Path) -> Mapping[str, Any]:
+    """The mapping of a parameter YAML file (empty for an empty file).
 
     Raises
     ------
     ConfigError
-        The file is missing or not YAML, or a key/value is invalid.
+        The file is missing, not YAML or not a mapping.
     """
-    base = base or Config()
-    if source is None:
-        return base
-    if isinstance(source, Mapping):
-        return merge_config(base, source)
-    path = Path(source)
+    path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"config file not found: {path}") from None
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"cannot read config {path}: {str(exc).splitlines()[0]}") from None
-    return merge_config(base, data or {})
+    data = data or {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config {path} must be a mapping, got {type(data).__name__}")
+    return data
+
+
+def file_profile(data: Mapping[str, Any]) -> str | None:
+    """The ``sim.profile`` a parameter mapping names, or ``None``."""
+    sim = data.get("sim")
+    prof = sim.get("profile") if isinstance(sim, Mapping) else None
+    return None if prof is None else str(prof)
+
+
+def load_config(
+    source: str | Path | Mapping[str, Any] | None = None,
+    base: Config | None = None,
+    profile: str | None = None,
+) -> Config:
+    """Load parameters from a YAML file or mapping, merged over ``base`` (the defaults).
+
+    A profile (:mod:`rldwa.profiles`) named by ``profile`` (``--profile``) or else by the
+    source's ``sim.profile`` is merged over ``base`` first, so the source's own values win over
+    the profile's; an explicit ``profile`` also wins over the source's ``sim.profile``.
+
+    Raises
+    ------
+    ConfigError
+        The file is missing or not YAML, or a key/value (or the profile name) is invalid.
+    """
+    from rldwa.profiles import profile_values
+
+    base = base or Config()
+    data: Any
+    if source is None:
+        data = {}
+    elif isinstance(source, Mapping):
+        data = source
+    else:
+        data = read_params(source)
+    sim = data.get("sim") if isinstance(data, Mapping) else None
+    name = profile if profile is not None else (
+        sim.get("profile") if isinstance(sim, Mapping) else None)
+    if name is not None:
+        try:
+            base = merge_config(base, profile_values(str(name)))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    cfg = merge_config(base, data)
+    if profile is not None and cfg.sim.profile != profile:
+        cfg = merge_config(cfg, {"sim": {"profile": profile}})
+    return cfg
 
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:

@@ -100,19 +100,23 @@ class Odometry(NamedTuple):
 
 
 class PersonMeasurement(NamedTuple):
-    """A person position measured in the map frame.
+    """A person position measured at a capture time.
 
     Attributes
     ----------
     x, y : float
-        Position, m.
+        Position, m, in ``frame``.
     stamp : float
-        Time of the measurement, s.
+        Capture time of the measurement (the camera frame's stamp, not the time of use), s.
     track_id : int
         Tracker identity (-1 when unknown).
+    frame : {"map", "base"}
+        ``map``: the map (odom) frame; ``base``: the robot frame at ``stamp`` (x forward, y left),
+        placed by the follower with its pose at ``stamp``.
     """
 
     x: float
     y: float
     stamp: float
     track_id: int = -1
+    frame: str = "map"

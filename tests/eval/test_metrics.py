@@ -51,3 +51,36 @@ def test_summary_means_over_runs() -> None:
     assert row["runs"] == 2
     assert row["dtheta_mae_deg"] == pytest.approx(45.0)
     assert row["mean_person_distance_m"] == pytest.approx((2.0 + 4.0) / 2)
+
+
+def test_uwb_bearing_has_the_noise_of_its_positions() -> None:
+    from rldwa.eval.metrics import uwb_bearing
+
+    n = 20001  # 1000 s at 20 Hz: 10,000 UWB samples
+    t = np.arange(n) * 0.05
+    robot = np.zeros((n, 3))
+    person = np.tile([2.0, 0.0], (n, 1))  # dead ahead: exact dtheta = 0
+    log = {"t": t, "robot": robot, "person": person, "person_heading": np.zeros(n)}
+    b = uwb_bearing(log, np.random.default_rng(0), tag_offset=0.0)
+    assert len(b) == pytest.approx(10_000, abs=2)
+    # two positions with sigma 0.1 m per axis, 2 m apart: sigma_bearing ~ sqrt(2) 0.1 / 2
+    assert np.std(b) == pytest.approx(math.sqrt(2) * 0.1 / 2.0, rel=0.08)
+    off = uwb_bearing(log, np.random.default_rng(1), sigma=0.0, tag_offset=0.2)
+    assert np.all(np.abs(off) <= math.asin(0.2 / 2.0) + 1e-9)  # the held tag: up to 5.7 deg
+    assert np.ptp(off) < 1e-12                                   # fixed in the body frame
+
+
+def test_metrics_carry_profile_and_uwb_keys() -> None:
+    n = 41
+    ang = np.radians(np.full(n, 5.0))
+    person = np.c_[2 * np.cos(ang), 2 * np.sin(ang)]
+    log = _log(np.zeros((n, 3)), person)
+    log["t"] = np.arange(n) * 0.05
+    log["person_heading"] = np.zeros(n)
+    m = compute_metrics(log, "s", "c", 3, profile="real")
+    again = compute_metrics(log, "s", "c", 3, profile="real")
+    assert m.profile == "real" and m == again               # seeded by the run's seed
+    assert m.dtheta_mae_deg == pytest.approx(5.0)
+    assert math.isfinite(m.dtheta_uwb_mae_deg) and m.dtheta_uwb_mae_deg != m.dtheta_mae_deg
+    (row,) = summarise([m])
+    assert row["profile"] == "real" and "dtheta_uwb_rmse_deg" in row

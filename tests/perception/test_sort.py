@@ -172,3 +172,47 @@ def test_arbitrary_rows_never_raise(dets):
         out = t.update(dets)
         assert out.shape[1] == 5 and np.isfinite(out).all()
     assert t.update(None).shape == (0, 5)
+
+
+def _person_box(k: int) -> np.ndarray:
+    x = 200.0 + 2.0 * k
+    return np.array([[x, 100.0, x + 60.0, 300.0, 0.9]])
+
+
+def _burst_run(tracker: SortTracker, rate: float, pattern) -> list[bool]:
+    """Frames at ``rate`` Hz; ``pattern(k)`` True: the person is missed in frame k."""
+    ids, reported = set(), []
+    for k in range(120):
+        dets = np.empty((0, 5)) if pattern(k) else _person_box(k)
+        out = tracker.update(dets, stamp=k / rate)
+        if not pattern(k):
+            reported.append(len(out) == 1)
+            ids.update(out[:, 4].astype(int).tolist())
+    return reported, ids
+
+
+def test_duration_tracker_keeps_the_person_at_10_hz_with_bursts_of_misses():
+    bursts = lambda k: k > 10 and k % 12 in (0, 1, 2)   # noqa: E731  3 frames (0.3 s) every 1.2 s
+    timed = SortTracker(max_age_s=0.5, confirm_s=0.1, keep_confirmed=True)
+    reported, ids = _burst_run(timed, 10.0, bursts)
+    assert ids == {1}                         # one identity throughout
+    assert np.mean(reported[5:]) == 1.0       # reported on every frame it is seen
+    frames = SortTracker(max_age=1, min_hits=3)
+    rep_f, ids_f = _burst_run(frames, 10.0, bursts)
+    assert len(ids_f) > 5 and np.mean(rep_f[5:]) < 0.85   # the reference drops and renames it
+
+
+def test_duration_tracker_equals_the_frame_counts_at_their_rate(rng):
+    """max_age 1 frame / min_hits 3 at 20 Hz = max_age_s 0.05 / confirm_s 0.15."""
+    a = SortTracker(max_age=1, min_hits=3)
+    b = SortTracker(max_age_s=0.05, confirm_s=0.15)
+    for k in range(300):
+        u = 500 - 3 * k % 400
+        boxes = [[100 + 2 * k, 50, 160 + 2 * k, 250, 0.9], [u, 80, u + 60, 300, 0.8]]
+        dets = np.array([b for b in boxes if rng.random() > 0.3]).reshape(-1, 5)
+        assert np.array_equal(a.update(dets), b.update(dets, stamp=0.05 * k))
+
+
+def test_duration_tracker_needs_stamps():
+    with pytest.raises(ValueError, match="stamp"):
+        SortTracker(max_age_s=0.5).update(np.empty((0, 5)))

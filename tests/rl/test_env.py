@@ -134,3 +134,28 @@ def test_render_rgb_array() -> None:
     assert (img == [60, 110, 230]).all(axis=2).any()  # the robot
     with pytest.raises(ValueError, match="render_mode"):
         PersonFollowYawEnv(render_mode="human")
+
+
+def test_perceiving_randomised_env_passes_check_env_and_draws_per_episode() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    from rldwa.config import load_config
+    from rldwa.rl.env import DR_RANGES
+
+    env = PersonFollowYawEnv(obs="delay", config=load_config(profile="real"), perceive=True,
+                             randomize=DR_RANGES, episode_steps=30, start_every=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == (10,)
+    lat = set()
+    for _ in range(3):
+        env.reset()
+        lat.add(env.task.sim.config.perception.latency_s)
+        for _ in range(10):
+            obs, _, _, _, info = env.step(np.array([0.3], np.float32))
+        assert obs[2] == pytest.approx(0.45, abs=1e-6) and obs[3] == pytest.approx(0.45, abs=1e-6)
+    assert len(lat) == 3 and all(0.0 <= v <= 0.25 for v in lat)
+    # seen dtheta is the estimate's, not the truth's
+    assert info["seen_dtheta"] != info["dtheta"]

@@ -2,7 +2,9 @@
 
 Pipeline of DESIGN.md section 1 (the same object runs in the simulator and in the ROS 2 node)::
 
-    person measurement -> TargetEstimator (predicted ``predict_horizon`` s while unseen, then held)
+    person measurement -> PersonTracker: placed with the odometry pose at its capture stamp
+        (``perception.sync``), TargetEstimator (predicted to now; ``predict_horizon`` s while
+        unseen, then held)
     heading controller (SAC | proportional | none) on [d, dtheta, omega_prev]  -> omega
     Navigator: global path to the person, truncated before them, DWA rollouts with that omega
                                                                               -> (vx, vy)
@@ -30,7 +32,7 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
-from rldwa.control.target import TargetEstimate, TargetEstimator
+from rldwa.control.target import PersonTracker, TargetEstimate, los_rate
 from rldwa.geometry import bearing_error
 from rldwa.planning.navigator import Navigator, NavOutput
 from rldwa.types import STOP, Command, LaserScan, Odometry, PersonMeasurement
@@ -114,12 +116,14 @@ class PersonFollower:
             max_omega=self.config.robot.max_omega
         )
         self.navigator = Navigator(grid, self.config, drive)
-        self.target = TargetEstimator(predict_horizon=self.config.follow.predict_horizon)
+        self.tracker = PersonTracker(self.config.perception.sync,
+                                     predict_horizon=self.config.follow.predict_horizon)
+        self.target = self.tracker.filter
         self.reset()
 
     def reset(self) -> None:
         """Start a new run: forget the person, the path and the previous command."""
-        self.target.reset()
+        self.tracker.reset()
         self.heading.reset()
         self.navigator.reset()
         self._last = STOP
@@ -161,9 +165,8 @@ class PersonFollower:
             return FollowerOutput(STOP, "stop", problem)
         odom: Odometry = inp.odom  # type: ignore[assignment]
         scan: LaserScan = inp.scan  # type: ignore[assignment]
-        if inp.person is not None:
-            self.target.update(inp.person)
-        est = self.target.estimate(inp.time)
+        self.tracker.observe(odom, inp.person)
+        est = self.tracker.estimate(inp.time)
         if est is None:
             return self._rotate("person never seen", est)
         dth = bearing_error((odom.x, odom.y, odom.theta), (est.x, est.y))
@@ -174,7 +177,8 @@ class PersonFollower:
         omega = None
         if self.drive == "omni":
             d = math.hypot(est.x - odom.x, est.y - odom.y)
-            omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan)))
+            omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan,
+                                                    los_rate(est, odom), est.age)))
             if not math.isfinite(omega):
                 omega = 0.0
             r = self.config.robot

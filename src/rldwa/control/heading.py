@@ -5,7 +5,8 @@ run, then ``controller(HeadingInput(d, dtheta, omega_prev, scan)) -> omega`` (ra
 step. ``omega_prev`` may be left ``None``: the controller then uses its own previous output.
 
 - :class:`SacHeading`: the trained SAC policy (:class:`rldwa.rl.policy.NumpyPolicy`) on the
-  ``paper`` observation ``[d, dtheta, omega_prev]`` or on ``lidar36`` (36 LiDAR sectors + those 3).
+  ``paper`` observation ``[d, dtheta, omega_prev]``, on ``lidar36`` (36 LiDAR sectors + those 3)
+  or on ``delay`` (those 3, five earlier commands and the line-of-sight rate).
 - :class:`ProportionalHeading`: the authors' heuristic ``omega = clip(1.3 dtheta, +-1.5)``.
 - :class:`ZeroHeading`: ``omega = 0`` (the robot keeps its heading).
 """
@@ -16,7 +17,7 @@ import math
 from pathlib import Path
 from typing import NamedTuple, Protocol, runtime_checkable
 
-from rldwa.rl.observation import OMEGA_MAX, build_observation
+from rldwa.rl.observation import OMEGA_MAX, ObservationBuilder
 from rldwa.rl.policy import NumpyPolicy, default_policy_path
 from rldwa.types import LaserScan
 
@@ -34,12 +35,19 @@ class HeadingInput(NamedTuple):
         Previous yaw-rate command, rad/s (``None``: the controller's own last output).
     scan : LaserScan or None
         The current scan (needed by a ``lidar36`` policy only).
+    los_rate : float
+        Rate of the line of sight robot -> person in the map frame, rad/s
+        (:func:`rldwa.control.target.los_rate`; used by a ``delay`` policy only).
+    age : float
+        Age of the newest person measurement (now minus its capture stamp), s (``delay`` only).
     """
 
     d: float
     dtheta: float
     omega_prev: float | None = None
     scan: LaserScan | None = None
+    los_rate: float = 0.0
+    age: float = 0.0
 
 
 @runtime_checkable
@@ -114,6 +122,12 @@ class SacHeading(_Stateful):
         if range_max is None:
             range_max = float(high[0]) if self.kind == "lidar36" and high else 12.0
         self.range_max = float(range_max)
+        self.builder = ObservationBuilder(self.kind, self.range_max)
+
+    def reset(self) -> None:
+        """Forget the previous commands (the robot starts at rest)."""
+        super().reset()
+        self.builder.reset()
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> SacHeading:
@@ -121,10 +135,9 @@ class SacHeading(_Stateful):
         return cls(NumpyPolicy.load(path or default_policy_path()))
 
     def observation(self, inp: HeadingInput):
-        """The policy input (float32 array) for ``inp``."""
-        return build_observation(
-            self.kind, inp.d, inp.dtheta, self._prev(inp), inp.scan, self.range_max
-        )
+        """The policy input (float32 array) for ``inp`` (a ``delay`` policy remembers it)."""
+        return self.builder(inp.d, inp.dtheta, self._prev(inp), inp.scan, inp.los_rate,
+                            inp.age)
 
     def __call__(self, inp: HeadingInput) -> float:
         omega = float(self.policy.act(self.observation(inp)))

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rldwa.types import PersonMeasurement
+from rldwa.types import Odometry, PersonMeasurement
 
 
 class TargetEstimate(NamedTuple):
@@ -115,3 +115,75 @@ class TargetEstimator:
         age = max(0.0, time - self.last_seen)
         p = self._x + self._v * min(max(0.0, time - self._t), self.predict_horizon)
         return TargetEstimate(float(p[0]), float(p[1]), float(self._v[0]), float(self._v[1]), age)
+
+
+class PersonTracker:
+    """Measurements in, the person estimate at any time out: pose history + placement + filter.
+
+    The follower's step 1 (DESIGN.md section 1), shared with the training environment so the
+    policy learns on what the robot sees: each odometry message goes into a
+    :class:`~rldwa.control.pose_history.PoseHistory`; a measurement given in the robot frame is
+    placed in the map with the pose at its capture stamp (``sync="capture"``, a ``tf2`` lookup
+    at the message stamp) or with the latest pose (``sync="latest"``); the
+    :class:`TargetEstimator` then filters it at its capture stamp and :meth:`estimate` predicts
+    to the time asked for.
+
+    Parameters
+    ----------
+    sync : {"capture", "latest"}
+        Placement of robot-frame measurements.
+    predict_horizon : float
+        :class:`TargetEstimator` extrapolation horizon, s.
+    """
+
+    def __init__(self, sync: str = "capture", predict_horizon: float = 3.0) -> None:
+        from rldwa.control.pose_history import PoseHistory
+
+        if sync not in ("capture", "latest"):
+            raise ValueError(f"sync must be 'capture' or 'latest', got {sync!r}")
+        self.sync = sync
+        self.history = PoseHistory()
+        self.filter = TargetEstimator(predict_horizon=predict_horizon)
+        self._latest: tuple[float, float, float] | None = None
+
+    def reset(self) -> None:
+        """Forget the poses and the person."""
+        self.history.reset()
+        self.filter.reset()
+        self._latest = None
+
+    def observe(self, odom: Odometry, person: PersonMeasurement | None) -> None:
+        """Add one odometry pose and, when given, place and fuse one measurement."""
+        from rldwa.control.pose_history import place
+
+        self.history.add(odom)
+        self._latest = (float(odom.x), float(odom.y), float(odom.theta))
+        if person is None:
+            return
+        if person.frame == "base":
+            pose = self.history.lookup(person.stamp) if self.sync == "capture" else self._latest
+            if pose is None:
+                return
+            person = place(person, pose)
+        self.filter.update(person)
+
+    def estimate(self, time: float) -> TargetEstimate | None:
+        """:meth:`TargetEstimator.estimate` at ``time`` (s)."""
+        return self.filter.estimate(time)
+
+
+def los_rate(est: TargetEstimate, odom: Odometry) -> float:
+    """Rate of the line-of-sight angle robot -> person in the map frame, rad/s.
+
+    ``(r x (v_p - v_r)) / |r|^2`` with ``r`` the estimated person position relative to the
+    robot, ``v_p`` the estimated person velocity and ``v_r`` the robot's odometry velocity in
+    the map frame; the bearing error changes at ``los_rate - omega``. 0 when ``|r| < 0.1`` m.
+    """
+    rx, ry = est.x - odom.x, est.y - odom.y
+    r2 = rx * rx + ry * ry
+    if r2 < 0.01:
+        return 0.0
+    c, s = math.cos(odom.theta), math.sin(odom.theta)
+    vx = est.vx - (c * odom.vx - s * odom.vy)
+    vy = est.vy - (s * odom.vx + c * odom.vy)
+    return (rx * vy - ry * vx) / r2

@@ -173,12 +173,13 @@ PAPER_TABLE1: dict[tuple[str, str], tuple[float, float, float, float]] = {
 def format_table(summary: Sequence[Mapping[str, Any]], with_paper: bool = True) -> str:
     """The paper-style table (Markdown) of per-(scenario, controller) means, beside Table 1.
 
-    Columns: dtheta mean / std / RMSE / MAE in degrees, the fraction of time the person was in
+    Columns: dtheta mean / std / RMSE / MAE in degrees (exact), the MAE as the paper's UWB
+    measured it (:func:`rldwa.eval.metrics.uwb_bearing`), the fraction of time the person was in
     the camera's view, collisions per run, mean robot-person distance; then the paper's four
     figures where the paper has that cell (its "Omnidir." is ``omni-rl``).
     """
-    head = ["Scenario", "Controller", "Runs", "Mean", "Std", "RMSE", "MAE", "In view", "Coll.",
-            "Dist. m"]
+    head = ["Scenario", "Controller", "Runs", "Mean", "Std", "RMSE", "MAE", "UWB MAE", "In view",
+            "Coll.", "Dist. m"]
     if with_paper:
         head += ["Paper mean", "Paper std", "Paper RMSE", "Paper MAE"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -187,6 +188,7 @@ def format_table(summary: Sequence[Mapping[str, Any]], with_paper: bool = True) 
             str(row["scenario"]), str(row["controller"]), str(row["runs"]),
             f"{row['dtheta_mean_deg']:.2f}", f"{row['dtheta_std_deg']:.2f}",
             f"{row['dtheta_rmse_deg']:.2f}", f"{row['dtheta_mae_deg']:.2f}",
+            f"{float(row.get('dtheta_uwb_mae_deg', float('nan'))):.2f}",
             f"{100 * float(row['in_view_fraction']):.1f} %", f"{row['collisions']:.1f}",
             f"{row['mean_person_distance_m']:.2f}",
         ]

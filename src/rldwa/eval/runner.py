@@ -4,7 +4,7 @@ Controllers (DESIGN.md section 5):
 
 - ``omni-rl``: omnidirectional base, DWA for (vx, vy), the shipped SAC policy for omega (RL-DWA);
 - ``omni-p``: omnidirectional base, DWA for (vx, vy), the authors' heuristic
-  ``omega = clip(1.3 dtheta, +-1.5)``;
+  ``omega = clip(1.3 dtheta, +-1.5)``; ``omni-p:K`` (or ``--gain K``) uses gain K instead;
 - ``omni-dwa``: omnidirectional base, the DWA samples (vx, vy, omega) and its path-alignment
   critic on the heading turns the robot (plain Nav2 DWB on a holonomic base, no heading
   controller): the naive omnidirectional baseline RL-DWA's decoupled yaw is judged against;
@@ -64,18 +64,50 @@ class RunResult(NamedTuple):
     scenario: str = ""
 
 
-def make_heading(controller: str, config: Config, policy: str | Path | None) -> HeadingController:
-    """The heading controller of a named controller (omni drives only)."""
+#: The authors' heuristic gain of ``omni-p``, 1/s.
+DEFAULT_GAIN = 1.3
+
+
+def make_heading(controller: str, config: Config, policy: str | Path | None,
+                 gain: float | None = None) -> HeadingController:
+    """The heading controller of a named controller (omni drives only).
+
+    ``gain`` (1/s) sets ``omni-p``'s proportional gain (default :data:`DEFAULT_GAIN`).
+    """
     if controller == "omni-rl":
         return SacHeading.load(policy)
-    return ProportionalHeading(max_omega=config.robot.max_omega)
+    return ProportionalHeading(gain=DEFAULT_GAIN if gain is None else float(gain),
+                               max_omega=config.robot.max_omega)
+
+
+def split_controller(name: str) -> tuple[str, float | None]:
+    """``omni-p:K`` -> ``("omni-p", K)`` (a gain K, 1/s); other names -> ``(name, None)``.
+
+    Raises
+    ------
+    RldwaError
+        A gain on another controller, or one that is not a positive number.
+    """
+    base, sep, tail = name.partition(":")
+    if not sep:
+        return name, None
+    try:
+        gain = float(tail)
+    except ValueError:
+        gain = float("nan")
+    if base != "omni-p" or not (gain > 0 and gain < float("inf")):
+        raise RldwaError(f"bad controller {name!r}: only omni-p takes a gain, as omni-p:K "
+                         "with K > 0 (1/s)")
+    return base, gain
 
 
 def check_controller(name: str) -> str:
-    """Return the drive of a controller name, or raise a clear error."""
-    if name not in CONTROLLERS:
-        raise RldwaError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
-    return CONTROLLERS[name]
+    """Return the drive of a controller name (``omni-p:K`` included), or raise a clear error."""
+    base, _ = split_controller(name)
+    if base not in CONTROLLERS:
+        raise RldwaError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}"
+                         " (omni-p:K for a gain K)")
+    return CONTROLLERS[base]
 
 
 def sim_drive(drive: str) -> str:
@@ -97,6 +129,7 @@ def run_episode(
     config: Config | None = None,
     policy: str | Path | None = None,
     vary: bool = True,
+    gain: float | None = None,
 ) -> RunResult:
     """Run one closed-loop episode until the simulator is done and score it."""
     from rldwa.sim.simulator import Simulator
@@ -106,7 +139,9 @@ def run_episode(
     rng = np.random.default_rng(seed)
     if vary:
         scenario = vary_scenario(scenario, rng)
-    heading = make_heading(controller, config, policy) if drive == "omni" else None
+    base, own_gain = split_controller(controller)
+    gain = own_gain if own_gain is not None else gain
+    heading = make_heading(base, config, policy, gain) if drive == "omni" else None
     follower = PersonFollower(scenario.grid, config, drive, heading)  # type: ignore[arg-type]
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
     obs = sim.reset()
@@ -115,12 +150,13 @@ def run_episode(
         obs = sim.step(out.command)
     log = sim.log.to_arrays()
     ref = str(scenario.source) if scenario.source is not None else scenario.name
-    return RunResult(compute_metrics(log, scenario.name, controller, seed), log, ref)
+    metrics = compute_metrics(log, scenario.name, controller, seed, config.sim.profile)
+    return RunResult(metrics, log, ref)
 
 
-def _job(args: tuple[str, str, int, Config, str | None]) -> RunResult:
-    name, controller, seed, config, policy = args
-    res = run_episode(load_scenario(name), controller, seed, config, policy)
+def _job(args: tuple[str, str, int, Config, str | None, float | None]) -> RunResult:
+    name, controller, seed, config, policy, gain = args
+    res = run_episode(load_scenario(name), controller, seed, config, policy, gain=gain)
     return res._replace(scenario=name)
 
 
@@ -134,6 +170,7 @@ def evaluate(
     jobs: int = 1,
     progress: bool = True,
     on_result: Callable[[RunResult], None] | None = None,
+    gain: float | None = None,
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
 
@@ -153,7 +190,7 @@ def evaluate(
     if policy is not None and any(c == "omni-rl" for c in controllers):
         SacHeading.load(policy)  # fail early on a bad policy file
     tasks = [
-        (s, c, seed + k, config, None if policy is None else str(policy))
+        (s, c, seed + k, config, None if policy is None else str(policy), gain)
         for s in scenarios
         for c in controllers
         for k in range(runs)

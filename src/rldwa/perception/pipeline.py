@@ -29,6 +29,14 @@
    ``[range_min, range_max]`` are rejected;
 5. the surface point is pushed ``surface_offset`` m further along the horizontal viewing ray to
    the body axis (half a chest depth; 0 gives the paper's raw surface point).
+
+Every measurement carries the frame's **capture stamp** (the ``stamp`` given to
+:meth:`PersonLocalizer.update`, not the time it is used). With ``output_frame="base"`` it is
+given in the robot frame at that stamp (``PersonMeasurement.frame == "base"``), so that the
+follower places it with its own pose at the stamp (:mod:`rldwa.control.pose_history`); the
+robot pose passed in then only serves the yaw stabilisation and the re-acquisition gate.
+SORT's age and confirmation are frame counts or durations on those stamps
+(:class:`~rldwa.config.TrackingConfig`).
 """
 
 from __future__ import annotations
@@ -38,7 +46,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rldwa.config import CameraConfig
+from rldwa.config import CameraConfig, TrackingConfig
 from rldwa.perception.keypoints import MIN_SCORE, Keypoints, bbox_from_keypoints, centre_point
 from rldwa.perception.localize import DepthLookup, depth_at, image_lookup, pixel_to_map
 from rldwa.perception.sort import SortTracker
@@ -67,6 +75,11 @@ class PersonLocalizer:
         Base radius around the last locked position in which a new track can take the lock, m.
     max_person_speed : float
         Growth rate of that radius while the person is unseen, m/s.
+    tracking : TrackingConfig, optional
+        SORT settings; overrides ``max_age``, ``min_hits`` and ``iou_threshold`` and, with
+        ``tracking.max_age_s > 0``, makes track age and confirmation durations.
+    output_frame : {"map", "base"}
+        Frame of the emitted measurements (see the module docstring).
     """
 
     def __init__(
@@ -81,6 +94,8 @@ class PersonLocalizer:
         surface_offset: float = SURFACE_OFFSET,
         reacquire_gate: float = 0.75,
         max_person_speed: float = 1.5,
+        tracking: TrackingConfig | None = None,
+        output_frame: str = "map",
     ) -> None:
         self.camera = camera
         self.min_score = float(min_score)
@@ -88,7 +103,17 @@ class PersonLocalizer:
         self.surface_offset = float(surface_offset)
         self.reacquire_gate = float(reacquire_gate)
         self.max_person_speed = float(max_person_speed)
-        self.tracker = SortTracker(max_age, min_hits, iou_threshold)
+        if output_frame not in ("map", "base"):
+            raise ValueError(f"output_frame must be 'map' or 'base', got {output_frame!r}")
+        self.output_frame = output_frame
+        if tracking is not None:
+            timed = tracking.max_age_s > 0
+            self.tracker = SortTracker(
+                tracking.max_age, tracking.min_hits, tracking.iou_threshold,
+                max_age_s=tracking.max_age_s if timed else None, confirm_s=tracking.confirm_s,
+                keep_confirmed=tracking.keep_confirmed)
+        else:
+            self.tracker = SortTracker(max_age, min_hits, iou_threshold)
         self.reset()
 
     def reset(self) -> None:
@@ -186,7 +211,7 @@ class PersonLocalizer:
             centre_col = -self.camera.fx * psi  # where the image centre column lies now
         else:
             centre_col = self.camera.cx
-        tracks = self.tracker.update(dets)
+        tracks = self.tracker.update(dets, stamp)
         det_rows = self.tracker.last_detections
         ids = tracks[:, 4].astype(int)
         if len(ids) and depth is not None and isinstance(depth, np.ndarray):
@@ -200,7 +225,7 @@ class PersonLocalizer:
         if self._locked is not None:
             hit = np.flatnonzero(ids == self._locked)
             if len(hit):
-                return self._emit(measure(int(hit[0])), self._locked, stamp)
+                return self._emit(measure(int(hit[0])), self._locked, stamp, robot_pose)
             if np.any(self.tracker.track_ids == self._locked):
                 return None  # coasting: SORT may still re-associate it
             self._locked = None
@@ -212,7 +237,7 @@ class PersonLocalizer:
                 p = measure(int(j))
                 if p is not None:
                     self._locked = int(ids[j])
-                    return self._emit(p, self._locked, stamp)
+                    return self._emit(p, self._locked, stamp, robot_pose)
             return None
         gate = self.reacquire_gate + self.max_person_speed * max(stamp - self._last_stamp, 0.0)
         best, best_d, best_p = -1, math.inf, None
@@ -226,13 +251,19 @@ class PersonLocalizer:
         if best < 0:
             return None
         self._locked = int(ids[best])
-        return self._emit(best_p, self._locked, stamp)
+        return self._emit(best_p, self._locked, stamp, robot_pose)
 
-    def _emit(self, p: np.ndarray | None, track_id: int, stamp: float) -> PersonMeasurement | None:
+    def _emit(self, p: np.ndarray | None, track_id: int, stamp: float,
+              robot_pose: tuple[float, float, float]) -> PersonMeasurement | None:
         if p is None:
             return None
         self._last_xy = p
         self._last_stamp = float(stamp)
+        if self.output_frame == "base":
+            dx, dy = float(p[0]) - robot_pose[0], float(p[1]) - robot_pose[1]
+            c, s = math.cos(robot_pose[2]), math.sin(robot_pose[2])
+            return PersonMeasurement(c * dx + s * dy, -s * dx + c * dy, float(stamp),
+                                     int(track_id), "base")
         return PersonMeasurement(float(p[0]), float(p[1]), float(stamp), int(track_id))
 
 

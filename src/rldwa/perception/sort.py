@@ -28,6 +28,17 @@ One :meth:`SortTracker.update` per frame (also with no boxes):
    (``hit_streak >= min_hits``) or the tracker is in its first ``min_hits`` frames; tracks not
    updated for more than ``max_age`` frames are deleted.
 
+**Durations** (``max_age_s`` given; :class:`rldwa.config.TrackingConfig`): the frame counts of
+step 4 become times on the frames' stamps, so the tracker behaves the same at any frame rate:
+a track is deleted when unmatched for longer than ``max_age_s`` (s); it is reported when
+matched this frame and its current run of matched frames began at least ``confirm_s`` s ago
+(a run begins at the creating frame, or at the missed frame before a re-match, as the reference's
+hit streak counts matches)
+(``min_hits`` matches after the creating frame at rate ``r`` is ``confirm_s = min_hits / r``),
+or while the tracker is younger than ``confirm_s`` (the reference's first ``min_hits`` frames); with ``keep_confirmed`` a track once confirmed stays
+confirmed until deleted (DeepSORT's tentative/confirmed states), so a missed frame does not
+cost another ``confirm_s`` of silence. The Kalman filter still steps once per frame.
+
 Deviation from the reference (not reachable on valid input): rows that are not valid boxes
 (:func:`valid_rows`: a non-finite value, a side below :data:`MIN_SIDE`, an area that overflows)
 are dropped before association (the reference would divide by zero or propagate NaN).
@@ -144,6 +155,13 @@ class SortTracker:
         Consecutive matched frames before a track is reported.
     iou_threshold : float
         Minimum IoU for a detection-track match.
+    max_age_s : float, optional
+        Use durations (see the module docstring): a track unmatched longer than this is
+        deleted, s. :meth:`update` then needs each frame's ``stamp``.
+    confirm_s : float
+        With ``max_age_s``: matched time before a track is reported, s.
+    keep_confirmed : bool
+        With ``max_age_s``: confirmed tracks stay confirmed until deleted.
 
     Attributes
     ----------
@@ -160,12 +178,26 @@ class SortTracker:
     array([[ 10.,  20.,  50., 120.,   1.]])
     """
 
-    def __init__(self, max_age: int = 1, min_hits: int = 3, iou_threshold: float = 0.3) -> None:
+    def __init__(
+        self,
+        max_age: int = 1,
+        min_hits: int = 3,
+        iou_threshold: float = 0.3,
+        *,
+        max_age_s: float | None = None,
+        confirm_s: float = 0.1,
+        keep_confirmed: bool = False,
+    ) -> None:
         if max_age < 0 or min_hits < 0:
             raise ValueError("max_age and min_hits must be non-negative")
+        if max_age_s is not None and not (max_age_s >= 0 and confirm_s >= 0):
+            raise ValueError("max_age_s and confirm_s must be non-negative")
         self.max_age = int(max_age)
         self.min_hits = int(min_hits)
         self.iou_threshold = float(iou_threshold)
+        self.max_age_s = None if max_age_s is None else float(max_age_s)
+        self.confirm_s = float(confirm_s)
+        self.keep_confirmed = bool(keep_confirmed)
         self.reset()
 
     def reset(self) -> None:
@@ -179,6 +211,12 @@ class SortTracker:
         self._hits = np.empty(0, dtype=int)
         self._streak = np.empty(0, dtype=int)
         self._age = np.empty(0, dtype=int)
+        self._t_upd = np.empty(0)  # stamp of the last match, s (durations)
+        self._t_run = np.empty(0)  # stamp at which the current run of matches began, s
+        self._conf = np.empty(0, dtype=bool)
+        self._t0: float | None = None
+        self._t_frame: float | None = None  # stamp of the previous frame, s
+        self._t_now: float | None = None
         self.last_detections = np.empty(0, dtype=int)
 
     @property
@@ -219,9 +257,11 @@ class SortTracker:
         self._x, self._p = self._x[mask], self._p[mask]
         self._ids, self._tsu = self._ids[mask], self._tsu[mask]
         self._hits, self._streak, self._age = self._hits[mask], self._streak[mask], self._age[mask]
+        self._t_upd, self._t_run = self._t_upd[mask], self._t_run[mask]
+        self._conf = self._conf[mask]
 
     # ------------------------------------------------------------------ one frame
-    def update(self, dets: np.ndarray | None = None) -> np.ndarray:
+    def update(self, dets: np.ndarray | None = None, stamp: float | None = None) -> np.ndarray:
         """Process one frame of detections.
 
         Parameters
@@ -229,6 +269,8 @@ class SortTracker:
         dets : numpy.ndarray, optional
             (N, 5) ``[x1, y1, x2, y2, score]`` px (N may be 0; ``None`` means no boxes). Rows
             that are not valid boxes (:func:`valid_rows`) are ignored.
+        stamp : float, optional
+            Capture time of the frame, s; required with ``max_age_s`` (ignored otherwise).
 
         Returns
         -------
@@ -237,12 +279,22 @@ class SortTracker:
             ids are positive integers, unique per tracker. Row order follows the reference
             (newest track first).
         """
+        timed = self.max_age_s is not None
+        if timed:
+            if stamp is None or not np.isfinite(stamp):
+                raise ValueError("a duration-based SortTracker needs each frame's stamp")
+            stamp = float(stamp)
+            if self._t0 is None:
+                self._t0 = stamp
+            self._t_frame, self._t_now = self._t_now, stamp
         self.frame_count += 1
         d = np.empty((0, 5)) if dets is None else np.asarray(dets, dtype=float).reshape(-1, 5)
         ok = valid_rows(d)
         rows = np.flatnonzero(ok)
         d = d[ok]
 
+        if timed and len(self._ids):
+            self._t_run[self._tsu > 0] = np.nan  # a missed frame ends the run of matches
         pred = self._predict()
         finite = np.isfinite(pred).all(axis=1)
         if not finite.all():
@@ -267,17 +319,41 @@ class SortTracker:
             self._hits = np.concatenate([self._hits, zeros])
             self._streak = np.concatenate([self._streak, zeros])
             self._age = np.concatenate([self._age, zeros])
+            nan = np.full(k, np.nan)
+            self._t_upd = np.concatenate([self._t_upd, nan])
+            self._t_run = np.concatenate([self._t_run, nan])
+            self._conf = np.concatenate([self._conf, np.zeros(k, dtype=bool)])
             det_of = np.concatenate([det_of, rows[new_dets]])
 
-        report = (self._tsu < 1) & (
-            (self._streak >= self.min_hits) | (self.frame_count <= self.min_hits)
-        )
+        if timed:
+            eps = 1e-9
+            hit = self._tsu < 1
+            born = np.isnan(self._t_upd)
+            self._t_upd[hit] = stamp
+            # a run begins at the creating frame, or at the frame before a re-match
+            start = hit & np.isnan(self._t_run)
+            self._t_run[start & born] = stamp
+            self._t_run[start & ~born] = self._t_frame if self._t_frame is not None else stamp
+            with np.errstate(invalid="ignore"):
+                ran = hit & (stamp - self._t_run >= self.confirm_s - eps)
+            if self.keep_confirmed:
+                self._conf |= ran
+                ran = hit & self._conf
+            warm = stamp - self._t0 < self.confirm_s - eps  # type: ignore[operator]
+            report = ran | (hit & warm)
+        else:
+            report = (self._tsu < 1) & (
+                (self._streak >= self.min_hits) | (self.frame_count <= self.min_hits)
+            )
         idx = np.flatnonzero(report)[::-1]
         out = np.empty((len(idx), 5))
         out[:, :4] = x_to_box(self._x[idx])
         out[:, 4] = self._ids[idx]
         self.last_detections = det_of[idx]
-        alive = self._tsu <= self.max_age
+        if timed:
+            alive = ~(stamp - self._t_upd > self.max_age_s + 1e-9)
+        else:
+            alive = self._tsu <= self.max_age
         if not alive.all():
             self._keep(alive)
         return out

@@ -10,9 +10,14 @@ Spaces
 action
     ``Box(-1, 1, (1,))``; the executed yaw rate is ``omega = 1.5 a`` rad/s.
 observation
-    ``paper``: ``[d, dtheta, omega_prev]`` or ``lidar36``: 36 LiDAR sectors + those 3
-    (:mod:`rldwa.rl.observation`), ``float32``; ``d`` and ``dtheta`` from ground truth, measured
-    after the step; ``omega_prev`` is the yaw rate just commanded (0 at reset).
+    ``paper``: ``[d, dtheta, omega_prev]``, ``lidar36``: 36 LiDAR sectors + those 3, or
+    ``delay``: those 3 + five earlier commands + the line-of-sight rate
+    (:mod:`rldwa.rl.observation`), ``float32``; ``d`` and ``dtheta`` measured after the step,
+    from ground truth or (``perceive=True``) from the person estimate as the follower makes it
+    (measurements with the configuration's rate, latency, misses, placed at their capture
+    stamp or with the latest pose, predicted to now); ``omega_prev`` is the yaw rate just
+    commanded (0 at reset). ``randomize`` draws the sensing and actuation parameters per
+    episode (:data:`DR_RANGES`).
 
 Reward (the paper's, exactly)::
 
@@ -49,12 +54,22 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.geometry import Pose2D, bearing_error
-from rldwa.rl.observation import OMEGA_MAX, build_observation, obs_spec
+from rldwa.rl.observation import OMEGA_MAX, ObservationBuilder, obs_spec
 from rldwa.types import Command, LaserScan
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import Scenario
 
 ENV_ID = "rldwa/PersonFollowYaw-v0"
+
+#: Domain randomisation over the ``real`` ranges (issue "Real conditions"): perception latency
+#: 0-0.25 s, frame rate 10-30 Hz, miss fraction 0-0.2, actuator lag 0-0.2 s, both placements.
+DR_RANGES: dict[str, Any] = {
+    "perception.latency_s": (0.0, 0.25),
+    "perception.rate_hz": (10.0, 30.0),
+    "perception.miss_prob": (0.0, 0.2),
+    "robot.actuator_tau_s": (0.0, 0.2),
+    "perception.sync": ["capture", "latest"],
+}
 EPISODE_STEPS = 300
 START_EVERY = 20
 
@@ -82,7 +97,7 @@ def default_navigator(grid: OccupancyGrid, config: Config, drive: str) -> Any:
 
 
 class TaskState(NamedTuple):
-    """Ground truth after a reset or a step of :class:`YawTask`.
+    """Ground truth (and what the robot perceives) after a reset or a step of :class:`YawTask`.
 
     Attributes
     ----------
@@ -100,6 +115,14 @@ class TaskState(NamedTuple):
         Whether the person is in the camera's view.
     time : float
         Simulation time, s.
+    seen_d, seen_dtheta : float
+        Distance (m) and bearing error (rad) of the person **estimate** relative to the
+        odometry pose: what the follower would feed its heading controller (ground truth when
+        the task does not perceive).
+    los_rate : float
+        Line-of-sight rate of the estimate, rad/s (:func:`rldwa.control.target.los_rate`).
+    seen_age : float
+        Age of the newest measurement, s (0 when the task does not perceive).
     """
 
     d: float
@@ -109,6 +132,10 @@ class TaskState(NamedTuple):
     collided: bool
     in_view: bool
     time: float
+    seen_d: float = 0.0
+    seen_dtheta: float = 0.0
+    los_rate: float = 0.0
+    seen_age: float = 0.0
 
 
 class YawTask:
@@ -129,6 +156,13 @@ class YawTask:
         Sensor noise of the simulator.
     navigator_factory : callable, optional
         ``(grid, config, drive) -> navigator`` (default :func:`default_navigator`).
+    perceive : bool
+        ``False``: the navigator's goal and the observation are the person's true position.
+        ``True``: they are what the robot sees: the simulator's person measurements (``ideal``
+        perception with the configuration's timing: rate, latency, misses, false detections)
+        go through the follower's :class:`~rldwa.control.target.PersonTracker` (placement at
+        the capture stamp or the latest pose, ``perception.sync``; prediction to now), relative
+        to the odometry pose. Until the first measurement arrives the truth stands in.
     """
 
     def __init__(
@@ -137,33 +171,62 @@ class YawTask:
         config: Config,
         rng: np.random.Generator,
         navigator_factory: NavigatorFactory | None = None,
+        perceive: bool = False,
     ) -> None:
-        from rldwa.sim.simulator import Simulator
-
         self.scenario = scenario
         self.config = config
+        self.perceive = bool(perceive)
         self._factory = navigator_factory or default_navigator
-        # The task reads the person's true position: no perception pipeline is needed.
-        ideal = dataclasses.replace(config, sim=dataclasses.replace(config.sim, perception="ideal"))
-        self.sim = Simulator(scenario, ideal, drive="omni", rng=rng)
+        self._build_sim(config, rng)
         self.navigator = self._factory(scenario.grid, config, "omni")
         self.state: TaskState | None = None
+
+    def _build_sim(self, config: Config, rng: np.random.Generator | None) -> None:
+        from rldwa.control.target import PersonTracker
+        from rldwa.sim.simulator import Simulator
+
+        # Ground truth or the ``ideal`` measurement suffice: no keypoint pipeline is needed.
+        ideal = dataclasses.replace(config, sim=dataclasses.replace(config.sim, perception="ideal"))
+        self.sim_config = config
+        self.sim = Simulator(self.scenario, ideal, drive="omni", rng=rng)
+        self.tracker = PersonTracker(config.perception.sync, config.follow.predict_horizon)
 
     def _state(self, obs: Any, omega_prev: float) -> TaskState:
         pose = self.sim.robot_pose
         person = self.sim.person_state
         d = math.hypot(person[0] - pose[0], person[1] - pose[1])
         dth = bearing_error((pose[0], pose[1], pose[2]), (person[0], person[1]))
+        seen_d, seen_dth, rate, age = d, dth, 0.0, 0.0
+        self._goal = (person[0], person[1])
+        if self.perceive:
+            from rldwa.control.target import los_rate
+
+            o = obs.odom
+            self.tracker.observe(o, obs.person)
+            est = self.tracker.estimate(obs.time)
+            if est is not None:
+                seen_d = math.hypot(est.x - o.x, est.y - o.y)
+                seen_dth = bearing_error((o.x, o.y, o.theta), (est.x, est.y))
+                rate = los_rate(est, o)
+                age = est.age
+                self._goal = (est.x, est.y)
         return TaskState(d, dth, omega_prev, obs.scan, bool(obs.collided),
-                         bool(obs.person_visible), float(obs.time))
+                         bool(obs.person_visible), float(obs.time), seen_d, seen_dth, rate, age)
 
     def reset(self, rng: np.random.Generator | None = None,
-              robot_start: Pose2D | None = None) -> TaskState:
-        """Restart the run (see :meth:`rldwa.sim.simulator.Simulator.reset`)."""
+              robot_start: Pose2D | None = None, config: Config | None = None) -> TaskState:
+        """Restart the run (see :meth:`rldwa.sim.simulator.Simulator.reset`).
+
+        ``config`` (optional) replaces the simulator's sensing and actuation parameters for
+        this run (domain randomisation); the navigator keeps the task's configuration.
+        """
         if hasattr(self.navigator, "reset"):
             self.navigator.reset()
         else:  # a stateless-looking navigator: rebuild it so no plan leaks between episodes
             self.navigator = self._factory(self.scenario.grid, self.config, "omni")
+        if config is not None and config != self.sim_config:
+            self._build_sim(config, rng)
+        self.tracker.reset()
         self._obs = self.sim.reset(rng=rng, robot_start=robot_start)
         self.state = self._state(self._obs, 0.0)
         return self.state
@@ -171,9 +234,7 @@ class YawTask:
     def step(self, omega: float) -> TaskState:
         """Execute yaw rate ``omega`` (rad/s) with the navigator's ``(vx, vy)`` for one period."""
         obs = self._obs
-        person = self.sim.person_state
-        nav = self.navigator.compute(obs.time, obs.odom, obs.scan, (person[0], person[1]),
-                                     omega=omega)
+        nav = self.navigator.compute(obs.time, obs.odom, obs.scan, self._goal, omega=omega)
         cmd = Command(float(nav.command[0]), float(nav.command[1]), float(omega))
         self._obs = self.sim.step(cmd)
         self.state = self._state(self._obs, float(omega))
@@ -207,6 +268,13 @@ class PersonFollowYawEnv(gym.Env):
         ``rgb_array`` draws a top view (uint8, H x W x 3).
     navigator_factory : callable, optional
         ``(grid, config, drive) -> navigator``; default the stack's Navigator.
+    perceive : bool
+        Observe the person estimate as the robot sees it (:class:`YawTask`), not ground truth.
+        The reward keeps the true bearing error.
+    randomize : mapping, optional
+        Domain randomisation: ``{"group.key": (low, high)}`` drawn uniformly, or
+        ``{"group.key": [choice, ...]}`` drawn from the list, for every episode from
+        ``np_random`` over ``config`` (e.g. :data:`DR_RANGES`).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -221,6 +289,8 @@ class PersonFollowYawEnv(gym.Env):
         start_heading_noise: float = math.pi / 2,
         render_mode: str | None = None,
         navigator_factory: NavigatorFactory | None = None,
+        perceive: bool = False,
+        randomize: dict[str, Any] | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -228,6 +298,9 @@ class PersonFollowYawEnv(gym.Env):
             raise ValueError("episode_steps and start_every must be positive")
         self.config = config if config is not None else Config()
         self.obs_kind = obs
+        self.perceive = bool(perceive)
+        self.randomize = dict(randomize or {})
+        self.builder = ObservationBuilder(obs, self.config.lidar.range_max)
         self.spec_obs = obs_spec(obs, self.config.lidar.range_max, OMEGA_MAX)
         self.observation_space = gym.spaces.Box(self.spec_obs.low, self.spec_obs.high,
                                                 dtype=np.float32)
@@ -259,7 +332,7 @@ class PersonFollowYawEnv(gym.Env):
             scenario = self._fixed
         if self._task is None or self._task.scenario is not scenario:
             child = np.random.default_rng(rng.integers(0, 2**63))
-            self._task = YawTask(scenario, self.config, child, self._factory)
+            self._task = YawTask(scenario, self.config, child, self._factory, self.perceive)
         s = scenario.robot_start
         p0 = scenario.person.waypoints[0]
         facing = math.atan2(p0[1] - s[1], p0[0] - s[0])
@@ -275,12 +348,32 @@ class PersonFollowYawEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def _observe(self, s: TaskState) -> np.ndarray:
-        return build_observation(self.obs_kind, s.d, s.dtheta, s.omega_prev, s.scan,
-                                 self.config.lidar.range_max)
+        if self.perceive:
+            return self.builder(s.seen_d, s.seen_dtheta, s.omega_prev, s.scan, s.los_rate,
+                                s.seen_age)
+        return self.builder(s.d, s.dtheta, s.omega_prev, s.scan, s.los_rate)
+
+    def _episode_config(self) -> Config | None:
+        """This episode's configuration under domain randomisation (``None`` without)."""
+        if not self.randomize:
+            return None
+        from rldwa.eval.sweep import set_key
+
+        cfg = self.config
+        rng = self.np_random
+        for key in sorted(self.randomize):
+            spec = self.randomize[key]
+            if isinstance(spec, list):
+                value = spec[int(rng.integers(len(spec)))]
+            else:
+                value = float(rng.uniform(spec[0], spec[1]))
+            cfg = set_key(cfg, key, value)
+        return cfg
 
     def _info(self, s: TaskState) -> dict[str, Any]:
         return {"d": s.d, "dtheta": s.dtheta, "omega": s.omega_prev, "collided": s.collided,
-                "in_view": s.in_view, "episode_index": self._episode, "time": s.time}
+                "in_view": s.in_view, "episode_index": self._episode, "time": s.time,
+                "seen_dtheta": s.seen_dtheta}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode; a new world every ``start_every`` episodes (and after a seed)."""
@@ -289,8 +382,10 @@ class PersonFollowYawEnv(gym.Env):
             self._episode = 0
         if self._task is None or self._episode % self.start_every == 0:
             self._draw_world()
+        cfg = self._episode_config()
         sim_rng = np.random.default_rng(self.np_random.integers(0, 2**63))
-        s = self.task.reset(rng=sim_rng, robot_start=self._start)
+        s = self.task.reset(rng=sim_rng, robot_start=self._start, config=cfg)
+        self.builder.reset()
         self._episode += 1
         self._t = 0
         return self._observe(s), self._info(s)

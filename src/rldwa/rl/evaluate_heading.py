@@ -34,10 +34,15 @@ def run_heading(
     seed: int = 0,
     navigator_factory: NavigatorFactory | None = None,
     max_steps: int | None = None,
+    perceive: bool = False,
 ) -> dict[str, float]:
-    """One closed-loop run of ``controller`` on ``scenario``; returns the run's figures."""
+    """One closed-loop run of ``controller`` on ``scenario``; returns the run's figures.
+
+    ``perceive``: the controller sees the person estimate (:class:`~rldwa.rl.env.YawTask`),
+    the figures stay on ground truth.
+    """
     cfg = config or Config()
-    task = YawTask(scenario, cfg, np.random.default_rng(seed), navigator_factory)
+    task = YawTask(scenario, cfg, np.random.default_rng(seed), navigator_factory, perceive)
     s = task.reset(rng=np.random.default_rng(seed))
     controller.reset()
     dth, dom, view, rew = [], [], [], []
@@ -46,7 +51,11 @@ def run_heading(
     steps = 0
     limit = max_steps if max_steps is not None else 10**9
     while not task.done and steps < limit:
-        omega = float(controller(HeadingInput(s.d, s.dtheta, prev, s.scan)))
+        if perceive:
+            inp = HeadingInput(s.seen_d, s.seen_dtheta, prev, s.scan, s.los_rate, s.seen_age)
+        else:
+            inp = HeadingInput(s.d, s.dtheta, prev, s.scan, s.los_rate)
+        omega = float(controller(inp))
         s = task.step(omega)
         dth.append(abs(s.dtheta))
         dom.append(abs(omega - prev))

@@ -1,6 +1,6 @@
 """Observation of the yaw policy: the paper's three features, optionally with 36 LiDAR sectors.
 
-Two layouts (``kind``), both ``float32``:
+Three layouts (``kind``), all ``float32``:
 
 ``paper``
     ``[d, dtheta, omega_prev]`` (3 values): distance robot -> person ``d`` in m, bounded to
@@ -12,6 +12,20 @@ Two layouts (``kind``), both ``float32``:
     ``[-pi + k 2pi/36, -pi + (k+1) 2pi/36)``), invalid or out-of-range returns read as
     ``range_max``, then the three paper features. 39 inputs is the only size that reproduces the
     paper's parameter counts (actor 218,114, critic 218,369).
+``delay``
+    ``[d, dtheta, omega_prev, omega_-2 ... omega_-6, los_rate, age]`` (10 values): the paper's
+    three, the five yaw-rate commands before ``omega_prev`` (rad/s, ``[-1.5, 1.5]``; together
+    0.3 s of commands at 20 Hz, longer than the worst latency trained for), the rate of the line
+    of sight to the person estimate in the map frame (rad/s, ``[-3, 3]``,
+    :func:`rldwa.control.target.los_rate`) and the age of the newest measurement (s, now minus
+    its capture stamp, ``[0, 3]``). With a perception latency the bearing the policy sees can
+    lag the truth by what the robot turned since the capture (placed with the latest pose);
+    the recent commands and the age make that observable (the delayed task is not Markov in the
+    paper's three alone); the line-of-sight rate gives the person's motion the estimate knows.
+
+:class:`ObservationBuilder` keeps the command history of one run (``reset()`` at its start;
+each call receives ``omega_prev``, the command just executed, and remembers it), so the
+training environment and :class:`rldwa.control.heading.SacHeading` build the same vector.
 
 Only NumPy: this module is used at run time by :class:`rldwa.control.heading.SacHeading`.
 """
@@ -25,8 +39,8 @@ import numpy as np
 
 from rldwa.types import LaserScan
 
-ObsKind = Literal["paper", "lidar36"]
-OBS_KINDS: tuple[str, ...] = ("paper", "lidar36")
+ObsKind = Literal["paper", "lidar36", "delay"]
+OBS_KINDS: tuple[str, ...] = ("paper", "lidar36", "delay")
 
 D_MAX = 15.0
 """Upper bound of the distance feature, m (the paper's bound)."""
@@ -36,6 +50,12 @@ N_SECTORS = 36
 """LiDAR sectors of the ``lidar36`` observation."""
 
 FEATURE_NAMES = ("d", "dtheta", "omega_prev")
+HISTORY = 5
+"""Commands before ``omega_prev`` in the ``delay`` observation."""
+LOS_RATE_MAX = 3.0
+"""Bound of the line-of-sight rate feature, rad/s."""
+AGE_MAX = 3.0
+"""Bound of the measurement-age feature, s."""
 
 
 class ObsSpec(NamedTuple):
@@ -78,6 +98,11 @@ def obs_spec(kind: str, range_max: float = 12.0, omega_max: float = OMEGA_MAX) -
         names = tuple(f"sector_{k:02d}" for k in range(N_SECTORS)) + FEATURE_NAMES
         low = [0.0] * N_SECTORS + low3
         high = [float(range_max)] * N_SECTORS + high3
+    elif kind == "delay":
+        names = (FEATURE_NAMES + tuple(f"omega_{k + 2}" for k in range(HISTORY))
+                 + ("los_rate", "age"))
+        low = low3 + [-omega_max] * HISTORY + [-LOS_RATE_MAX, 0.0]
+        high = high3 + [omega_max] * HISTORY + [LOS_RATE_MAX, AGE_MAX]
     else:
         raise ValueError(f"unknown observation kind {kind!r}; choose from {', '.join(OBS_KINDS)}")
     return ObsSpec(kind, names, np.array(low, np.float32), np.array(high, np.float32))
@@ -148,8 +173,47 @@ def build_observation(
     """
     spec = obs_spec(kind, range_max)
     feats = np.array([d, dtheta, omega_prev], dtype=np.float32)
+    if kind == "delay":
+        raise ValueError("the delay observation needs a history: use ObservationBuilder")
     if kind == "lidar36":
         if scan is None:
             raise ValueError("the lidar36 observation needs a LaserScan")
         feats = np.concatenate((lidar_sectors(scan), feats))
     return np.clip(feats, spec.low, spec.high)
+
+
+class ObservationBuilder:
+    """Builds one run's observations of ``kind``, keeping the command history it needs.
+
+    Parameters
+    ----------
+    kind : str
+        ``paper``, ``lidar36`` or ``delay``.
+    range_max : float
+        LiDAR range for ``lidar36``, m.
+    """
+
+    def __init__(self, kind: str, range_max: float = 12.0) -> None:
+        self.spec = obs_spec(kind, range_max)
+        self.kind = kind
+        self.range_max = float(range_max)
+        self._hist = np.zeros(HISTORY + 1)  # [omega_prev, omega_-2, ...]
+        self._started = False
+
+    def reset(self) -> None:
+        """Start a run: the robot was at rest (every past command 0)."""
+        self._hist[:] = 0.0
+        self._started = False
+
+    def __call__(self, d: float, dtheta: float, omega_prev: float,
+                 scan: LaserScan | None = None, los_rate: float = 0.0,
+                 age: float = 0.0) -> np.ndarray:
+        """The observation for this step (``omega_prev``: the command executed last, rad/s)."""
+        if self.kind != "delay":
+            return build_observation(self.kind, d, dtheta, omega_prev, scan, self.range_max)
+        if self._started:
+            self._hist[1:] = self._hist[:-1].copy()
+        self._started = True
+        self._hist[0] = omega_prev
+        feats = np.concatenate(([d, dtheta], self._hist, [los_rate, age])).astype(np.float32)
+        return np.clip(feats, self.spec.low, self.spec.high)

@@ -257,13 +257,17 @@ def save_checkpoint(model: Any, out: Path, state: dict[str, Any], keep: int = 2)
 
 
 # ---------------------------------------------------------------------------------- training
-def _make_env(obs: str, preset: TrainPreset, seed: int, navigator_factory: Any = None) -> Any:
+def _make_env(obs: str, preset: TrainPreset, seed: int, navigator_factory: Any = None,
+              config: Any = None, randomize: bool = False) -> Any:
     from stable_baselines3.common.monitor import Monitor
 
-    from rldwa.rl.env import PersonFollowYawEnv
+    from rldwa.rl.env import DR_RANGES, PersonFollowYawEnv
 
+    perceive = randomize or (config is not None and config.sim.profile != "ideal")
     env = PersonFollowYawEnv(obs=obs, episode_steps=preset.episode_steps,
-                             start_every=preset.start_every, navigator_factory=navigator_factory)
+                             start_every=preset.start_every, navigator_factory=navigator_factory,
+                             config=config, perceive=perceive,
+                             randomize=DR_RANGES if randomize else None)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     return Monitor(env)
@@ -326,6 +330,8 @@ def train(
     tensorboard: bool = True,
     navigator_factory: Any = None,
     eval_scenarios: tuple[str, ...] | None = None,
+    config: Any = None,
+    randomize: bool = False,
     **preset_overrides: Any,
 ) -> TrainResult:
     """Train the SAC yaw policy, checkpointing as it goes, and export it with its card.
@@ -359,6 +365,14 @@ def train(
         Passed to the env (tests).
     eval_scenarios : tuple of str, optional
         Scenarios of the final check (default: the four paper scenarios).
+    config : Config, optional
+        The environment's parameters (``--profile``/``--params``); a non-``ideal`` profile makes
+        the policy observe the person estimate as the robot sees it
+        (:class:`~rldwa.rl.env.PersonFollowYawEnv` ``perceive``).
+    randomize : bool
+        Domain randomisation over :data:`rldwa.rl.env.DR_RANGES` per episode (implies
+        ``perceive``); validation then alternates the profile's placement at the capture stamp
+        and the latest pose at 0.25 s latency.
     **preset_overrides
         Other preset fields to replace (``batch_size=...``, ``net_arch=(8,)``, ...).
 
@@ -404,7 +418,8 @@ def train(
 
     done_before = int(state["steps"]) if state else 0
     wall_before = float(state.get("wall_time_s", 0.0)) if state else 0.0
-    env = _make_env(obs, p, seed + 7919 * done_before, navigator_factory)
+    env = _make_env(obs, p, seed + 7919 * done_before, navigator_factory, config, randomize)
+    val_configs = validation_configs(env.unwrapped, randomize)
     tb = str(out / "tb") if tensorboard else None
     out.mkdir(parents=True, exist_ok=True)
     if state:
@@ -444,7 +459,7 @@ def train(
         from rldwa.rl.policy import from_sb3
 
         pol = from_sb3(model, {"obs": _obs_card(obs, env)})
-        score = validation_reward(pol, val_worlds, p.val_steps, navigator_factory)
+        score = validation_reward(pol, val_worlds, p.val_steps, navigator_factory, val_configs)
         history.append([int(model.num_timesteps), round(score, 5)])
         if not best or score > best["reward"]:
             best.update(step=int(model.num_timesteps), reward=score)
@@ -481,6 +496,9 @@ def train(
             "device": device, "git_commit": git_commit(), "torch": torch.__version__,
             "stable_baselines3": _sb3_version(), "env": "rldwa/PersonFollowYaw-v0",
             "final_epsilon": float(model.epsilon),
+            "profile": env.unwrapped.config.sim.profile,
+            "perceive": bool(env.unwrapped.perceive),
+            "randomize": {k: list(v) for k, v in env.unwrapped.randomize.items()},
         },
         "selection": {"rule": "final weights"},
         "evaluation": {},
@@ -518,14 +536,36 @@ def validation_worlds(seed: int, n: int) -> list[Any]:
     return [random_apartment(np.random.default_rng([seed, 0xA11DA7E, i])) for i in range(n)]
 
 
+def validation_configs(env: Any, randomize: bool) -> list[tuple[Any, bool]] | None:
+    """``(config, perceive)`` per validation world, cycled (``None``: ground truth, defaults).
+
+    Without randomisation: the env's own configuration and observation. With it: the profile
+    as is, then the latest-pose placement at 0.25 s latency (the hardest trained case).
+    """
+    if not randomize and not env.perceive:
+        return None
+    from rldwa.eval.sweep import set_key
+
+    cfg = env.config
+    if not randomize:
+        return [(cfg, True)]
+    hard = set_key(set_key(cfg, "perception.sync", "latest"), "perception.latency_s", 0.25)
+    return [(cfg, True), (hard, True)]
+
+
 def validation_reward(policy: Any, worlds: list[Any], steps: int,
-                      navigator_factory: Any = None) -> float:
+                      navigator_factory: Any = None,
+                      configs: list[tuple[Any, bool]] | None = None) -> float:
     """Mean training reward per step of the deterministic ``policy`` on ``worlds``."""
     from rldwa.control.heading import SacHeading
     from rldwa.rl.evaluate_heading import run_heading
 
-    runs = [run_heading(SacHeading(policy), w, seed=i, navigator_factory=navigator_factory,
-                        max_steps=steps) for i, w in enumerate(worlds)]
+    runs = []
+    for i, w in enumerate(worlds):
+        cfg, perceive = configs[i % len(configs)] if configs else (None, False)
+        runs.append(run_heading(SacHeading(policy), w, config=cfg, seed=i,
+                                navigator_factory=navigator_factory, max_steps=steps,
+                                perceive=perceive))
     return float(sum(r["reward_mean"] for r in runs) / len(runs))
 
 

@@ -22,7 +22,9 @@ Synthetic perception (the ``keypoints`` mode of the simulator, DESIGN.md section
 - :meth:`Camera.depth_lookup`: the depth the camera would read at given pixels: the optical-axis
   distance to the nearest surface among the people's bodies (stacked vertical elliptic cylinders,
   :data:`BODY_SEGMENTS`; caps ignored), the map's walls (one grid ray per pixel) and the floor;
-  plus ``N(0, (depth_noise d^2)^2)`` noise; 0 (invalid) beyond :data:`MAX_DEPTH`. It is queried
+  plus ``N(0, (depth_noise d^2)^2)`` noise (partly common to the frame with
+  ``depth_frame_corr``), holes (0) with ``depth_hole_prob``; 0 (invalid) beyond
+  :data:`MAX_DEPTH`. It is queried
   only at the pixels the pipeline reads, instead of rendering a full image each step
   (:meth:`Camera.render_depth` does the full image, for tests and figures).
 """
@@ -212,6 +214,7 @@ class Camera:
         pose: Pose2D,
         people: np.ndarray,
         rng: np.random.Generator | None,
+        effects_rng: np.random.Generator | None = None,
     ) -> DepthLookup:
         """A depth source for the pipeline: ``lookup(cols, rows) -> depths`` (m, 0 invalid).
 
@@ -225,8 +228,16 @@ class Camera:
             (K, >=3) ``(x, y, heading)`` of every person in the scene, m and rad.
         rng : numpy.random.Generator or None
             One standard normal per queried pixel, per call, in query order (``None``: no noise).
+        effects_rng : numpy.random.Generator or None
+            Source of the ``real`` depth effects (``None``: none): with ``depth_frame_corr``
+            ``c > 0``, one normal ``z0`` per frame (drawn here) mixed into each pixel's noise as
+            ``sqrt(1 - c) n + sqrt(c) z0``; with ``depth_hole_prob`` one uniform per queried
+            pixel, per call, below which the pixel reads 0.
         """
         cfg = self.config
+        corr = cfg.depth_frame_corr if effects_rng is not None else 0.0
+        holes = cfg.depth_hole_prob if effects_rng is not None else 0.0
+        z0 = float(effects_rng.standard_normal()) if effects_rng is not None and corr > 0 else 0.0
         ppl = np.asarray(people, dtype=float).reshape(-1, np.shape(people)[-1])[:, :3]
         h = cfg.mount_height
         ox, oy, th = float(pose[0]), float(pose[1]), float(pose[2])
@@ -265,8 +276,12 @@ class Camera:
                 t = np.minimum(t, np.where(hit, t1, np.inf).min(axis=0))
             if rng is not None:
                 n = rng.standard_normal(u.shape)
+                if corr > 0:
+                    n = math.sqrt(1.0 - corr) * n + math.sqrt(corr) * z0
                 fin = np.isfinite(t)
                 t[fin] += cfg.depth_noise * t[fin] ** 2 * n[fin]
+            if holes > 0:
+                t[effects_rng.random(u.shape) < holes] = 0.0  # type: ignore[union-attr]
             return np.where(np.isfinite(t) & (t > 0) & (t <= MAX_DEPTH), t, 0.0)
 
         return lookup

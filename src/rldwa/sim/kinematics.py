@@ -6,10 +6,16 @@ Two models share one interface:
   is commanded directly.
 * :class:`DifferentialKinematics` -- a differential drive: ``vy`` is forced to 0.
 
-A step first *limits* the command (per axis: clip to the velocity limit, then to the acceleration
-limit relative to the current velocity, ``|v_new - v_cur| <= a dt``) and then holds the limited
-twist constant for ``dt`` and integrates it exactly (the constant-twist arc of
-:func:`rldwa.geometry.integrate_twist`).
+A step first *limits* the command (per axis: clip to the velocity limit, then, with a time
+constant ``tau = robot.actuator_tau_s > 0``, the first-order lag
+``u = v_cur + (1 - exp(-dt / tau)) (u - v_cur)``, then the acceleration limit relative to the
+current velocity, ``|v_new - v_cur| <= a dt``) and then holds the limited twist constant for
+``dt`` and integrates it exactly (the constant-twist arc of
+:func:`rldwa.geometry.integrate_twist`). Mecanum slip (``robot.slip_vy``, ``robot.slip_omega``)
+scales the lateral speed and the yaw rate that reach the floor: the wheels turn at the limited
+twist (the returned velocity, what the encoders report), the body moves at
+``(vx, (1 - slip_vy) vy, (1 - slip_omega) omega)``. With ``tau = 0`` and no slip a step is the
+plain limit-and-integrate.
 
 Example
 -------
@@ -79,6 +85,8 @@ class OmniKinematics:
         self.robot = robot
         self._max = (robot.max_vx, robot.max_vy if self.holonomic else 0.0, robot.max_omega)
         self._acc = (robot.acc_lin, robot.acc_lin, robot.acc_ang)
+        self._tau = float(robot.actuator_tau_s)
+        self._slip = (1.0 - float(robot.slip_vy), 1.0 - float(robot.slip_omega))
 
     def limit(self, cmd: Command, current: Command, dt: float) -> Command:
         """The velocity the base reaches after ``dt`` when asked for ``cmd``.
@@ -107,9 +115,13 @@ class OmniKinematics:
         mx, my, mw = self._max
         ax, ay, aw = self._acc
         cx, cy, cw = current
-        vx = _clip(_clip(vx, -mx, mx), cx - ax * dt, cx + ax * dt)
-        vy = _clip(_clip(vy, -my, my), cy - ay * dt, cy + ay * dt) if my > 0.0 else 0.0
-        w = _clip(_clip(w, -mw, mw), cw - aw * dt, cw + aw * dt)
+        vx, vy, w = _clip(vx, -mx, mx), _clip(vy, -my, my), _clip(w, -mw, mw)
+        if self._tau > 0.0:
+            g = 1.0 - math.exp(-dt / self._tau)
+            vx, vy, w = cx + g * (vx - cx), cy + g * (vy - cy), cw + g * (w - cw)
+        vx = _clip(vx, cx - ax * dt, cx + ax * dt)
+        vy = _clip(vy, cy - ay * dt, cy + ay * dt) if my > 0.0 else 0.0
+        w = _clip(w, cw - aw * dt, cw + aw * dt)
         return Command(float(vx), float(vy), float(w))
 
     def step(
@@ -120,13 +132,20 @@ class OmniKinematics:
         Returns
         -------
         pose : Pose2D
-            Pose after ``dt`` (exact constant-twist arc), m and rad.
+            Pose after ``dt`` (exact constant-twist arc of :meth:`body_twist`), m and rad.
         velocity : Command
-            The executed body twist, m/s and rad/s.
+            The executed (wheel) twist, m/s and rad/s.
         """
         v = self.limit(cmd, current, dt)
-        x, y, th = integrate_twist_scalar(pose[0], pose[1], pose[2], v[0], v[1], v[2], dt)
+        sy, sw = self._slip
+        x, y, th = integrate_twist_scalar(pose[0], pose[1], pose[2], v[0], sy * v[1], sw * v[2],
+                                          dt)
         return Pose2D(x, y, th), v
+
+    def body_twist(self, v: Command) -> Command:
+        """The twist the body moves at for wheel twist ``v`` (slip applied), m/s and rad/s."""
+        sy, sw = self._slip
+        return Command(v[0], sy * v[1], sw * v[2])
 
 
 class DifferentialKinematics(OmniKinematics):

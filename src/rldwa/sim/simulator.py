@@ -32,6 +32,28 @@ Random draws, in order per step: ``beams`` standard normals (LiDAR), then, only 
 ``ideal``: 2 normals; ``keypoints``: 34 normals (pixel noise) and 17 uniforms (drop-outs), then
 one normal per depth pixel the pipeline reads (the window around C, at most 25 per person it
 locates). All come from the Generator passed in, so the same seed gives bitwise identical logs.
+
+**Sensing and actuation effects** (the ``real`` profile, :mod:`rldwa.profiles`; each is off at
+its ``ideal`` value and then draws nothing, so ``ideal`` runs are bitwise those above):
+
+- the base lags and slips (:mod:`rldwa.sim.kinematics`); the odometry drifts
+  (:class:`~rldwa.sim.timing.DriftingOdometry`); the person sways, varies its speed and stops
+  (:class:`~rldwa.sim.gait.GaitPerson`);
+- the LiDAR scans at ``lidar.rate_hz`` (a scan at the first step at or after each scan time,
+  held until the next) with extra range noise ``noise_frac * r``;
+- **timed perception** (any of ``perception.rate_hz``, ``latency_s``, ``miss_prob``,
+  ``false_prob`` or ``robot.odom_drift`` set): frames are captured at ``k / rate_hz``, between
+  steps too (robot pose on the step's constant-twist arc, person at the capture time); a
+  two-state Markov chain (:class:`~rldwa.sim.timing.MissChain`) blanks whole frames; the
+  perception of the frame (``ideal`` or ``keypoints``, the pipeline fed the odometry pose at
+  the capture) gives the person **in the robot frame at the capture stamp**
+  (``PersonMeasurement.frame == "base"``); with probability ``false_prob`` that is replaced by
+  a false detection at a random place in the camera's view; it reaches the follower
+  ``latency_s`` after the capture (the newest one released by the step is the observation).
+  The follower places it with its pose at the stamp (``perception.sync``).
+
+The effects draw from a second generator seeded at each reset by one draw from the main one
+(only when an effect is on), so seeded runs stay bitwise reproducible.
 """
 
 from __future__ import annotations
@@ -46,9 +68,11 @@ from rldwa.config import Config
 from rldwa.geometry import Pose2D
 from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.camera import Camera
-from rldwa.sim.kinematics import make_kinematics
+from rldwa.sim.gait import GaitPerson, has_gait
+from rldwa.sim.kinematics import integrate_twist_scalar, make_kinematics
 from rldwa.sim.lidar import Lidar, grid_arrays
 from rldwa.sim.person import PersonState, WalkingPerson
+from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MissChain
 from rldwa.types import Command, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.scenario import Scenario
 
@@ -185,10 +209,27 @@ class Simulator:
         self.kinematics = make_kinematics(drive, self.config.robot)  # type: ignore[arg-type]
         self.lidar = Lidar(self.config.lidar)
         self.camera = Camera(self.config.camera)
+        cfg = self.config
+        pc, rc, lc, cc = cfg.perception, cfg.robot, cfg.lidar, cfg.camera
+        self._timed = (pc.rate_hz > 0 or pc.latency_s > 0 or pc.miss_prob > 0
+                       or pc.false_prob > 0 or rc.odom_drift > 0)
+        self._depth_fx = cc.depth_frame_corr > 0 or cc.depth_hole_prob > 0
+        self._effects = (self._timed or lc.rate_hz > 0 or lc.noise_frac > 0
+                         or has_gait(cfg.person) or self._depth_fx)
         self.localizer: PersonLocalizer | None = None
-        if self.config.sim.perception == "keypoints":
-            self.localizer = PersonLocalizer(self.config.camera)
-        self.person = WalkingPerson(scenario.person, self.config.person.radius)
+        if cfg.sim.perception == "keypoints":
+            self.localizer = PersonLocalizer(cc, tracking=cfg.tracking,
+                                             output_frame="base" if self._timed else "map")
+        self.person = WalkingPerson(scenario.person, cfg.person.radius)
+        self.walker: WalkingPerson | GaitPerson = self.person
+        frame_rate = pc.rate_hz if pc.rate_hz > 0 else 1.0 / cfg.sim.dt
+        self.frames = FrameClock(pc.rate_hz)
+        self.misses = MissChain(pc.miss_prob, pc.miss_burst_s * frame_rate)
+        self.delay = DelayLine(pc.latency_s)
+        self.odometry = DriftingOdometry(rc.odom_drift)
+        self.lidar_clock = FrameClock(lc.rate_hz)
+        self._fx: np.random.Generator | None = None
+        self._scan: LaserScan | None = None
         self.grid = scenario.grid
         self._rng = rng if rng is not None else np.random.default_rng()
         self._dt = float(self.config.sim.dt)
@@ -297,20 +338,32 @@ class Simulator:
         self._time = 0.0
         self._collisions = 0
         self._still_time = 0.0
-        self._person = self.person.state(0.0)
+        if self._effects:
+            self._fx = np.random.default_rng(int(self._rng.integers(0, 2**63)))
+            if has_gait(self.config.person):
+                self.walker = GaitPerson(self.person, self.config.person, self._fx,
+                                         self.scenario.duration + 10.0)
+            self.misses.reset(self._fx)
+            self.odometry.reset(self._pose, self._fx)
+        self.frames.reset()
+        self.lidar_clock.reset()
+        self.delay.reset()
+        self._scan = None
+        self._person = self.walker.state(0.0)
         self.log.clear()
         if self.localizer is not None:
             self.localizer.reset()
-        self._obs = self._sense(Command(0.0, 0.0, 0.0), False)
+        self._obs = self._sense(Command(0.0, 0.0, 0.0), False, None)
         return self._obs
 
     def step(self, cmd: Command) -> Observation:
         """Advance ``config.sim.dt`` seconds under ``cmd`` (body twist, m/s and rad/s)."""
         dt = self._dt
+        prev = self._pose
         pose, vel = self.kinematics.step(self._pose, cmd, self._vel, dt)
         self._k += 1
         self._time = self._k * dt
-        self._person = person = self.person.state(self._time)
+        self._person = person = self.walker.state(self._time)
         collided = self.in_collision(pose, person)
         if collided:
             self._collisions += 1
@@ -322,21 +375,29 @@ class Simulator:
             self._still_time += dt
         else:
             self._still_time = 0.0
-        self._obs = self._sense(cmd, collided)
+        self._obs = self._sense(cmd, collided, prev)
         return self._obs
 
-    def _sense(self, cmd: Command, collided: bool) -> Observation:
+    def _sense(self, cmd: Command, collided: bool, prev: Pose2D | None) -> Observation:
         t = self._time
+        t_prev = t - self._dt if prev is not None else -1.0
         pose = self._pose
         vel = self._vel
         person = self._person
         disc = self._disc
         disc[0, 0] = person[0]
         disc[0, 1] = person[1]
-        scan = self.lidar.scan(self.grid, pose, self._rng, disc, t)
+        if self.lidar_clock.rate_hz <= 0 or self.lidar_clock.due(t_prev, t) or self._scan is None:
+            scan = self.lidar.scan(self.grid, pose, self._rng, disc, t)
+            if self.config.lidar.noise_frac > 0 and self._fx is not None:
+                scan = self._range_noise(scan)
+            self._scan = scan
+        scan = self._scan
         visible = self.camera.sees(self.grid, pose, (person[0], person[1]))
         meas = None
-        if self.localizer is not None:
+        if self._timed:
+            meas = self._timed_measurement(prev, t_prev, visible)
+        elif self.localizer is not None:
             meas = self._keypoints_measurement(visible)
         elif visible:
             sigma = self.config.sim.ideal_noise
@@ -345,8 +406,73 @@ class Simulator:
                 person[0] + sigma * float(n[0]), person[1] + sigma * float(n[1]), t, 0
             )
         self.log.append(t, pose, vel, person, cmd, visible, collided)
-        odom = Odometry(pose[0], pose[1], pose[2], vel[0], vel[1], vel[2], t)
+        o = pose
+        if self.odometry.drift > 0:
+            o = self.odometry.advance(prev, pose) if prev is not None else self.odometry.pose
+        odom = Odometry(o[0], o[1], o[2], vel[0], vel[1], vel[2], t)
         return Observation(t, odom, scan, visible, meas, collided)
+
+    def _range_noise(self, scan: LaserScan) -> LaserScan:
+        """Add ``N(0, (noise_frac r)^2)`` to every finite range (REP 117 limits re-applied)."""
+        assert self._fx is not None
+        cfg = self.config.lidar
+        r = np.array(scan.ranges, dtype=float)
+        fin = np.isfinite(r)
+        r[fin] += cfg.noise_frac * r[fin] * self._fx.standard_normal(int(fin.sum()))
+        r[fin & (r > cfg.range_max)] = math.inf
+        r[fin & (r < cfg.range_min)] = -math.inf
+        return scan._replace(ranges=r)
+
+    def _timed_measurement(self, prev: Pose2D | None, t_prev: float, visible: bool
+                           ) -> PersonMeasurement | None:
+        """Capture the frames due since the last step; release what the latency lets through."""
+        assert self._fx is not None
+        fx = self._fx
+        pc = self.config.perception
+        t = self._time
+        twist = self.kinematics.body_twist(self._vel)
+        for tc in self.frames.due(t_prev, t):
+            if prev is None or tc >= t - 1e-9 or self._pose == prev:
+                pose_c, person_c, vis_c = self._pose, self._person, visible
+            else:
+                a = tc - t_prev
+                pose_c = Pose2D(*integrate_twist_scalar(prev[0], prev[1], prev[2], twist[0],
+                                                        twist[1], twist[2], a))
+                person_c = self.walker.state(tc)
+                vis_c = self.camera.sees(self.grid, pose_c, (person_c[0], person_c[1]))
+            odom_c = pose_c
+            if self.odometry.drift > 0 and prev is not None:
+                odom_c = self.odometry.at(prev, pose_c)
+            missed = self.misses.step(fx)
+            seen = vis_c and not missed
+            m = self._frame(pose_c, odom_c, person_c, seen, tc)
+            if pc.false_prob > 0 and fx.random() < pc.false_prob:
+                half = 0.5 * self.config.camera.hfov
+                r, b = fx.uniform(0.5, 5.0), fx.uniform(-half, half)
+                m = PersonMeasurement(r * math.cos(b), r * math.sin(b), tc, -1, "base")
+            if m is not None:
+                self.delay.push(tc, m)
+        ready = self.delay.pop_ready(t)
+        return ready[-1] if ready else None
+
+    def _frame(self, pose: Pose2D, odom: Pose2D, person: PersonState, seen: bool, tc: float
+               ) -> PersonMeasurement | None:
+        """The perception of one frame captured at ``tc``: the person in the robot frame."""
+        if self.localizer is not None:
+            if not seen:
+                return self.localizer.update([], None, odom, tc)
+            kp = self.camera.synthetic_keypoints(self.grid, pose, person, self._rng)
+            depth = self.camera.depth_lookup(self.grid, pose, np.array([person[:3]]), self._rng,
+                                             self._fx if self._depth_fx else None)
+            return self.localizer.update([kp], depth, odom, tc)
+        if not seen:
+            return None
+        sigma = self.config.sim.ideal_noise
+        n = self._rng.standard_normal(2)
+        dx, dy = person[0] - pose[0], person[1] - pose[1]
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return PersonMeasurement(c * dx + s * dy + sigma * float(n[0]),
+                                 -s * dx + c * dy + sigma * float(n[1]), tc, 0, "base")
 
     def _keypoints_measurement(self, visible: bool) -> PersonMeasurement | None:
         """The ``keypoints`` perception: synthetic frame -> :class:`PersonLocalizer`."""

@@ -1,0 +1,92 @@
+"""Time-correct placement: a detection is placed with the pose at its capture stamp."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rldwa.control.pose_history import PoseHistory, place
+from rldwa.control.target import PersonTracker, los_rate
+from rldwa.types import Odometry, PersonMeasurement
+
+OMEGA = 1.5      # rad/s: the robot spins in place
+LATENCY = 0.12   # s
+PERSON = (2.0, 1.0)
+
+
+def _pose(t: float) -> tuple[float, float, float]:
+    return (0.3 * t, 0.0, math.remainder(OMEGA * t, 2 * math.pi))
+
+
+def _seen_from(pose, p=PERSON) -> tuple[float, float]:
+    dx, dy = p[0] - pose[0], p[1] - pose[1]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+def _run(sync: str) -> list[float]:
+    tr = PersonTracker(sync)
+    errs = []
+    for k in range(200):
+        t = 0.05 * k
+        x, y, th = _pose(t)
+        z = None
+        if t >= LATENCY:
+            tc = t - LATENCY
+            bx, by = _seen_from(_pose(tc))
+            z = PersonMeasurement(bx, by, tc, 1, "base")
+        tr.observe(Odometry(x, y, th, 0.3, 0.0, OMEGA, t), z)
+        est = tr.estimate(t)
+        if est is not None and t > 2.0:
+            errs.append(math.hypot(est.x - PERSON[0], est.y - PERSON[1]))
+    return errs
+
+
+def test_capture_time_placement_holds_a_still_person_while_the_robot_turns():
+    capture, latest = _run("capture"), _run("latest")
+    assert max(capture) < 0.01          # interpolated odometry: a few mm
+    # with the latest pose the point is rotated by omega * latency (0.18 rad at 1-2 m)
+    assert np.mean(latest) > 0.1
+
+
+def test_pose_history_interpolates_across_the_angle_wrap():
+    h = PoseHistory()
+    h.add(Odometry(0.0, 0.0, math.pi - 0.05, stamp=0.0))
+    h.add(Odometry(1.0, 2.0, -math.pi + 0.05, stamp=0.1))
+    x, y, th = h.lookup(0.05)
+    assert (x, y) == pytest.approx((0.5, 1.0))
+    assert abs(math.remainder(th - math.pi, 2 * math.pi)) < 1e-9
+    assert h.lookup(-1.0)[0] == 0.0 and h.lookup(5.0)[0] == 1.0   # clamped at the ends
+    assert PoseHistory().lookup(0.0) is None
+
+
+def test_pose_history_forgets_old_poses_and_ignores_bad_ones():
+    h = PoseHistory(horizon=1.0)
+    for k in range(100):
+        h.add(Odometry(float(k), 0.0, 0.0, stamp=0.05 * k))
+    h.add(Odometry(float("nan"), 0.0, 0.0, stamp=10.0))
+    h.add(Odometry(0.0, 0.0, 0.0, stamp=0.0))  # older than the newest: ignored
+    assert len(h) <= 22
+    assert h.lookup(4.95)[0] == 99.0
+
+
+@given(st.floats(-10, 10), st.floats(-10, 10), st.floats(-math.pi, math.pi),
+       st.floats(-5, 5), st.floats(-5, 5))
+def test_place_inverts_the_robot_frame(x, y, th, bx, by):
+    z = place(PersonMeasurement(bx, by, 0.0, 3, "base"), (x, y, th))
+    assert z.frame == "map" and z.track_id == 3
+    assert _seen_from((x, y, th), (z.x, z.y)) == pytest.approx((bx, by), abs=1e-9)
+    m = PersonMeasurement(1.0, 2.0, 0.0)
+    assert place(m, (x, y, th)) is m
+
+
+def test_los_rate_of_a_person_crossing_in_front():
+    from rldwa.control.target import TargetEstimate
+
+    est = TargetEstimate(2.0, 0.0, 0.0, 0.5, 0.0)   # 2 m ahead, walking left at 0.5 m/s
+    assert los_rate(est, Odometry(0.0, 0.0, 0.0)) == pytest.approx(0.25)
+    assert los_rate(est, Odometry(0.0, 0.0, 0.0, vy=0.5)) == pytest.approx(0.0)
