@@ -90,3 +90,17 @@ def test_los_rate_of_a_person_crossing_in_front():
     est = TargetEstimate(2.0, 0.0, 0.0, 0.5, 0.0)   # 2 m ahead, walking left at 0.5 m/s
     assert los_rate(est, Odometry(0.0, 0.0, 0.0)) == pytest.approx(0.25)
     assert los_rate(est, Odometry(0.0, 0.0, 0.0, vy=0.5)) == pytest.approx(0.0)
+
+
+def test_estimator_ignores_an_isolated_jump_and_follows_a_confirmed_one():
+    from rldwa.control.target import TargetEstimator
+
+    est = TargetEstimator()
+    for k in range(10):
+        est.update(PersonMeasurement(1.0, 0.0, 0.05 * k))
+    est.update(PersonMeasurement(4.0, 3.0, 0.5))        # a false detection far away
+    assert est.estimate(0.5).x == pytest.approx(1.0)
+    est.update(PersonMeasurement(1.0, 0.0, 0.55))
+    est.update(PersonMeasurement(4.0, 3.0, 0.6))        # the person really is there now...
+    est.update(PersonMeasurement(4.05, 3.0, 0.65))      # ...and the next frame agrees
+    assert est.estimate(0.65).x == pytest.approx(4.05)

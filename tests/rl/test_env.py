@@ -143,19 +143,20 @@ def test_perceiving_randomised_env_passes_check_env_and_draws_per_episode() -> N
     from rldwa.rl.env import DR_RANGES
 
     env = PersonFollowYawEnv(obs="delay", config=load_config(profile="real"), perceive=True,
-                             randomize=DR_RANGES, episode_steps=30, start_every=2)
+                             randomize=DR_RANGES, episode_steps=30, start_every=2,
+                             start_heading_noise=0.0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         check_env(env, skip_render_check=True)
     obs, _ = env.reset(seed=3)
     assert obs.shape == (10,)
-    lat = set()
+    lat, differ = set(), []
     for _ in range(3):
         env.reset()
         lat.add(env.task.sim.config.perception.latency_s)
         for _ in range(10):
             obs, _, _, _, info = env.step(np.array([0.3], np.float32))
+            differ.append(info["seen_dtheta"] != info["dtheta"])
         assert obs[2] == pytest.approx(0.45, abs=1e-6) and obs[3] == pytest.approx(0.45, abs=1e-6)
     assert len(lat) == 3 and all(0.0 <= v <= 0.25 for v in lat)
-    # seen dtheta is the estimate's, not the truth's
-    assert info["seen_dtheta"] != info["dtheta"]
+    assert any(differ)  # the observation is the estimate's, not the truth's

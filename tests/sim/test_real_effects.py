@@ -217,3 +217,16 @@ def test_profiles_merge_under_the_file_and_name_the_bad_one(tmp_path):
         load_config({"perception": {"sync": "soon"}})
     with pytest.raises(ConfigError, match="miss_prob"):
         load_config({"perception": {"miss_prob": 1.0}})
+
+
+def test_false_detections_come_at_their_rate_inside_the_view():
+    sc = _open_world([[3.0, 5.0], [3.0, 5.0]], start=Pose2D(1.0, 5.0, math.pi), duration=200.0)
+    cfg = load_config({"sim": {"perception": "ideal"},
+                       "perception": {"rate_hz": 20.0, "false_prob": 0.05}})
+    sim = Simulator(sc, cfg, rng=np.random.default_rng(2))   # facing away: nobody in view
+    got = [sim.step(Command()).person for _ in range(4000)]
+    false = [m for m in got if m is not None]
+    assert len(false) / 4000 == pytest.approx(0.05, abs=0.01)
+    half = 0.5 * cfg.camera.hfov
+    assert all(m.track_id == -1 and m.frame == "base" and abs(math.atan2(m.y, m.x)) <= half
+               for m in false)

@@ -5,6 +5,10 @@ An alpha-beta filter (a steady-state constant-velocity Kalman filter) on the mea
     predict:  x^- = x + v dt
     correct:  r = z - x^-;   x = x^- + alpha r;   v = v + (beta / dt) r
 
+A measurement further than ``gate`` from the prediction is a jump: an isolated one (a false
+detection) is ignored; the track restarts there only when the next measurement confirms it
+(within ``gate`` of the first), or at once when the estimate is older than ``predict_horizon``.
+
 While the person is unseen the estimate is extrapolated with the last velocity for at most
 ``predict_horizon`` seconds and then held, so a person who disappears behind a door is still
 approached; after the follower's ``detection_timeout`` the estimate is considered lost.
@@ -52,7 +56,8 @@ class TargetEstimator:
     max_speed : float
         Velocity estimates are clipped to this speed, m/s (a walking person).
     gate : float
-        A measurement further than this from the prediction restarts the track, m.
+        A measurement further than this from the prediction is a jump (see the module
+        docstring), m.
     """
 
     def __init__(
@@ -74,6 +79,7 @@ class TargetEstimator:
         self._x = np.zeros(2)
         self._v = np.zeros(2)
         self._t: float | None = None
+        self._jump: np.ndarray | None = None
         self.last_seen: float | None = None
 
     @property
@@ -95,6 +101,11 @@ class TargetEstimator:
             return
         pred = self._x + self._v * min(dt, self.predict_horizon)
         r = zx - pred
+        if float(np.hypot(*r)) > self.gate and dt <= self.predict_horizon:
+            jump, self._jump = self._jump, zx
+            if jump is None or float(np.hypot(*(zx - jump))) > self.gate:
+                return  # unconfirmed: a false detection until the next one agrees
+        self._jump = None
         if float(np.hypot(*r)) > self.gate or dt > self.predict_horizon:
             self._x, self._v = zx, np.zeros(2)
         elif dt > 0:
