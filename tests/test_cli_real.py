@@ -1,4 +1,4 @@
-"""``--profile``, ``--params``, ``--set``, ``--gain`` and ``--sweep``: bad input is one line, exit 2."""
+"""Profile, parameter, gain and sweep arguments: bad input is one line and exit code 2."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import pytest
 
 from rldwa.cli import main
 from rldwa.config import Config, load_config
-from rldwa.eval.sweep import format_sweep, parse_sweep, set_key
 from rldwa.errors import RldwaError
+from rldwa.eval.sweep import format_sweep, parse_sweep, set_key
 
 
 def _one_line_error(capsys, argv: list[str]) -> str:

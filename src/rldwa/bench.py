@@ -40,7 +40,7 @@ def _bench_map():
         p = base.parent / "shared" / "maps" / "small_house.yaml"
         if p.exists():
             return OccupancyGrid.from_yaml(p)
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     return load_scenario("random", seed=0).grid
 
@@ -76,7 +76,7 @@ def bench_sim(repeats: int = 5, steps: int = 600) -> dict[str, float]:
     """
     from rldwa.config import Config, merge_config
     from rldwa.sim.simulator import Simulator
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     scenario = load_scenario("s1-u-path")
     figures: dict[str, float] = {}
@@ -124,19 +124,18 @@ def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
     interleaved blocks so that other load on the machine hits both alike.
     """
     from rldwa.config import load_config
-    from rldwa.control.follower import FollowerInput, PersonFollower
-    from rldwa.control.heading import ProportionalHeading, SacHeading
+    from rldwa.control.controllers import make_follower
+    from rldwa.control.follower import FollowerInput
     from rldwa.sim.simulator import Simulator
-    from rldwa.world.scenario import load_scenario
+    from rldwa.world.registry import load_scenario
 
     sc = load_scenario("s1-u-path")
 
     def loop(cfg: Any) -> Callable[[], tuple[float, float]]:
         try:
-            heading = SacHeading.load()
+            follower = make_follower("omni-rl", sc.grid, cfg)
         except RldwaError:
-            heading = ProportionalHeading()
-        follower = PersonFollower(sc.grid, cfg, drive="omni", heading=heading)
+            follower = make_follower("omni-p", sc.grid, cfg)
         sim = Simulator(sc, cfg, rng=np.random.default_rng(0))
         state = {"obs": sim.reset()}
 
@@ -182,8 +181,8 @@ def bench_rl(repeats: int = 5, updates: int = 10) -> dict[str, float]:
     thread (on this shared 2-core machine two threads are slower as soon as another process
     runs); ``sac_updates_per_s_b64``: the same at batch 64 (the quick preset).
     """
-    from rldwa.rl.observation import obs_spec
-    from rldwa.rl.policy import NumpyPolicy, default_policy_path
+    from rldwa.control.observation import obs_spec
+    from rldwa.control.policy import NumpyPolicy, default_policy_path
 
     rng = np.random.default_rng(0)
     spec = obs_spec("paper")

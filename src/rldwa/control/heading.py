@@ -4,9 +4,9 @@ Every controller follows the :class:`HeadingController` protocol: ``reset()`` at
 run, then ``controller(HeadingInput(d, dtheta, omega_prev, scan)) -> omega`` (rad/s) each control
 step. ``omega_prev`` may be left ``None``: the controller then uses its own previous output.
 
-- :class:`SacHeading`: the trained SAC policy (:class:`rldwa.rl.policy.NumpyPolicy`) on the
+- :class:`SacHeading`: the trained SAC policy (:class:`rldwa.control.policy.NumpyPolicy`) on the
   ``paper`` observation ``[d, dtheta, omega_prev]``, on ``lidar36`` (36 LiDAR sectors + those 3)
-  or on ``delay`` (those 3, five earlier commands and the line-of-sight rate).
+  or on ``delay`` (those 3, five earlier commands, the line-of-sight rate and the age).
 - :class:`ProportionalHeading`: the authors' heuristic ``omega = clip(1.3 dtheta, +-1.5)``.
 - :class:`ZeroHeading`: ``omega = 0`` (the robot keeps its heading).
 """
@@ -17,8 +17,8 @@ import math
 from pathlib import Path
 from typing import NamedTuple, Protocol, runtime_checkable
 
-from rldwa.rl.observation import OMEGA_MAX, ObservationBuilder
-from rldwa.rl.policy import NumpyPolicy, default_policy_path
+from rldwa.control.observation import OMEGA_MAX, ObservationBuilder
+from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.types import LaserScan
 
 

@@ -1,17 +1,9 @@
 """Closed-loop evaluation runs: a scenario, a controller, a seed -> metrics and a log.
 
-Controllers (DESIGN.md section 5):
-
-- ``omni-rl``: omnidirectional base, DWA for (vx, vy), the shipped SAC policy for omega (RL-DWA);
-- ``omni-p``: omnidirectional base, DWA for (vx, vy), the authors' heuristic
-  ``omega = clip(1.3 dtheta, +-1.5)``; ``omni-p:K`` (or ``--gain K``) uses gain K instead;
-- ``omni-dwa``: omnidirectional base, the DWA samples (vx, vy, omega) and its path-alignment
-  critic on the heading turns the robot (plain Nav2 DWB on a holonomic base, no heading
-  controller): the naive omnidirectional baseline RL-DWA's decoupled yaw is judged against;
-- ``diff``: the standard differential drive baseline, DWA for (vx, omega), vy = 0.
-
-:data:`CONTROLLERS` maps each name to the follower's drive; the simulated base is ``diff`` for
-``diff`` and ``omni`` otherwise (:func:`sim_drive`).
+Controllers (``omni-rl``, ``omni-p`` and ``omni-p:K`` with gain K, ``omni-dwa``, ``diff``) are
+built by
+:func:`rldwa.control.controllers.make_follower`; the simulated base is ``diff`` for ``diff`` and
+``omni`` otherwise (:func:`~rldwa.control.controllers.sim_drive`).
 
 The person's measured position (``ideal`` perception: true position plus noise while in view)
 is the follower's goal; the metrics use ground truth, as the paper's UWB system did. Run ``k`` of
@@ -30,18 +22,12 @@ from typing import NamedTuple
 import numpy as np
 
 from rldwa.config import Config
-from rldwa.control.follower import FollowerInput, PersonFollower
-from rldwa.control.heading import HeadingController, ProportionalHeading, SacHeading
+from rldwa.control.controllers import check_controller, load_policy, make_follower, sim_drive
+from rldwa.control.follower import FollowerInput
 from rldwa.errors import RldwaError
 from rldwa.eval.metrics import RunMetrics, compute_metrics
-from rldwa.world.scenario import Scenario, load_scenario
-
-CONTROLLERS: dict[str, str] = {
-    "omni-rl": "omni",
-    "omni-p": "omni",
-    "omni-dwa": "omni-dwa",
-    "diff": "diff",
-}
+from rldwa.world.registry import load_scenario
+from rldwa.world.scenario import Scenario
 
 SPEED_JITTER = 0.1
 
@@ -64,57 +50,6 @@ class RunResult(NamedTuple):
     scenario: str = ""
 
 
-#: The authors' heuristic gain of ``omni-p``, 1/s.
-DEFAULT_GAIN = 1.3
-
-
-def make_heading(controller: str, config: Config, policy: str | Path | None,
-                 gain: float | None = None) -> HeadingController:
-    """The heading controller of a named controller (omni drives only).
-
-    ``gain`` (1/s) sets ``omni-p``'s proportional gain (default :data:`DEFAULT_GAIN`).
-    """
-    if controller == "omni-rl":
-        return SacHeading.load(policy)
-    return ProportionalHeading(gain=DEFAULT_GAIN if gain is None else float(gain),
-                               max_omega=config.robot.max_omega)
-
-
-def split_controller(name: str) -> tuple[str, float | None]:
-    """``omni-p:K`` -> ``("omni-p", K)`` (a gain K, 1/s); other names -> ``(name, None)``.
-
-    Raises
-    ------
-    RldwaError
-        A gain on another controller, or one that is not a positive number.
-    """
-    base, sep, tail = name.partition(":")
-    if not sep:
-        return name, None
-    try:
-        gain = float(tail)
-    except ValueError:
-        gain = float("nan")
-    if base != "omni-p" or not (gain > 0 and gain < float("inf")):
-        raise RldwaError(f"bad controller {name!r}: only omni-p takes a gain, as omni-p:K "
-                         "with K > 0 (1/s)")
-    return base, gain
-
-
-def check_controller(name: str) -> str:
-    """Return the drive of a controller name (``omni-p:K`` included), or raise a clear error."""
-    base, _ = split_controller(name)
-    if base not in CONTROLLERS:
-        raise RldwaError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}"
-                         " (omni-p:K for a gain K)")
-    return CONTROLLERS[base]
-
-
-def sim_drive(drive: str) -> str:
-    """The simulator's kinematics for a follower drive: ``diff`` stays, the rest are ``omni``."""
-    return "diff" if drive == "diff" else "omni"
-
-
 def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     """The run-to-run variation: the person's speed scaled by U(1 - j, 1 + j)."""
     factor = float(rng.uniform(1.0 - SPEED_JITTER, 1.0 + SPEED_JITTER))
@@ -131,7 +66,10 @@ def run_episode(
     vary: bool = True,
     gain: float | None = None,
 ) -> RunResult:
-    """Run one closed-loop episode until the simulator is done and score it."""
+    """Run one closed-loop episode until the simulator is done and score it.
+
+    ``gain`` (1/s) is ``omni-p``'s proportional gain when the name does not carry one.
+    """
     from rldwa.sim.simulator import Simulator
 
     config = config or Config()
@@ -139,10 +77,7 @@ def run_episode(
     rng = np.random.default_rng(seed)
     if vary:
         scenario = vary_scenario(scenario, rng)
-    base, own_gain = split_controller(controller)
-    gain = own_gain if own_gain is not None else gain
-    heading = make_heading(base, config, policy, gain) if drive == "omni" else None
-    follower = PersonFollower(scenario.grid, config, drive, heading)  # type: ignore[arg-type]
+    follower = make_follower(controller, scenario.grid, config, policy, gain=gain)
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
     obs = sim.reset()
     while not sim.done:
@@ -188,7 +123,7 @@ def evaluate(
     for s in scenarios:
         load_scenario(s)
     if policy is not None and any(c == "omni-rl" for c in controllers):
-        SacHeading.load(policy)  # fail early on a bad policy file
+        load_policy(policy)  # fail early on a bad policy file
     tasks = [
         (s, c, seed + k, config, None if policy is None else str(policy), gain)
         for s in scenarios

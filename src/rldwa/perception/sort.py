@@ -31,13 +31,13 @@ One :meth:`SortTracker.update` per frame (also with no boxes):
 **Durations** (``max_age_s`` given; :class:`rldwa.config.TrackingConfig`): the frame counts of
 step 4 become times on the frames' stamps, so the tracker behaves the same at any frame rate:
 a track is deleted when unmatched for longer than ``max_age_s`` (s); it is reported when
-matched this frame and its current run of matched frames began at least ``confirm_s`` s ago
-(a run begins at the creating frame, or at the missed frame before a re-match, as the reference's
-hit streak counts matches)
-(``min_hits`` matches after the creating frame at rate ``r`` is ``confirm_s = min_hits / r``),
-or while the tracker is younger than ``confirm_s`` (the reference's first ``min_hits`` frames); with ``keep_confirmed`` a track once confirmed stays
-confirmed until deleted (DeepSORT's tentative/confirmed states), so a missed frame does not
-cost another ``confirm_s`` of silence. The Kalman filter still steps once per frame.
+matched this frame and its current run of matches began at least ``confirm_s`` s ago (a run
+begins at the creating frame, or at the missed frame before a re-match, as the reference's hit
+streak counts matches: ``min_hits`` at rate ``r`` is ``confirm_s = min_hits / r``), or while the
+tracker is younger than ``confirm_s`` (the reference's first ``min_hits`` frames). With
+``keep_confirmed`` a track once confirmed stays confirmed until deleted (DeepSORT's
+tentative/confirmed states), so a missed frame does not cost another ``confirm_s`` of silence.
+The Kalman filter still steps once per frame.
 
 Deviation from the reference (not reachable on valid input): rows that are not valid boxes
 (:func:`valid_rows`: a non-finite value, a side below :data:`MIN_SIDE`, an area that overflows)

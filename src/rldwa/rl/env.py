@@ -11,12 +11,12 @@ action
     ``Box(-1, 1, (1,))``; the executed yaw rate is ``omega = 1.5 a`` rad/s.
 observation
     ``paper``: ``[d, dtheta, omega_prev]``, ``lidar36``: 36 LiDAR sectors + those 3, or
-    ``delay``: those 3 + five earlier commands + the line-of-sight rate
-    (:mod:`rldwa.rl.observation`), ``float32``; ``d`` and ``dtheta`` measured after the step,
-    from ground truth or (``perceive=True``) from the person estimate as the follower makes it
-    (measurements with the configuration's rate, latency, misses, placed at their capture
-    stamp or with the latest pose, predicted to now); ``omega_prev`` is the yaw rate just
-    commanded (0 at reset). ``randomize`` draws the sensing and actuation parameters per
+    ``delay``: those 3 + five earlier commands + the line-of-sight rate + the measurement age
+    (:mod:`rldwa.control.observation`), ``float32``; ``d`` and ``dtheta`` measured after the
+    step, from ground truth or (``perceive=True``) from the person estimate as the follower
+    makes it (measurements with the configuration's rate, latency, misses, placed at their
+    capture stamp or with the latest pose, predicted to now); ``omega_prev`` is the yaw rate
+    just commanded (0 at reset). ``randomize`` draws the sensing and actuation parameters per
     episode (:data:`DR_RANGES`).
 
 Reward (the paper's, exactly)::
@@ -53,8 +53,8 @@ import gymnasium as gym
 import numpy as np
 
 from rldwa.config import Config
+from rldwa.control.observation import OMEGA_MAX, ObservationBuilder, obs_spec
 from rldwa.geometry import Pose2D, bearing_error
-from rldwa.rl.observation import OMEGA_MAX, ObservationBuilder, obs_spec
 from rldwa.types import Command, LaserScan
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import Scenario
@@ -326,7 +326,7 @@ class PersonFollowYawEnv(gym.Env):
             scenario = random_apartment(rng)
         else:
             if self._fixed is None:
-                from rldwa.world.scenario import load_scenario
+                from rldwa.world.registry import load_scenario
 
                 self._fixed = load_scenario(self.scenario_source)
             scenario = self._fixed
