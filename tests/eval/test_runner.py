@@ -54,7 +54,8 @@ def test_evaluate_cli_writes_metrics_json_and_plots(tmp_path: Path, capsys) -> N
     run = doc["runs"][0]
     for key in ("scenario", "controller", "seed", "dtheta_mean_deg", "dtheta_std_deg",
                 "dtheta_rmse_deg", "dtheta_mae_deg", "in_view_fraction", "collisions",
-                "min_person_distance_m", "mean_person_distance_m", "steps"):
+                "min_person_distance_m", "mean_person_distance_m", "steps", "profile",
+                "dtheta_uwb_mae_deg"):
         assert key in run
     assert doc["summary"][0]["runs"] == 1
     assert (tmp_path / "plots" / "s4-wall_diff_seed0.png").stat().st_size > 10_000
@@ -64,7 +65,7 @@ def test_evaluate_cli_writes_metrics_json_and_plots(tmp_path: Path, capsys) -> N
 def test_omni_dwa_follows_through_s1_from_the_cli(tmp_path: Path, capsys) -> None:
     js = tmp_path / "m.json"
     code = main(["evaluate", "--scenario", "s1-u-path", "--controller", "omni-dwa", "--runs", "1",
-                 "--seed", "0", "--json", str(js), "--quiet"])
+                 "--seed", "0", "--json", str(js), "--quiet", "--profile", "ideal"])
     assert code == 0
     run = json.loads(js.read_text())["runs"][0]
     assert run["controller"] == "omni-dwa" and run["seed"] == 0
