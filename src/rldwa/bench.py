@@ -120,43 +120,58 @@ def bench_stack(repeats: int = 5, steps: int = 400) -> dict[str, float]:
     with the shipped SAC policy (the proportional heuristic if no policy is installed): world
     step + follower step per simulated step (DESIGN.md section 5). ``follower_step_ms`` is the
     follower alone (perception estimate, heading, global replan at 1 Hz, DWA) per step.
+    ``sim_steps_per_s_real`` is the same loop under the ``real`` profile (timed 30 Hz
+    perception, latency, misses, lag, drift, gait, 5.5 Hz LiDAR) and ``real_step_overhead``
+    its cost per step relative to ``ideal`` (0.15: 15 % slower); the two are timed in
+    interleaved blocks so that other load on the machine hits both alike.
     """
+    from rldwa.config import load_config
     from rldwa.control.controllers import make_follower
     from rldwa.sim.episode import EpisodeRunner, follower_controller
     from rldwa.sim.simulator import Simulator
     from rldwa.world.registry import load_scenario
 
     sc = load_scenario("s1-u-path")
-    try:
-        follower = make_follower("omni-rl", sc.grid)
-    except RldwaError:
-        follower = make_follower("omni-p", sc.grid)
-    sim = Simulator(sc, rng=np.random.default_rng(0))
-    state = {"follower_s": 0.0}
-    control = follower_controller(follower)
 
-    def timed(obs: Any) -> Any:
-        t0 = time.perf_counter()
-        cmd = control(obs)
-        state["follower_s"] += time.perf_counter() - t0
-        return cmd
+    def loop(cfg: Any) -> Callable[[], tuple[float, float]]:
+        try:
+            follower = make_follower("omni-rl", sc.grid, cfg)
+        except RldwaError:
+            follower = make_follower("omni-p", sc.grid, cfg)
+        sim = Simulator(sc, cfg, rng=np.random.default_rng(0))
+        state = {"follower_s": 0.0}
+        control = follower_controller(follower)
 
-    runner = EpisodeRunner(sim, timed, on_reset=follower.reset)
+        def timed(obs: Any) -> Any:
+            t0 = time.perf_counter()
+            cmd = control(obs)
+            state["follower_s"] += time.perf_counter() - t0
+            return cmd
 
-    def block() -> None:
-        runner.run_steps(steps)
+        runner = EpisodeRunner(sim, timed, on_reset=follower.reset)
 
-    block()  # warm-up
-    per_step, follower_s = [], []
+        def block() -> tuple[float, float]:
+            state["follower_s"] = 0.0
+            t0 = time.perf_counter()
+            runner.run_steps(steps)
+            return (time.perf_counter() - t0) / steps, state["follower_s"] / steps
+
+        return block
+
+    ideal, real = loop(load_config(profile="ideal")), loop(load_config(profile="real"))
+    ideal()  # warm-up
+    real()
+    per_step, follower_s, per_real = [], [], []
     for _ in range(repeats):
-        state["follower_s"] = 0.0
-        t0 = time.perf_counter()
-        block()
-        per_step.append((time.perf_counter() - t0) / steps)
-        follower_s.append(state["follower_s"] / steps)
+        a, f = ideal()
+        per_step.append(a)
+        follower_s.append(f)
+        per_real.append(real()[0])
     return {
         "sim_steps_per_s": 1.0 / statistics.median(per_step),
         "follower_step_ms": statistics.median(follower_s) * 1e3,
+        "sim_steps_per_s_real": 1.0 / statistics.median(per_real),
+        "real_step_overhead": statistics.median(per_real) / statistics.median(per_step) - 1.0,
     }
 
 

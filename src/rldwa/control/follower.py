@@ -2,7 +2,9 @@
 
 Pipeline of DESIGN.md section 1 (the same object runs in the simulator and in the ROS 2 node)::
 
-    person measurement -> TargetEstimator (predicted ``predict_horizon`` s while unseen, then held)
+    person measurement -> PersonTracker: placed with the odometry pose at its capture stamp
+        (``perception.sync``), TargetEstimator (predicted to now; ``predict_horizon`` s while
+        unseen, then held)
     heading controller (SAC | proportional | none) on [d, dtheta, omega_prev]  -> omega
     Navigator: global path to the person, truncated before them, DWA rollouts with that omega
                                                                               -> (vx, vy)
@@ -31,7 +33,7 @@ from typing import Literal, NamedTuple
 
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
-from rldwa.control.target import TargetEstimate, TargetEstimator
+from rldwa.control.target import PersonTracker, TargetEstimate, TargetEstimator, los_rate
 from rldwa.control.watchdog import input_problem
 from rldwa.geometry import bearing_error
 from rldwa.planning.navigator import Navigator, NavOutput
@@ -120,11 +122,12 @@ class PersonFollower:
         t = self.config.target
         self.target = TargetEstimator(t.alpha, t.beta, self.config.follow.predict_horizon,
                                       t.max_speed, t.gate)
+        self.tracker = PersonTracker(self.config.perception.sync, estimator=self.target)
         self.reset()
 
     def reset(self) -> None:
         """Start a new run: forget the person, the path and the previous command."""
-        self.target.reset()
+        self.tracker.reset()
         self.heading.reset()
         self.navigator.reset()
         self._last = STOP
@@ -147,9 +150,8 @@ class PersonFollower:
             return FollowerOutput(STOP, "stop", problem)
         odom: Odometry = inp.odom  # type: ignore[assignment]
         scan: LaserScan = inp.scan  # type: ignore[assignment]
-        if inp.person is not None:
-            self.target.update(inp.person)
-        est = self.target.estimate(inp.time)
+        self.tracker.observe(odom, inp.person)
+        est = self.tracker.estimate(inp.time)
         if est is None:
             return self._rotate("person never seen", est)
         dth = bearing_error((odom.x, odom.y, odom.theta), (est.x, est.y))
@@ -160,7 +162,8 @@ class PersonFollower:
         omega = None
         if self.drive.external_heading:
             d = math.hypot(est.x - odom.x, est.y - odom.y)
-            omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan)))
+            omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan,
+                                                    los_rate(est, odom), est.age)))
         # omni: the navigator carries this omega (non-finite -> 0) beside the DWA's (vx, vy)
         nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
         if nav.status == "no_scan":  # REP 117: only NaN / out-of-range beams, nothing usable

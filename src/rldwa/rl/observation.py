@@ -4,10 +4,14 @@ It lives in :mod:`rldwa.control.observation` (run-time code, NumPy only).
 """
 
 from rldwa.control.observation import (
+    AGE_MAX,
     D_MAX,
     FEATURE_NAMES,
+    HISTORY,
+    LOS_RATE_MAX,
     N_SECTORS,
     OBS_KINDS,
+    ObservationBuilder,
     ObsKind,
     ObsSpec,
     build_observation,
@@ -16,12 +20,16 @@ from rldwa.control.observation import (
 )
 
 __all__ = [
+    "AGE_MAX",
     "D_MAX",
     "FEATURE_NAMES",
+    "HISTORY",
+    "LOS_RATE_MAX",
     "N_SECTORS",
     "OBS_KINDS",
     "ObsKind",
     "ObsSpec",
+    "ObservationBuilder",
     "build_observation",
     "lidar_sectors",
     "obs_spec",
