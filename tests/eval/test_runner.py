@@ -123,7 +123,7 @@ def test_random_scenario_is_seeded_end_to_end(tmp_path: Path, monkeypatch) -> No
         js = tmp_path / f"{k}.json"
         assert main(["evaluate", "--scenario", "random", "--seed", "3", "--runs", "2",
                      "--controller", "omni-p", "--json", str(js), "--plots",
-                     str(tmp_path / "plots"), "--quiet"]) == 0
+                     str(tmp_path / "plots"), "--quiet", "--profile", "ideal"]) == 0
         docs.append(js.read_bytes())
     assert docs[0] == docs[1]
     runs = json.loads(docs[0])["runs"]
@@ -149,7 +149,7 @@ def test_evaluate_loads_each_scenario_and_the_policy_once(monkeypatch) -> None:
     monkeypatch.setattr(runner, "load_policy",
                         lambda *a, **k: calls["policy"].append(a) or real_policy(*a, **k))
 
-    def fake_run(scenario, controller, seed, config, policy):
+    def fake_run(scenario, controller, seed, config, policy, **kw):
         calls["runs"].append((scenario, policy))
         return runner.RunResult(SimpleNamespace(scenario=scenario.name, controller=controller),
                                 {}, scenario)
