@@ -215,7 +215,7 @@ def sweep_gains(grid: Mapping[str, Sequence[float]], scenarios: Sequence[str],
     points = [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*grid.values())]
     configs = [merge_config(Config(), _nest(p)) for p in points]  # bad keys fail here, at once
     connect(address, num_cpus)
-    tasks = [(s, controller, seed + k, cfg, None, None)
+    tasks = [(s, controller, seed + k, cfg, None, None, None)
              for cfg in configs for s in scenarios for k in range(runs)]
     metrics = [r.metrics for r in ray_map(_job, tasks)]
     per = len(scenarios) * runs
