@@ -32,6 +32,16 @@ def _nonnegative(obj: Any, *names: str) -> None:
             raise ConfigError(f"{_group(obj)}.{n} must be a non-negative number, got {short(v)}")
 
 
+def _fraction(obj: Any, *names: str, closed: bool = False) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        ok = isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v and (
+            v <= 1.0 if closed else v < 1.0)
+        if not ok:
+            raise ConfigError(
+                f"{_group(obj)}.{n} must lie in [0, 1{']' if closed else ')'}, got {short(v)}")
+
+
 def _group(obj: Any) -> str:
     return type(obj).__name__.removesuffix("Config").lower() or "config"
 

@@ -54,7 +54,8 @@ def test_evaluate_cli_writes_metrics_json_and_plots(tmp_path: Path, capsys) -> N
     run = doc["runs"][0]
     for key in ("scenario", "controller", "seed", "dtheta_mean_deg", "dtheta_std_deg",
                 "dtheta_rmse_deg", "dtheta_mae_deg", "in_view_fraction", "collisions",
-                "min_person_distance_m", "mean_person_distance_m", "steps"):
+                "min_person_distance_m", "mean_person_distance_m", "steps", "profile",
+                "dtheta_uwb_mae_deg"):
         assert key in run
     assert doc["summary"][0]["runs"] == 1
     assert (tmp_path / "plots" / "s4-wall_diff_seed0.png").stat().st_size > 10_000
@@ -64,7 +65,7 @@ def test_evaluate_cli_writes_metrics_json_and_plots(tmp_path: Path, capsys) -> N
 def test_omni_dwa_follows_through_s1_from_the_cli(tmp_path: Path, capsys) -> None:
     js = tmp_path / "m.json"
     code = main(["evaluate", "--scenario", "s1-u-path", "--controller", "omni-dwa", "--runs", "1",
-                 "--seed", "0", "--json", str(js), "--quiet"])
+                 "--seed", "0", "--json", str(js), "--quiet", "--profile", "ideal"])
     assert code == 0
     run = json.loads(js.read_text())["runs"][0]
     assert run["controller"] == "omni-dwa" and run["seed"] == 0
@@ -122,7 +123,7 @@ def test_random_scenario_is_seeded_end_to_end(tmp_path: Path, monkeypatch) -> No
         js = tmp_path / f"{k}.json"
         assert main(["evaluate", "--scenario", "random", "--seed", "3", "--runs", "2",
                      "--controller", "omni-p", "--json", str(js), "--plots",
-                     str(tmp_path / "plots"), "--quiet"]) == 0
+                     str(tmp_path / "plots"), "--quiet", "--profile", "ideal"]) == 0
         docs.append(js.read_bytes())
     assert docs[0] == docs[1]
     runs = json.loads(docs[0])["runs"]
@@ -148,7 +149,7 @@ def test_evaluate_loads_each_scenario_and_the_policy_once(monkeypatch) -> None:
     monkeypatch.setattr(runner, "load_policy",
                         lambda *a, **k: calls["policy"].append(a) or real_policy(*a, **k))
 
-    def fake_run(scenario, controller, seed, config, policy):
+    def fake_run(scenario, controller, seed, config, policy, **kw):
         calls["runs"].append((scenario, policy))
         return runner.RunResult(SimpleNamespace(scenario=scenario.name, controller=controller),
                                 {}, scenario)

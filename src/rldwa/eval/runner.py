@@ -1,6 +1,7 @@
 """Closed-loop evaluation runs: a scenario, a controller, a seed -> metrics and a log.
 
-Controllers (``omni-rl``, ``omni-p``, ``omni-dwa``, ``diff``) are built by
+Controllers (``omni-rl``, ``omni-p`` and ``omni-p:K`` with gain K, ``omni-dwa``, ``diff``) are
+built by
 :func:`rldwa.control.controllers.make_follower`; the simulated base is ``diff`` for ``diff`` and
 ``omni`` otherwise (:func:`~rldwa.control.controllers.sim_drive`).
 
@@ -76,13 +77,15 @@ def run_episode(
     policy: PolicyLike = None,
     vary: bool = True,
     on_step: Callable[[Any, FollowerOutput, Any], None] | None = None,
+    gain: float | None = None,
 ) -> RunResult:
     """Run one closed-loop episode until the simulator is done and score it.
 
     ``policy``: the yaw policy of ``omni-rl`` (a loaded :class:`NumpyPolicy`, a file, or None
     for the shipped one). ``on_step(obs, out, sim)``, if given, sees every step before the
     command is executed (the observation, the follower's output and the simulator):
-    ``--bag-out`` writes it.
+    ``--bag-out`` writes it. ``gain`` (1/s) is ``omni-p``'s proportional gain when the name
+    does not carry one.
     """
     from rldwa.sim.episode import EpisodeRunner
     from rldwa.sim.simulator import Simulator
@@ -92,7 +95,7 @@ def run_episode(
     rng = np.random.default_rng(seed)
     if vary:
         scenario = vary_scenario(scenario, rng)
-    follower = make_follower(controller, scenario.grid, config, policy)
+    follower = make_follower(controller, scenario.grid, config, policy, gain=gain)
     base = scenario
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
 
@@ -104,20 +107,23 @@ def run_episode(
 
     EpisodeRunner(sim, control).run()
     log = sim.log.to_arrays()
-    return RunResult(compute_metrics(log, scenario.name, controller, seed), log, base)
+    return RunResult(compute_metrics(log, scenario.name, controller, seed,
+                                     config.sim.profile), log, base)
 
 
-def _job(args: tuple[Scenario, str, int, Config, NumpyPolicy | None, str | None]) -> RunResult:
-    scenario, controller, seed, config, policy, bag_dir = args
+def _job(
+    args: tuple[Scenario, str, int, Config, NumpyPolicy | None, str | None, float | None],
+) -> RunResult:
+    scenario, controller, seed, config, policy, bag_dir, gain = args
     if bag_dir is None:
-        res = run_episode(scenario, controller, seed, config, policy)
+        res = run_episode(scenario, controller, seed, config, policy, gain=gain)
     else:
         from rldwa.ros2.export import RunBagWriter, bag_name, step_writer
 
         path = Path(bag_dir) / bag_name(scenario.name, controller, seed)
         with RunBagWriter(path, scenario.grid, config) as writer:
             res = run_episode(scenario, controller, seed, config, policy,
-                              on_step=step_writer(writer))
+                              on_step=step_writer(writer), gain=gain)
     # the parent holds the scenario: do not send it back with every result
     return res._replace(scenario=None)
 
@@ -134,6 +140,7 @@ def evaluate(
     on_result: Callable[[RunResult], None] | None = None,
     bag_out: str | Path | None = None,
     mapper: Callable[[Callable, list], Iterable] | None = None,
+    gain: float | None = None,
 ) -> list[RunResult]:
     """Run every scenario x controller ``runs`` times (seeds ``seed .. seed + runs - 1``).
 
@@ -158,7 +165,8 @@ def evaluate(
                           person_radius=config.person.radius)
     pol = load_policy(policy) if "omni-rl" in controllers else None
     tasks = [
-        (w, c, seed + k, config, pol, None if bag_out is None else str(bag_out))
+        (w, c, seed + k, config, pol, None if bag_out is None else str(bag_out),
+         gain)
         for w in worlds
         for c in controllers
         for k in range(runs)

@@ -30,7 +30,12 @@ from typing import Any
 from rldwa.errors import RldwaError
 from rldwa.rl.observation import OBS_KINDS, obs_spec
 from rldwa.rl.presets import PRESETS, TrainPreset, get_preset, preset_from_dict
-from rldwa.rl.validation import evaluate_policy_card, validation_reward, validation_worlds
+from rldwa.rl.validation import (
+    evaluate_policy_card,
+    validation_configs,
+    validation_reward,
+    validation_worlds,
+)
 
 __all__ = ["POLICY_STEM", "PRESETS", "TrainPreset", "TrainResult", "get_preset", "read_state",
            "train"]
@@ -89,14 +94,17 @@ def git_commit() -> str:
     return sha + ("+dirty" if dirty else "")
 
 
-def _make_env(obs: str, preset: TrainPreset, seed: int, navigator_factory: Any = None
-              ) -> tuple[Any, Any]:
+def _make_env(obs: str, preset: TrainPreset, seed: int, navigator_factory: Any = None,
+              config: Any = None, randomize: bool = False) -> tuple[Any, Any]:
     from stable_baselines3.common.monitor import Monitor
 
-    from rldwa.rl.env import PersonFollowYawEnv
+    from rldwa.rl.env import DR_RANGES, PersonFollowYawEnv
 
+    perceive = randomize or (config is not None and config.sim.profile != "ideal")
     env = PersonFollowYawEnv(obs=obs, episode_steps=preset.episode_steps,
-                             start_every=preset.start_every, navigator_factory=navigator_factory)
+                             start_every=preset.start_every, navigator_factory=navigator_factory,
+                             config=config, perceive=perceive,
+                             randomize=DR_RANGES if randomize else None)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     return env, Monitor(env)
@@ -148,6 +156,8 @@ def train(
     tensorboard: bool = True,
     navigator_factory: Any = None,
     eval_scenarios: tuple[str, ...] | None = None,
+    config: Any = None,
+    randomize: bool = False,
     **preset_overrides: Any,
 ) -> TrainResult:
     """Train the SAC yaw policy, checkpointing as it goes, and export it with its card.
@@ -181,6 +191,14 @@ def train(
         Passed to the env (tests).
     eval_scenarios : tuple of str, optional
         Scenarios of the final check (default: the four paper scenarios).
+    config : Config, optional
+        The environment's parameters (``--profile``/``--params``); a non-``ideal`` profile makes
+        the policy observe the person estimate as the robot sees it
+        (:class:`~rldwa.rl.env.PersonFollowYawEnv` ``perceive``).
+    randomize : bool
+        Domain randomisation over :data:`rldwa.rl.env.DR_RANGES` per episode (implies
+        ``perceive``); validation then alternates the profile's placement at the capture stamp
+        and the latest pose at 0.25 s latency.
     **preset_overrides
         Other preset fields to replace (``batch_size=...``, ``net_arch=(8,)``, ...).
 
@@ -245,7 +263,8 @@ def train(
     # the checkpoint's files are read and checked before anything is built
     ckpt = read_checkpoint(out, state) if state else None
     wall_before = _number(state.get("wall_time_s", 0.0)) if state else 0.0
-    raw_env, env = _make_env(obs, p, seed, navigator_factory)
+    raw_env, env = _make_env(obs, p, seed, navigator_factory, config, randomize)
+    val_configs = validation_configs(raw_env, randomize)
     tb = str(out / "tb") if tensorboard else None
     model = make_sac(
         env, net_arch=p.net_arch, learning_rate=p.learning_rate, eps0=p.eps0,
@@ -276,7 +295,7 @@ def train(
         from rldwa.rl.policy import from_sb3
 
         pol = from_sb3(model, {"obs": _obs_card(obs, env)})
-        score = validation_reward(pol, val_worlds, p.val_steps, navigator_factory)
+        score = validation_reward(pol, val_worlds, p.val_steps, navigator_factory, val_configs)
         history.append([int(model.num_timesteps), round(score, 5)])
         if not best or score > best["reward"]:
             best.update(step=int(model.num_timesteps), reward=score)
@@ -317,6 +336,9 @@ def train(
             "device": device, "git_commit": git_commit(), "torch": torch.__version__,
             "stable_baselines3": _sb3_version(), "env": "rldwa/PersonFollowYaw-v0",
             "final_epsilon": float(model.epsilon),
+            "profile": env.unwrapped.config.sim.profile,
+            "perceive": bool(env.unwrapped.perceive),
+            "randomize": {k: list(v) for k, v in env.unwrapped.randomize.items()},
         },
         "selection": {"rule": "final weights"},
         "evaluation": {},

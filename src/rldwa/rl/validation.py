@@ -43,14 +43,40 @@ def validation_worlds(seed: int, n: int) -> list[Any]:
     return [random_apartment(np.random.default_rng([seed, 0xA11DA7E, i])) for i in range(n)]
 
 
+def validation_configs(env: Any, randomize: bool) -> list[tuple[Any, bool]] | None:
+    """``(config, perceive)`` per validation world, cycled (``None``: ground truth, defaults).
+
+    Without randomisation: the env's own configuration and observation. With it: the profile
+    as is, then the latest-pose placement at 0.25 s latency (the hardest trained case).
+    """
+    if not randomize and not env.perceive:
+        return None
+    from rldwa.eval.sweep import set_key
+
+    cfg = env.config
+    if not randomize:
+        return [(cfg, True)]
+    hard = set_key(set_key(cfg, "perception.sync", "latest"), "perception.latency_s", 0.25)
+    return [(cfg, True), (hard, True)]
+
+
 def validation_reward(policy: Any, worlds: list[Any], steps: int,
-                      navigator_factory: Any = None) -> float:
-    """Mean training reward per step of the deterministic ``policy`` on ``worlds``."""
+                      navigator_factory: Any = None,
+                      configs: list[tuple[Any, bool]] | None = None) -> float:
+    """Mean training reward per step of the deterministic ``policy`` on ``worlds``.
+
+    ``configs``: ``(config, perceive)`` per world, cycled (:func:`validation_configs`; None:
+    defaults and ground truth).
+    """
     from rldwa.control.heading import SacHeading
     from rldwa.rl.evaluate_heading import run_heading
 
-    runs = [run_heading(SacHeading(policy), w, seed=i, navigator_factory=navigator_factory,
-                        max_steps=steps) for i, w in enumerate(worlds)]
+    runs = []
+    for i, w in enumerate(worlds):
+        cfg, perceive = configs[i % len(configs)] if configs else (None, False)
+        runs.append(run_heading(SacHeading(policy), w, config=cfg, seed=i,
+                                navigator_factory=navigator_factory, max_steps=steps,
+                                perceive=perceive))
     return float(sum(r["reward_mean"] for r in runs) / len(runs))
 
 
