@@ -129,7 +129,7 @@ def test_odometry_fields(x, y, yaw, vx, vy, wz) -> None:
 def test_point_to_person() -> None:
     p = point_to_person(NS(header=NS(stamp=NS(sec=3, nanosec=500_000_000)),
                            point=NS(x=1.5, y=-2.0, z=0.9)), track_id=4)
-    assert p == (1.5, -2.0, 3.5, 4)
+    assert p == (1.5, -2.0, 3.5, 4, "map")  # odom-frame point: placed as it is
 
 
 @given(finite, finite, finite)
