@@ -12,6 +12,7 @@ from rldwa.config import CostmapConfig, DwaConfig, RobotConfig
 from rldwa.geometry import integrate_twist, wrap_angle
 from rldwa.limits import KinematicLimits
 from rldwa.planning.costmap import Costmap
+from rldwa.planning.dwa.clearance import clearances_reference, pose_clearances
 from rldwa.planning.dwa.critics import (
     CriticContext,
     GoalAlignCritic,
@@ -19,8 +20,6 @@ from rldwa.planning.dwa.critics import (
     ObstacleCritic,
     PathAlignCritic,
     PathDistCritic,
-    clearances_reference,
-    pose_clearances,
 )
 from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
 from rldwa.planning.dwa.planner import DifferentialDWA, HolonomicDWA, OmniDWA

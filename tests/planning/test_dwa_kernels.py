@@ -61,7 +61,7 @@ def test_path_and_obstacle_kernels_bitwise(rng) -> None:
 def test_sorted_clearance_kernel_equals_full_scan(box_world, rng) -> None:
     from rldwa.config import CostmapConfig
     from rldwa.planning.costmap import Costmap
-    from rldwa.planning.dwa.critics import _clearances_kernel, _clearances_sorted_kernel
+    from rldwa.planning.dwa.clearance import clearances_kernel
 
     cm = Costmap.from_grid(box_world, RobotConfig(), CostmapConfig())
     edt, (ox, oy), res = cm.distance_cells, cm.origin, cm.resolution
@@ -73,9 +73,9 @@ def test_sorted_clearance_kernel_equals_full_scan(box_world, rng) -> None:
         pts[: m // 4] = np.round(pts[: m // 4], 1)  # ties in x
         for cap in (0.3, 0.65, 5.0):
             for e in (edt, np.zeros((0, 0))):
-                full = _clearances_kernel(xs, ys, e, ox, oy, res, True, pts[:, 0].copy(),
-                                          pts[:, 1].copy(), cap)
+                full = clearances_kernel(xs, ys, e, ox, oy, res, True, pts[:, 0].copy(),
+                                         pts[:, 1].copy(), cap, False)
                 o = np.argsort(pts[:, 0], kind="stable")
-                fast = _clearances_sorted_kernel(xs, ys, e, ox, oy, res, True,
-                                                 pts[o, 0].copy(), pts[o, 1].copy(), cap)
+                fast = clearances_kernel(xs, ys, e, ox, oy, res, True,
+                                         pts[o, 0].copy(), pts[o, 1].copy(), cap, True)
                 assert np.array_equal(full, fast)

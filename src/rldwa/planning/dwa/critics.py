@@ -11,14 +11,13 @@ local path has vertices ``v_0..v_{P-1}`` with arc length ``s_j``; ``j*(q) = argm
 
 from __future__ import annotations
 
-import math
 from typing import ClassVar
 
 import numpy as np
 
-from rldwa.jit import njit_cached
 from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
 from rldwa.planning.dwa import kernels
+from rldwa.planning.dwa.clearance import pose_clearances
 from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.path import arc_length
 
@@ -96,146 +95,6 @@ class Critic:
 
 
 # ---------------------------------------------------------------------------- obstacle
-@njit_cached(fastmath=True)
-def _clearances_kernel(
-    xs: np.ndarray,
-    ys: np.ndarray,
-    edt_cells: np.ndarray,
-    ox: float,
-    oy: float,
-    res: float,
-    outside_blocks: bool,
-    px: np.ndarray,
-    py: np.ndarray,
-    cap: float,
-) -> np.ndarray:
-    """Clearance (N, T) of every pose: min(map edge distance, nearest scan point), capped."""
-    n, t_len = xs.shape
-    h, w = edt_cells.shape
-    m = px.shape[0]
-    out = np.empty((n, t_len))
-    for i in range(n):
-        for t in range(t_len):
-            x = xs[i, t]
-            y = ys[i, t]
-            c = cap
-            if h > 0:
-                col = math.floor((x - ox) / res)
-                row = math.floor((y - oy) / res)
-                if 0 <= row < h and 0 <= col < w:
-                    e = edt_cells[row, col]
-                    c = max(e * res - 0.5 * res, 0.0) if e > 0.0 else 0.0
-                    c = min(c, cap)
-                elif outside_blocks:
-                    c = 0.0
-            c2 = c * c
-            for k in range(m):
-                dx = px[k] - x
-                dy = py[k] - y
-                d2 = dx * dx + dy * dy
-                if d2 < c2:
-                    c2 = d2
-            out[i, t] = math.sqrt(c2)
-    return out
-
-
-@njit_cached(fastmath=True)
-def _clearances_sorted_kernel(
-    xs: np.ndarray,
-    ys: np.ndarray,
-    edt_cells: np.ndarray,
-    ox: float,
-    oy: float,
-    res: float,
-    outside_blocks: bool,
-    px: np.ndarray,
-    py: np.ndarray,
-    cap: float,
-) -> np.ndarray:
-    """:func:`_clearances_kernel` with the points sorted by x: each pose scans only the points
-    within its current clearance in x (the others cannot lower it), same result."""
-    n, t_len = xs.shape
-    h, w = edt_cells.shape
-    m = px.shape[0]
-    out = np.empty((n, t_len))
-    for i in range(n):
-        for t in range(t_len):
-            x = xs[i, t]
-            y = ys[i, t]
-            c = cap
-            if h > 0:
-                col = math.floor((x - ox) / res)
-                row = math.floor((y - oy) / res)
-                if 0 <= row < h and 0 <= col < w:
-                    e = edt_cells[row, col]
-                    c = max(e * res - 0.5 * res, 0.0) if e > 0.0 else 0.0
-                    c = min(c, cap)
-                elif outside_blocks:
-                    c = 0.0
-            c2 = c * c
-            half = c * 1.000001 + 1e-9  # |dx| beyond this gives dx^2 > c2
-            lo = np.searchsorted(px, x - half)
-            for k in range(lo, m):
-                dx = px[k] - x
-                if dx > half:
-                    break
-                dy = py[k] - y
-                d2 = dx * dx + dy * dy
-                if d2 < c2:
-                    c2 = d2
-            out[i, t] = math.sqrt(c2)
-    return out
-
-
-def clearances_reference(
-    poses: np.ndarray, costmap: Costmap | None, points: np.ndarray, cap: float
-) -> np.ndarray:
-    """Plain-Python reference of :func:`pose_clearances` (slow; for the tests)."""
-    n, t_len = poses.shape[:2]
-    out = np.empty((n, t_len))
-    for i in range(n):
-        for t in range(t_len):
-            x, y = float(poses[i, t, 0]), float(poses[i, t, 1])
-            c = cap
-            if costmap is not None:
-                c = min(float(costmap.clearance_at(np.array([x, y]))), cap)
-            for px, py in np.asarray(points, dtype=float).reshape(-1, 2):
-                c = min(c, math.hypot(px - x, py - y))
-            out[i, t] = c
-    return out
-
-
-def pose_clearances(
-    poses: np.ndarray, costmap: Costmap | None, points: np.ndarray, cap: float
-) -> np.ndarray:
-    """Clearance of each pose (N, T) to the map's obstacles and the scan points, m, at most ``cap``.
-
-    ``c = min(cap, max(d_centre - res/2, 0), min_k |p - q_k|)``: the map term is the distance from
-    the pose's cell centre to the nearest obstacle cell centre minus half a cell (as
-    :meth:`OccupancyGrid.clearance`), 0 inside an obstacle or off a map whose unknown blocks.
-    """
-    poses = np.asarray(poses, dtype=float)
-    xs = np.ascontiguousarray(poses[..., 0])
-    ys = np.ascontiguousarray(poses[..., 1])
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    if costmap is None:
-        edt, ox, oy, res, ob = np.zeros((0, 0)), 0.0, 0.0, 1.0, False
-    else:
-        edt, (ox, oy), res, ob = (costmap.distance_cells, costmap.origin, costmap.resolution,
-                                  costmap.outside_blocks)
-    if len(pts) > 16:  # sorted by x, each pose scans a window (same result, fewer points)
-        order = np.argsort(pts[:, 0], kind="stable")
-        return _clearances_sorted_kernel(
-            xs, ys, edt, float(ox), float(oy), float(res), bool(ob),
-            np.ascontiguousarray(pts[order, 0]), np.ascontiguousarray(pts[order, 1]),
-            float(cap),
-        )
-    return _clearances_kernel(
-        xs, ys, edt, float(ox), float(oy), float(res), bool(ob),
-        np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), float(cap),
-    )
-
-
 class ObstacleCritic(Critic):
     """Clearance of the footprint along the trajectory (DWB ``BaseObstacle`` with a disc robot).
 
