@@ -47,7 +47,7 @@ def test_bench_cli_writes_json(tmp_path: Path, capsys) -> None:
 
 
 def test_camera_bench_reports_fps_or_a_clear_note() -> None:
-    from rldwa.bench_camera import bench_camera
+    from rldwa.bench.camera import bench_camera
     from rldwa.perception.pose import pose_available
 
     figs = bench_camera(repeats=1, frames=4)

@@ -24,6 +24,9 @@ run begins the same next episode. Resuming such a checkpoint continues bit for b
 uninterrupted run (tested). A checkpoint written on Ctrl-C or at the end of ``--steps`` mid
 episode resumes at the start of the next episode: reproducible, not identical.
 
+The readers (names, limits, confinement, file checks) are in :mod:`rldwa.rl.checkpoint_read`;
+this module writes and restores.
+
 SB3's own ``save``/``load`` (a zip holding pickles) remain available for files you made
 yourself; never load one you did not write.
 """
@@ -32,81 +35,37 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import shutil
 import tempfile
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from rldwa.atomic import atomic_write_text
 from rldwa.errors import RldwaError
-from rldwa.safeio import load_npz, read_text
+from rldwa.rl.checkpoint_read import (
+    META,
+    NAME,
+    REPLAY,
+    REPLAY_KEYS,
+    STATE,
+    WEIGHTS,
+    CheckpointData,
+    check_optimizer,
+    ckpt_dir,
+    confined,
+    read_checkpoint,
+    read_state,
+    same_structure,
+)
 
-STATE = "state.json"
-WEIGHTS, REPLAY, META = "weights.pt", "replay.npz", "meta.json"
-NAME = re.compile(r"ckpt_[0-9]{9}")
-REPLAY_KEYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
-#: Bytes a checkpoint's weights (uncompressed) and replay arrays may hold.
-MAX_WEIGHT_BYTES = 4 * 1024**3
-MAX_REPLAY_BYTES = 16 * 1024**3
-
-
-def ckpt_dir(out: Path) -> Path:
-    """The checkpoint folder of a training output folder."""
-    return Path(out) / "checkpoints"
-
-
-def confined(folder: Path, name: Any, what: str = "checkpoint") -> Path:
-    """``folder / name`` for a plain checkpoint name; refuse anything that could lead outside.
-
-    Raises
-    ------
-    RldwaError
-        ``name`` is not a string ``ckpt_<9 digits>`` (absolute paths, ``..`` and separators
-        are refused), or it resolves outside ``folder`` (a symlink).
-    """
-    if not isinstance(name, str) or not NAME.fullmatch(name):
-        shown = repr(name)[:60]
-        raise RldwaError(f"{what} name {shown} in {folder / STATE} is not a plain "
-                         f"ckpt_<steps> name (paths are refused)")
-    path = folder / name
-    root = folder.resolve()
-    if not path.resolve().is_relative_to(root):
-        raise RldwaError(f"{what} {path} leads outside {folder}")
-    return path
-
-
-def read_state(out: Path) -> dict[str, Any] | None:
-    """The latest checkpoint record of ``out`` (None when there is none), validated.
-
-    Raises
-    ------
-    RldwaError
-        ``state.json`` is unreadable or not an object, names a checkpoint by a path, or the
-        checkpoint's files are missing.
-    """
-    d = ckpt_dir(out)
-    p = d / STATE
-    if not p.exists():
-        return None
-    try:
-        state = json.loads(read_text(p, 16 * 1024 * 1024, "checkpoint state"))
-    except json.JSONDecodeError as exc:
-        raise RldwaError(f"cannot read checkpoint state {p}: {exc}") from None
-    if not isinstance(state, dict):
-        raise RldwaError(f"checkpoint state {p} is not a JSON object")
-    folder = confined(d, state.get("checkpoint"))
-    for f in (WEIGHTS, REPLAY, META):
-        if not (folder / f).is_file():
-            raise RldwaError(f"checkpoint {folder.name!r} named in {p} is missing {f}")
-    if not isinstance(state.get("steps"), int) or state["steps"] < 0:
-        raise RldwaError(f"checkpoint state {p}: steps must be a non-negative integer")
-    return state
+__all__ = [
+    "CheckpointData", "EpisodeCheckpoint", "ckpt_dir", "confined", "read_checkpoint",
+    "read_state", "restore_checkpoint", "save_checkpoint",
+]
 
 
 # ---------------------------------------------------------------------------------- capture
@@ -199,105 +158,6 @@ def save_checkpoint(model: Any, env: Any, out: Path, record: dict[str, Any],
 
 
 # ---------------------------------------------------------------------------------- restore
-def _load_weights(path: Path) -> dict[str, Any]:
-    import pickle
-
-    import torch
-
-    try:
-        with zipfile.ZipFile(path) as zf:
-            total = sum(i.file_size for i in zf.infolist())
-    except (OSError, zipfile.BadZipFile) as exc:
-        raise RldwaError(f"checkpoint weights {path} are not a torch archive: {exc}") from None
-    if total > MAX_WEIGHT_BYTES:
-        raise RldwaError(f"checkpoint weights {path} hold {total} bytes, more than the limit "
-                         f"of {MAX_WEIGHT_BYTES}")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except (pickle.UnpicklingError, RuntimeError, OSError, EOFError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RldwaError(f"checkpoint weights {path} refused (only tensors are loaded): "
-                         f"{first[:160]}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("params"), dict):
-        raise RldwaError(f"checkpoint weights {path} are not a rldwa checkpoint")
-    return data
-
-
-def _same_structure(got: Any, want: Any, where: str) -> None:
-    """Recursively compare a loaded state dict with the model's own (keys, tensor shapes)."""
-    import torch
-
-    if isinstance(want, torch.Tensor):
-        if not isinstance(got, torch.Tensor) or got.shape != want.shape or got.dtype != want.dtype:
-            raise RldwaError(f"checkpoint {where} does not match the model")
-    elif isinstance(want, dict):
-        if not isinstance(got, dict) or set(got) != set(want):
-            raise RldwaError(f"checkpoint {where} does not match the model")
-        for k in want:
-            _same_structure(got[k], want[k], f"{where}.{k}")
-
-
-def _check_optimizer(got: Any, want: dict[str, Any], params: list[Any], where: str) -> None:
-    import torch
-
-    if not isinstance(got, dict) or set(got) != {"state", "param_groups"}:
-        raise RldwaError(f"checkpoint {where} is not an optimizer state")
-    groups = got["param_groups"]
-    if not isinstance(groups, list) or len(groups) != len(want["param_groups"]):
-        raise RldwaError(f"checkpoint {where} has the wrong parameter groups")
-    for g, w in zip(groups, want["param_groups"], strict=True):
-        if not isinstance(g, dict) or g.get("params") != w["params"]:
-            raise RldwaError(f"checkpoint {where} has the wrong parameter groups")
-    index = [i for w in want["param_groups"] for i in w["params"]]
-    shapes = {i: p.shape for i, p in zip(index, params, strict=True)}
-    state = got["state"]
-    if not isinstance(state, dict) or not set(state) <= set(shapes):
-        raise RldwaError(f"checkpoint {where} holds state of unknown parameters")
-    for i, s in state.items():
-        for k, v in (s.items() if isinstance(s, dict) else [("?", None)]):
-            if not isinstance(v, torch.Tensor) or (v.ndim and v.shape != shapes[i]):
-                raise RldwaError(f"checkpoint {where} state {i}.{k} does not match the model")
-
-
-class CheckpointData(NamedTuple):
-    """A checkpoint's files, read and checked on their own (before any model is built).
-
-    Attributes
-    ----------
-    name : str
-        ``ckpt_<steps>``.
-    weights : dict
-        ``params`` (SB3 state dicts), ``torch_rng``, optionally ``log_ent_coef`` (tensors).
-    meta : dict
-        Counters, epsilon, random states, schedule (JSON).
-    arrays : dict of ndarray
-        Replay buffer arrays and NumPy's random key.
-    """
-
-    name: str
-    weights: dict[str, Any]
-    meta: dict[str, Any]
-    arrays: dict[str, np.ndarray]
-
-
-def read_checkpoint(out: Path, state: dict[str, Any]) -> CheckpointData:
-    """Read ``state``'s checkpoint without unpickling: tensors only, JSON, plain arrays.
-
-    Raises
-    ------
-    RldwaError
-        A name leads outside the folder, a file is a pickle, oversize or malformed.
-    """
-    folder = confined(ckpt_dir(out), state.get("checkpoint"))
-    data = _load_weights(folder / WEIGHTS)
-    meta = _load_meta(folder / META)
-    arrays = load_npz(folder / REPLAY, MAX_REPLAY_BYTES, "checkpoint replay buffer")
-    if set(arrays) != {*REPLAY_KEYS, "numpy_rng_key"}:
-        raise RldwaError(f"checkpoint {folder.name}: replay arrays are "
-                         f"{sorted(arrays)[:8]}, expected {[*REPLAY_KEYS, 'numpy_rng_key']}")
-    return CheckpointData(folder.name, data, meta, arrays)
-
-
 def restore_checkpoint(model: Any, env: Any, ckpt: CheckpointData) -> None:
     """Load a checkpoint read by :func:`read_checkpoint` into a freshly built ``model`` (same
     settings) and its env.
@@ -320,9 +180,9 @@ def restore_checkpoint(model: Any, env: Any, ckpt: CheckpointData) -> None:
         if key.endswith("optimizer"):  # SB3's names: actor.optimizer, critic.optimizer, ...
             opt = _attr(model, key)
             plist = [p for g in opt.param_groups for p in g["params"]]
-            _check_optimizer(params[key], want, plist, key)
+            check_optimizer(params[key], want, plist, key)
         else:
-            _same_structure(params[key], want, key)
+            same_structure(params[key], want, key)
     buf = model.replay_buffer
     n = int(meta["replay_size"]) if meta["replay_full"] else int(meta["replay_pos"])
     if int(meta["replay_size"]) != buf.buffer_size or not 0 <= meta["replay_pos"] <= n:
@@ -341,7 +201,7 @@ def restore_checkpoint(model: Any, env: Any, ckpt: CheckpointData) -> None:
     if "log_ent_coef" in data:
         if not isinstance(getattr(model, "log_ent_coef", None), torch.Tensor):
             raise RldwaError(f"checkpoint {folder.name} has an entropy coefficient the model lacks")
-        _same_structure(data["log_ent_coef"], model.log_ent_coef.detach().cpu(), "log_ent_coef")
+        same_structure(data["log_ent_coef"], model.log_ent_coef.detach().cpu(), "log_ent_coef")
         with torch.no_grad():
             model.log_ent_coef.copy_(data["log_ent_coef"])
     for k in REPLAY_KEYS:
@@ -373,26 +233,6 @@ def _attr(obj: Any, dotted: str) -> Any:
     for part in dotted.split("."):
         obj = getattr(obj, part)
     return obj
-
-
-def _load_meta(path: Path) -> dict[str, Any]:
-    try:
-        meta = json.loads(read_text(path, 1024 * 1024, "checkpoint meta"))
-    except json.JSONDecodeError as exc:
-        raise RldwaError(f"cannot read checkpoint meta {path}: {exc}") from None
-    need = {"steps": int, "episodes": int, "epsilon": float, "replay_pos": int,
-            "replay_full": bool, "replay_size": int, "eps_rng": dict, "numpy_rng": dict,
-            "action_space_rng": dict, "schedule": dict}
-    if not isinstance(meta, dict):
-        raise RldwaError(f"checkpoint meta {path} is not a JSON object")
-    for k, t in need.items():
-        v = meta.get(k)
-        ok = isinstance(v, t) and not (t is int and isinstance(v, bool))
-        if t is float:
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool)
-        if not ok:
-            raise RldwaError(f"checkpoint meta {path}: {k} is missing or has the wrong type")
-    return meta
 
 
 class EpisodeCheckpoint(BaseCallback):

@@ -1,31 +1,17 @@
 """The real-frame perception benchmark of ``rldwa bench`` (``perception_fps``, ``pose_ms``).
 
-Kept apart from :mod:`rldwa.bench` because it needs the optional ``pose`` extra.
+Kept in its own module because it needs the optional ``pose`` extra.
 """
 
 from __future__ import annotations
 
 import itertools
-import statistics
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-
-def _median_time(fn: Callable[[], object], number: int, repeats: int) -> float:
-    """Median over ``repeats`` blocks of the mean wall time of ``number`` calls, s (one warm-up
-    call first), as :func:`rldwa.bench.median_time`."""
-    fn()
-    samples = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        samples.append((time.perf_counter() - t0) / number)
-    return statistics.median(samples)
-
+from rldwa.bench.common import median_time
 
 POSE_SKIPPED = ("skipped: the mediapipe pose backend is not installed "
                 "(pip install 'rldwa[pose]', its own environment: see the README)")
@@ -75,7 +61,7 @@ def bench_camera(repeats: int = 5, frames: int = 30) -> dict[str, Any]:
         def pose() -> None:
             est.estimate(seq[next(k) % frames][0])
 
-        pose_s = _median_time(pose, frames, repeats)
+        pose_s = median_time(pose, frames, repeats)
         perception = FramePerception(est, CameraConfig())
 
         def frame() -> None:
@@ -83,7 +69,7 @@ def bench_camera(repeats: int = 5, frames: int = 30) -> dict[str, Any]:
             rgb, depth = seq[i % frames]
             perception.process(rgb, depth, i / 30.0)
 
-        frame_s = _median_time(frame, frames, repeats)
+        frame_s = median_time(frame, frames, repeats)
         c0 = time.process_time()
         for _ in range(frames):
             frame()
