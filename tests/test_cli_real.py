@@ -6,23 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from rldwa.cli import main
+from cli_errors import one_line_error
 from rldwa.config import Config, load_config
 from rldwa.errors import RldwaError
 from rldwa.eval.sweep import format_sweep, parse_sweep, set_key
-
-
-def _one_line_error(capsys, argv: list[str]) -> str:
-    try:
-        code = main(argv)
-    except SystemExit as exc:  # argparse
-        code = exc.code
-    err = capsys.readouterr().err
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("rldwa: error: ")
-    assert "Traceback" not in err
-    return lines[0]
 
 
 @pytest.mark.parametrize(("argv", "needle"), [
@@ -37,7 +24,7 @@ def _one_line_error(capsys, argv: list[str]) -> str:
     (["--gain", "-1"], "gain"),
 ])
 def test_bad_profile_arguments_are_one_line_errors(capsys, argv, needle):
-    line = _one_line_error(capsys, ["evaluate", "--scenario", "s1-u-path", "--runs", "1",
+    line = one_line_error(capsys, ["evaluate", "--scenario", "s1-u-path", "--runs", "1",
                                     *argv])
     assert needle in line
 
@@ -45,9 +32,9 @@ def test_bad_profile_arguments_are_one_line_errors(capsys, argv, needle):
 def test_params_file_errors_name_the_file(capsys, tmp_path: Path):
     bad = tmp_path / "p.yaml"
     bad.write_text("- not a mapping\n")
-    assert "p.yaml" in _one_line_error(capsys, ["demo", "--params", str(bad), "--out",
+    assert "p.yaml" in one_line_error(capsys, ["demo", "--params", str(bad), "--out",
                                                 str(tmp_path)])
-    assert "not found" in _one_line_error(capsys, ["demo", "--params", str(tmp_path / "x.yaml"),
+    assert "not found" in one_line_error(capsys, ["demo", "--params", str(tmp_path / "x.yaml"),
                                                    "--out", str(tmp_path)])
 
 

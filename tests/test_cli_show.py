@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from cli_errors import one_line_error
 from rldwa.cli import main
 from rldwa.errors import RldwaError
 from rldwa.eval.report import plot_scenario
@@ -31,18 +32,10 @@ def test_show_random_seeds_differ(tmp_path: Path) -> None:
     assert a.read_bytes() != b.read_bytes()
 
 
-def _one_line_error(capsys, argv: list[str]) -> str:
-    code = main(argv)
-    err = capsys.readouterr().err
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("rldwa: error: ")
-    assert "Traceback" not in err
-    return lines[0]
 
 
 def test_show_unknown_name(tmp_path: Path, capsys) -> None:
-    line = _one_line_error(capsys, ["show", "s3-cluter", "--out", str(tmp_path / "x.png")])
+    line = one_line_error(capsys, ["show", "s3-cluter", "--out", str(tmp_path / "x.png")])
     assert "unknown scenario 's3-cluter'" in line and "did you mean 's3-clutter'" in line
     for name in ("s1-u-path", "s2-narrow", "s3-clutter", "s4-wall", "random"):
         assert name in line
@@ -53,18 +46,18 @@ def test_show_bad_file(tmp_path: Path, capsys) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: bad\nmap: {size: [4, 4]}\nrobot: {start: [1, 1, 0]}\n"
                    "person: {route: [[2, 2], [3, 3]], speeed: 0.5}\n")
-    line = _one_line_error(capsys, ["show", str(bad), "--out", str(tmp_path / "x.png")])
+    line = one_line_error(capsys, ["show", str(bad), "--out", str(tmp_path / "x.png")])
     assert str(bad) in line and "'speeed'" in line and "did you mean 'speed'" in line
 
 
 def test_show_missing_file(tmp_path: Path, capsys) -> None:
-    line = _one_line_error(capsys, ["show", str(tmp_path / "none.yaml"),
+    line = one_line_error(capsys, ["show", str(tmp_path / "none.yaml"),
                                     "--out", str(tmp_path / "x.png")])
     assert "scenario file not found" in line
 
 
 def test_show_bad_extension(tmp_path: Path, capsys) -> None:
-    line = _one_line_error(capsys, ["show", "s1-u-path", "--out", str(tmp_path / "x.gif")])
+    line = one_line_error(capsys, ["show", "s1-u-path", "--out", str(tmp_path / "x.gif")])
     assert "'.gif'" in line and ".png" in line
     assert list(tmp_path.iterdir()) == []
 

@@ -14,6 +14,7 @@ pytest.importorskip("rosbags")
 
 from _rosbag_tools import Recording, record_run, write_bag
 
+from cli_errors import one_line_error
 from rldwa.cli import main
 from rldwa.config import Config
 from rldwa.errors import RldwaError
@@ -155,30 +156,24 @@ def test_cli_replay_writes_csv_and_json(bags, tmp_path, capsys) -> None:
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["cmds.csv", "cmds.json", "o"]
 
 
-def _one_line_error(capsys, argv: list[str]) -> str:
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("rldwa: error: ")
-    assert "Traceback" not in err
-    return err
 
 
 def test_cli_replay_bad_paths(tmp_path, capsys, rng) -> None:
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(rng.integers(0, 256, 4096, dtype=np.uint8).tobytes())
-    assert str(junk) in _one_line_error(capsys, ["replay", str(junk)])
+    assert str(junk) in one_line_error(capsys, ["replay", str(junk)])
     folder = tmp_path / "notabag"
     folder.mkdir()
     (folder / "metadata.yaml").write_text("rosbag2_bagfile_information: {version: [\n")
-    assert str(folder) in _one_line_error(capsys, ["replay", str(folder)])
-    assert "not found" in _one_line_error(capsys, ["replay", str(tmp_path / "missing")])
+    assert str(folder) in one_line_error(capsys, ["replay", str(folder)])
+    assert "not found" in one_line_error(capsys, ["replay", str(tmp_path / "missing")])
 
 
 def test_cli_replay_bad_out_suffix_and_controller(bags, tmp_path, capsys) -> None:
-    err = _one_line_error(capsys, ["replay", str(bags["mcap"]), "--controller", "omni-p",
+    err = one_line_error(capsys, ["replay", str(bags["mcap"]), "--controller", "omni-p",
                                    "--out", str(tmp_path / "x.txt")])
     assert ".csv or .json" in err
-    assert "unknown controller" in _one_line_error(
+    assert "unknown controller" in one_line_error(
         capsys, ["replay", str(bags["mcap"]), "--controller", "omni-x"])
 
 

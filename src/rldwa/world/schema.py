@@ -117,6 +117,16 @@ class _Reader:
             raise self.fail(f"{where} must be true or false, got {_short(value)}")
         return value
 
+    def sequence(self, value: Any, where: str, what: str, limit: int,
+                 unit: str = "entries") -> list[Any]:
+        """``value`` (None: empty) as a list of at most ``limit`` items, else a one-line error."""
+        value = [] if value is None else value
+        if not isinstance(value, list):
+            raise self.fail(f"{where} must be a list{what}, got {_short(value)}")
+        if len(value) > limit:
+            raise self.fail(f"{where} has {len(value)} {unit}, more than the limit of {limit}")
+        return value
+
     def string(self, value: Any, where: str) -> str:
         if not isinstance(value, str) or not value.strip():
             raise self.fail(f"{where} must be a non-empty string, got {_short(value)}")
@@ -139,12 +149,7 @@ def _inline_map(spec: Any, unknown_is_obstacle: bool, r: _Reader) -> OccupancyGr
         raise r.fail(f"map.size must be positive, got {size.tolist()}")
     res = r.number(m.get("resolution", 0.05), "map.resolution", positive=True)
     origin = r.vector(m.get("origin", [0.0, 0.0]), 2, "map.origin", "[x, y] in m")
-    obstacles = m.get("obstacles", []) or []
-    if not isinstance(obstacles, list):
-        raise r.fail(f"map.obstacles must be a list, got {_short(obstacles)}")
-    if len(obstacles) > MAX_OBSTACLES:
-        raise r.fail(f"map.obstacles has {len(obstacles)} entries, more than the limit of "
-                     f"{MAX_OBSTACLES}")
+    obstacles = r.sequence(m.get("obstacles") or None, "map.obstacles", "", MAX_OBSTACLES)
     try:
         rows, cols = check_grid_size(float(size[0]), float(size[1]), res, "map")
     except MapError as exc:
@@ -238,12 +243,8 @@ def scenario_from_dict(
                      limit=MAX_SPEED)
     delay = r.number(person.get("start_delay", 0.0), "person.start_delay", nonnegative=True,
                      limit=MAX_DURATION)
-    raw_pauses = person.get("pauses", []) or []
-    if not isinstance(raw_pauses, list):
-        raise r.fail(f"person.pauses must be a list of {{at, seconds}}, got {_short(raw_pauses)}")
-    if len(raw_pauses) > MAX_PAUSES:
-        raise r.fail(f"person.pauses has {len(raw_pauses)} entries, more than the limit of "
-                     f"{MAX_PAUSES}")
+    raw_pauses = r.sequence(person.get("pauses") or None, "person.pauses",
+                            " of {at, seconds}", MAX_PAUSES)
     pauses = []
     for i, p in enumerate(raw_pauses):
         where = f"person.pauses[{i}]"
