@@ -19,6 +19,11 @@ def test_lidar_and_world_step_figures() -> None:
         assert math.isfinite(figs[key]) and figs[key] > 0
 
 
+def test_apartment_generation_figure() -> None:
+    figs = run_benchmarks(only=["worlds"], repeats=1)
+    assert math.isfinite(figs["apartment_ms"]) and figs["apartment_ms"] > 0
+
+
 def test_design_keys_are_all_registered() -> None:
     import inspect
 

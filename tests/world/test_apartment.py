@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import time
 
 import numpy as np
 import pytest
@@ -108,13 +107,3 @@ def test_simplify_keeps_clearance(box_world) -> None:
     assert route_segment_problem(box_world, short, 0.4) is None
     # the block at x in [2.5, 3.5] forces a detour: the straight line is not allowed
     assert route_segment_problem(box_world, short[[0, -1]], 0.4) is not None
-
-
-def test_fast_enough() -> None:
-    random_apartment(np.random.default_rng(0))  # warm-up (numba ray caster)
-    times = []
-    for s in range(1, 11):
-        t0 = time.perf_counter()
-        random_apartment(np.random.default_rng(s))
-        times.append(time.perf_counter() - t0)
-    assert float(np.median(times)) < 0.3

@@ -18,11 +18,12 @@ from rldwa.bench.maps import bench_maps
 from rldwa.bench.perception import bench_perception
 from rldwa.bench.planning import bench_planning
 from rldwa.bench.sim import bench_lidar, bench_sim, bench_stack
+from rldwa.bench.worlds import bench_worlds
 from rldwa.errors import RldwaError
 
 __all__ = [
     "BENCHMARKS", "bench_camera", "bench_lidar", "bench_maps", "bench_perception",
-    "bench_planning", "bench_rl", "bench_sim", "bench_stack", "median_time",
+    "bench_planning", "bench_rl", "bench_sim", "bench_stack", "bench_worlds", "median_time",
     "run_benchmarks", "write_json",
 ]
 
@@ -43,6 +44,7 @@ BENCHMARKS: dict[str, Callable[..., dict[str, Any]]] = {
     "perception": bench_perception,
     "camera": bench_camera,
     "maps": bench_maps,
+    "worlds": bench_worlds,
 }
 
 
