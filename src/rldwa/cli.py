@@ -1,6 +1,8 @@
 """The ``rldwa`` command.
 
-Every subcommand lives in a ``_cmd_*`` function; its heavy imports happen inside it so that
+Every subcommand lives in a ``_cmd_*`` function (``replay`` and ``ros2`` in
+:mod:`rldwa.ros2.cli`, ``track`` in :mod:`rldwa.track.cli`, ``sweep`` in :mod:`rldwa.scale.cli`;
+argument types in :mod:`rldwa.cli_args`); its heavy imports happen inside it so that
 ``rldwa --help`` is instant. User errors (:class:`rldwa.errors.RldwaError`, bad arguments) end in
 one line on stderr and exit code 2, never a traceback.
 """
@@ -9,10 +11,23 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
+from rldwa.cli_args import (
+    MAX_RUNS,
+    check_output_dir,
+    check_output_file,
+    gain,
+    jobs,
+    repeats,
+    runs,
+    seed,
+    steps,
+)
 from rldwa.errors import RldwaError
+
+__all__ = ["MAX_RUNS", "build_parser", "main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -24,7 +39,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    _check_output_file(args.out, "--out", (".png", ".pdf", ".svg"))
+    check_output_file(args.out, "--out", (".png", ".pdf", ".svg"))
     from rldwa.eval.report import plot_scenario
     from rldwa.world.registry import load_scenario
 
@@ -35,7 +50,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    _check_output_file(args.json, "--json")
+    check_output_file(args.json, "--json")
     from rldwa.bench import run_benchmarks, write_json
 
     results = run_benchmarks(only=args.only, repeats=args.repeats)
@@ -67,9 +82,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rldwa.eval.runner import evaluate
 
     config = _config(args)
-    _check_output_file(args.json, "--json")  # fail before the runs, not after
-    _check_output_dir(args.plots, "--plots")
-    _check_output_file(args.figure, "--figure")
+    check_output_file(args.json, "--json")  # fail before the runs, not after
+    check_output_dir(args.plots, "--plots")
+    check_output_file(args.figure, "--figure")
     if args.sweep:
         from rldwa.eval.sweep import format_sweep, parse_sweep, run_sweep, write_sweep
 
@@ -82,7 +97,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         print(format_sweep(rows, key))
         write_sweep(rows, key, json_path=args.json, figure=args.figure)
         return 0
-    _check_output_dir(args.bag_out, "--bag-out")
+    check_output_dir(args.bag_out, "--bag-out")
     if args.bag_out is not None:
         from rldwa.ros2.export import check_bag_out
 
@@ -107,7 +122,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from rldwa.eval.runner import evaluate
 
     config = _config(args)
-    _check_output_dir(args.out, "--out")  # fail before the runs, not after
+    check_output_dir(args.out, "--out")  # fail before the runs, not after
     results = evaluate(PAPER_SCENARIOS, ("omni-rl", "diff"), args.runs, args.seed, config=config,
                        policy=args.policy, jobs=args.jobs, progress=not args.quiet)
     print(f"profile {config.sim.profile}; dtheta in degrees (MAE exact and as measured by UWB); "
@@ -120,7 +135,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    _check_output_dir(args.out, "--out")
+    check_output_dir(args.out, "--out")
     from rldwa.rl.train import train
 
     result = train(args.preset, obs=args.obs, out=args.out, seed=args.seed, resume=args.resume,
@@ -138,168 +153,6 @@ def _cmd_train(args: argparse.Namespace) -> int:
               f"mean |delta omega| {s['domega_abs_mean']:.4f} rad/s, "
               f"collisions {s['collisions']:.1f}")
     return 0
-
-
-ALL_STOPPED = 3  # rldwa replay: every tick stopped (output still written)
-
-
-def _pose_arg(value: str) -> tuple[float, float, float]:
-    import math
-
-    parts = value.replace(" ", "").split(",")
-    try:
-        vals = tuple(float(p) for p in parts)
-    except ValueError:
-        vals = ()
-    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (m, m, rad), got {value!r}")
-    return vals  # type: ignore[return-value]
-
-
-def _cmd_replay(args: argparse.Namespace) -> int:
-    import time
-
-    from rldwa.control.controllers import check_controller
-    from rldwa.geometry import Pose2D
-    from rldwa.ros2.core import FrameNames
-    from rldwa.ros2.node import extent_grid, load_map, make_follower
-    from rldwa.ros2.replay import (
-        MAP_MARGIN,
-        OPEN_LOOP,
-        check_frames,
-        parse_remap,
-        read_bag,
-        records_to_csv,
-        replay_messages,
-        stamp_hint,
-        summarise,
-        write_records,
-    )
-
-    _check_output_file(args.out, "--out", (".csv", ".json"))
-    check_controller(args.controller)
-    remap = parse_remap(args.remap)
-    grid = load_map(args.map)
-    messages = read_bag(args.bag, restamp=args.restamp, remap=remap)
-    notes: list[str] = []
-    if grid is None and messages.grid is not None:
-        grid = messages.grid
-        notes.append("planning on the bag's /map (frame map)")
-    world = args.world_frame or ("map" if grid is not None else "odom")
-    frames = FrameNames(world, args.odom_frame or "", args.base_frame or "")
-    pose = Pose2D(*args.initial_pose) if args.initial_pose else None
-    check_frames(messages, frames, pose)
-    if grid is None:
-        grid = extent_grid(messages.positions(), margin=MAP_MARGIN)
-    follower = make_follower(grid, args.controller, args.policy, args.params)
-    if messages.counts["person"] == 0:
-        notes.append("the bag has no person topic (/person): the person is never seen")
-    if messages.counts["odom"] == 0:
-        notes.append("the bag has no odometry (/odom): the robot stands still at the odom origin")
-    t0 = time.perf_counter()
-    records = replay_messages(messages, follower, frames=frames, initial_pose=pose, notices=notes)
-    wall = time.perf_counter() - t0
-    hint = stamp_hint(messages, args.restamp)
-    if args.out is None:
-        sys.stdout.write(records_to_csv(records))
-    else:
-        meta = {"bag": [str(b) for b in args.bag], "controller": args.controller, "rate_hz": 20.0,
-                "map": str(args.map) if args.map else None, "restamp": bool(args.restamp),
-                "remap": remap, "messages": messages.counts}
-        write_records(records, args.out, meta)
-    log = sys.stdout if args.out is not None else sys.stderr
-    modes = {m: sum(r.mode == m for r in records) for m in ("follow", "search", "stop")}
-    print(f"replayed {len(records)} ticks ({messages.end - messages.start:.1f} s of bag, "
-          f"{messages.counts}) in {wall:.2f} s ({len(records) / max(wall, 1e-9):.0f} ticks/s): "
-          + ", ".join(f"{m} {n}" for m, n in modes.items()), file=log)
-    for mode, why, n in summarise(records)[:8]:
-        print(f"  {mode}: {why or '(ok)'} ({n} ticks)", file=log)
-    for note in [*notes, hint, OPEN_LOOP]:
-        if note:
-            print(f"  note: {note}", file=log)
-    if args.out is not None:
-        print(f"wrote {args.out}", file=log)
-    if records and modes["stop"] == len(records):
-        top = summarise(records)[0][1]
-        sys.stderr.write(f"rldwa: warning: every one of the {len(records)} ticks stopped "
-                         f"({top}){'; ' + hint if hint else ''} (exit code {ALL_STOPPED})\n")
-        return ALL_STOPPED
-    return 0
-
-
-def _cmd_ros2(args: argparse.Namespace) -> int:
-    from rldwa.ros2.node import import_rclpy, run_node
-
-    if args.params is not None:  # check the file before needing ROS
-        from rldwa.ros2.params import load_ros_params, node_settings
-
-        node_settings(load_ros_params(args.params))
-    import_rclpy()  # fail first, in one line, without ROS
-    ros_args = ["--ros-args", *args.ros_args] if args.ros_args else []
-    return run_node(args.map, args.controller, args.policy, args.config, ros_args,
-                    params=args.params)
-
-
-def _bounded_int(lo: int, hi: int) -> Callable[[str], int]:
-    def parse(value: str) -> int:
-        try:
-            n = int(value)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"invalid int value: {value[:40]!r}") from None
-        if not lo <= n <= hi:
-            raise argparse.ArgumentTypeError(f"must lie in [{lo}, {hi}], got {n}")
-        return n
-
-    parse.__name__ = "integer"
-    return parse
-
-
-#: Bounds of the count arguments (checked before any work; a task list is built up front).
-MAX_RUNS = 10_000
-MAX_JOBS = 256
-_jobs = _bounded_int(1, MAX_JOBS)
-_runs = _bounded_int(1, MAX_RUNS)
-_seed = _bounded_int(0, 2**32 - 1)
-_steps = _bounded_int(1, 10**9)
-_repeats = _bounded_int(1, 1000)
-
-
-def _check_output_file(path: Path | None, flag: str, suffixes: tuple[str, ...] = ()) -> None:
-    """Fail before any work when ``path`` cannot become an output file."""
-    if path is None:
-        return
-    from rldwa.atomic import check_can_create
-
-    if suffixes and path.suffix.lower() not in suffixes:
-        raise RldwaError(f"{flag} must end in {' or '.join(suffixes)}, got "
-                         f"{path.suffix or 'no suffix'!r} ({path})")
-    if path.is_dir():
-        raise RldwaError(f"{flag} {path} is a folder, not a file")
-    if path.exists() and not path.is_file():
-        raise RldwaError(f"{flag} {path} is not a regular file")
-    check_can_create(path, flag)
-
-
-def _check_output_dir(path: Path | None, flag: str) -> None:
-    if path is None:
-        return
-    from rldwa.atomic import check_can_create
-
-    if path.exists() and not path.is_dir():
-        raise RldwaError(f"{flag} {path} exists and is not a folder")
-    check_can_create(path, flag)
-
-
-def _gain(value: str) -> float:
-    import math
-
-    try:
-        g = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {value!r}") from None
-    if not (math.isfinite(g) and g > 0):
-        raise argparse.ArgumentTypeError("must be a positive number")
-    return g
 
 
 def _profile_args(p: argparse.ArgumentParser, default: str) -> None:
@@ -324,15 +177,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("show", help="draw a scenario (map, person route, robot start) to a PNG")
     p.add_argument("scenario", help="paper scenario name (s1-u-path, ...), 'random' or a YAML file")
     p.add_argument("--out", type=Path, required=True, help="output image (.png, .pdf, .svg)")
-    p.add_argument("--seed", type=_seed, default=0, help="seed for the 'random' scenario")
+    p.add_argument("--seed", type=seed, default=0, help="seed for the 'random' scenario")
     p.set_defaults(func=_cmd_show)
 
     p = sub.add_parser("demo", help="the paper's evaluation: 4 scenarios x {omni-rl, diff}")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    p.add_argument("--runs", type=_runs, default=7, help="runs per scenario and controller")
-    p.add_argument("--seed", type=_seed, default=0, help="seed of the first run")
+    p.add_argument("--runs", type=runs, default=7, help="runs per scenario and controller")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the first run")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
-    p.add_argument("--jobs", type=_jobs, default=2, help="worker processes")
+    p.add_argument("--jobs", type=jobs, default=2, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _profile_args(p, "real")
     p.set_defaults(func=_cmd_demo)
@@ -341,16 +194,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", nargs="+", required=True, help="scenario names or YAML files")
     p.add_argument("--controller", nargs="+", default=["omni-rl", "diff"],
                    help="omni-rl, omni-p, omni-dwa, diff")
-    p.add_argument("--runs", type=_runs, default=7, help="runs per scenario and controller")
-    p.add_argument("--seed", type=_seed, default=0, help="seed of the first run")
+    p.add_argument("--runs", type=runs, default=7, help="runs per scenario and controller")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the first run")
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--json", type=Path, help="write metrics.json here")
     p.add_argument("--plots", type=Path, help="write one trajectory figure per run here")
     p.add_argument("--bag-out", type=Path, help="write each run here as a rosbag2 (mcap) for "
                    "Foxglove / RViz / rldwa replay")
-    p.add_argument("--jobs", type=_jobs, default=1, help="worker processes")
+    p.add_argument("--jobs", type=jobs, default=1, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--gain", type=_gain, help="omni-p's proportional gain, 1/s (default 1.3)")
+    p.add_argument("--gain", type=gain, help="omni-p's proportional gain, 1/s (default 1.3)")
     p.add_argument("--sweep", metavar="KEY=V1,V2,...",
                    help="repeat the evaluation for each value of one parameter "
                    "(e.g. perception.latency_s=0,0.05,0.1); prints MAE and mean |d omega| "
@@ -367,11 +220,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="observation: [d, dtheta, omega_prev], 36 LiDAR sectors + those 3, or "
                    "those 3 + five earlier commands + the line-of-sight rate (delay)")
     p.add_argument("--out", type=Path, default=Path("runs/yaw"), help="output folder")
-    p.add_argument("--seed", type=_seed, default=0, help="seed of torch, env and exploration")
+    p.add_argument("--seed", type=seed, default=0, help="seed of torch, env and exploration")
     p.add_argument("--resume", action="store_true", help="continue from OUT's latest checkpoint")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
-    p.add_argument("--steps", type=_steps, help="override the preset's total environment steps")
-    p.add_argument("--threads", type=_jobs, help="override the preset's torch threads")
+    p.add_argument("--steps", type=steps, help="override the preset's total environment steps")
+    p.add_argument("--threads", type=jobs, help="override the preset's torch threads")
     p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-randomize", action="store_true",
@@ -379,54 +232,20 @@ def build_parser() -> argparse.ArgumentParser:
     _profile_args(p, "real")
     p.set_defaults(func=_cmd_train)
 
-    p = sub.add_parser("replay", help="replay a rosbag2 through the follower (commands out)",
-                       description="Replay a recording through the follower (open loop). Exit "
-                       "code 0; 2 on bad input; 3 when every tick stopped (the output is "
-                       "still written).")
-    p.add_argument("bag", type=Path, nargs="+", help="rosbag2 folder or file (sqlite3 or mcap) "
-                   "or ROS 1 .bag with /scan and optionally /odom, /person, /tf, /tf_static; "
-                   "several are merged (a recording plus a person track)")
-    p.add_argument("--map", type=Path, help="map_server YAML (default: the bag's /map if any, "
-                   "else free space around the odometry; the DWA avoids the scan's obstacles)")
-    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, omni-dwa, diff")
-    p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
-    p.add_argument("--params", type=Path, help="rldwa parameter YAML (config overrides)")
-    p.add_argument("--out", type=Path, help="write the commands here (.csv or .json); "
-                   "default: CSV on stdout")
-    p.add_argument("--restamp", action="store_true",
-                   help="use the recording times as stamps (headers on another clock)")
-    p.add_argument("--remap", nargs="+", action="extend", default=[], metavar="OLD:=NEW",
-                   help="read bag topic OLD as NEW, as ros2 bag play does (/right_scan:=/scan)")
-    p.add_argument("--initial-pose", type=_pose_arg, metavar="X,Y,THETA",
-                   help="with --map: the robot's pose in the map at the start (instead of "
-                   "map -> odom from /tf)")
-    p.add_argument("--world-frame", help="frame to plan in (default: map with --map, else odom)")
-    p.add_argument("--odom-frame", help="odometry frame (default: from /odom)")
-    p.add_argument("--base-frame", help="robot base frame (default: /odom's child frame)")
-    p.set_defaults(func=_cmd_replay)
+    from rldwa.ros2.cli import add_ros2_parsers
 
-    p = sub.add_parser("ros2", help="run the follower as a ROS 2 node (needs rclpy)")
-    p.add_argument("--map", type=Path, help="map_server YAML (default: free space)")
-    p.add_argument("--controller", default="omni-rl", help="omni-rl, omni-p, omni-dwa, diff")
-    p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
-    p.add_argument("--params", type=Path, help="ros__parameters YAML (Nav2 style: node "
-                   "parameters and config groups; ros/rldwa_ros/config/follower.yaml)")
-    p.add_argument("--config", type=Path, help="rldwa parameter YAML (config overrides)")
-    p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
-                   help="everything after it goes to rclpy (-p name:=value, -r from:=to)")
-    p.set_defaults(func=_cmd_ros2)
-
+    add_ros2_parsers(sub)
     from rldwa.track.cli import add_track_parser
 
     add_track_parser(sub)
     from rldwa.scale.cli import add_sweep_parser
 
-    add_sweep_parser(sub, _jobs, _steps, _runs, _seed)
+    add_sweep_parser(sub, jobs, steps, runs, seed)
 
     p = sub.add_parser("bench", help="measure the speed of the hot paths (medians)")
     p.add_argument("--json", type=Path, help="write the results to this JSON file")
     p.add_argument("--only", nargs="+", help="run only these benchmarks")
-    p.add_argument("--repeats", type=_repeats, default=5, help="repeated runs per figure (median)")
+    p.add_argument("--repeats", type=repeats, default=5, help="repeated runs per figure (median)")
     p.set_defaults(func=_cmd_bench)
     return parser
 

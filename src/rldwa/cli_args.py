@@ -1,0 +1,93 @@
+"""Argument types and output checks shared by the ``rldwa`` subcommands' parsers.
+
+Each type is an argparse ``type=`` callable that turns a bad value into argparse's one-line
+error; the output checks fail before any work when a path cannot become an output.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+from rldwa.errors import RldwaError
+
+__all__ = [
+    "MAX_JOBS", "MAX_RUNS", "bounded_int", "check_output_dir", "check_output_file", "gain",
+    "jobs", "pose_arg", "repeats", "runs", "seed", "steps",
+]
+
+
+def bounded_int(lo: int, hi: int) -> Callable[[str], int]:
+    def parse(value: str) -> int:
+        try:
+            n = int(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid int value: {value[:40]!r}") from None
+        if not lo <= n <= hi:
+            raise argparse.ArgumentTypeError(f"must lie in [{lo}, {hi}], got {n}")
+        return n
+
+    parse.__name__ = "integer"
+    return parse
+
+
+#: Bounds of the count arguments (checked before any work; a task list is built up front).
+MAX_RUNS = 10_000
+MAX_JOBS = 256
+jobs = bounded_int(1, MAX_JOBS)
+runs = bounded_int(1, MAX_RUNS)
+seed = bounded_int(0, 2**32 - 1)
+steps = bounded_int(1, 10**9)
+repeats = bounded_int(1, 1000)
+
+
+def check_output_file(path: Path | None, flag: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Fail before any work when ``path`` cannot become an output file."""
+    if path is None:
+        return
+    from rldwa.atomic import check_can_create
+
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise RldwaError(f"{flag} must end in {' or '.join(suffixes)}, got "
+                         f"{path.suffix or 'no suffix'!r} ({path})")
+    if path.is_dir():
+        raise RldwaError(f"{flag} {path} is a folder, not a file")
+    if path.exists() and not path.is_file():
+        raise RldwaError(f"{flag} {path} is not a regular file")
+    check_can_create(path, flag)
+
+
+def check_output_dir(path: Path | None, flag: str) -> None:
+    if path is None:
+        return
+    from rldwa.atomic import check_can_create
+
+    if path.exists() and not path.is_dir():
+        raise RldwaError(f"{flag} {path} exists and is not a folder")
+    check_can_create(path, flag)
+
+
+def gain(value: str) -> float:
+    import math
+
+    try:
+        g = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {value!r}") from None
+    if not (math.isfinite(g) and g > 0):
+        raise argparse.ArgumentTypeError("must be a positive number")
+    return g
+
+
+def pose_arg(value: str) -> tuple[float, float, float]:
+    import math
+
+    parts = value.replace(" ", "").split(",")
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        vals = ()
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (m, m, rad), got {value!r}")
+    return vals  # type: ignore[return-value]
