@@ -96,6 +96,33 @@ def test_camera_path_pairs_depth_by_stamp_and_places_with_odometry():
     assert m.x == pytest.approx(0.5 - ey, abs=1e-6) and m.y == pytest.approx(1.0 + ex, abs=1e-6)
 
 
+def test_colour_before_its_depth_waits_for_it_and_pairs_the_nearest():
+    """Colour and aligned depth arrive in either order; a colour image is processed once no
+    later depth can be nearer its stamp, with the depth nearest it."""
+    rgb, depth = F.scene()
+    far = np.full_like(depth, 4000)  # a wrong pairing would place the person at 4 m
+    path = CameraPath(FramePerception(F.Oracle(), F_camera()))
+    path.on_camera_info(SimpleNamespace(width=F.W, height=F.H,
+                                        k=[F.FX, 0, F.PPX, 0, F.FY, F.PPY, 0, 0, 1]))
+    path.on_depth(_msg(far, "16UC1", t=0.9))
+    path.on_depth(_msg(far, "16UC1", t=0.933))
+    # the depth of this frame is 1 ms early and arrives after the colour image
+    assert path.on_image(_msg(rgb, "rgb8", t=1.0), default_pose=(0, 0, 0)) is None
+    m = path.on_depth(_msg(depth, "16UC1", t=0.999))
+    ex, _ = F.expected_position(2.0)
+    assert m is not None and m.stamp == pytest.approx(1.0) and m.x == pytest.approx(ex, abs=0.03)
+    # depth first, then its colour: processed at once
+    path.on_depth(_msg(depth, "16UC1", t=1.033))
+    m = path.on_image(_msg(rgb, "rgb8", t=1.033), default_pose=(0, 0, 0))
+    assert m is not None and m.x == pytest.approx(ex, abs=0.03)
+    # a waiting image is replaced by a newer one (only the newest waits)
+    assert path.on_image(_msg(rgb, "rgb8", t=1.066), default_pose=(0, 0, 0)) is None
+    assert path.on_image(_msg(rgb, "rgb8", t=1.1), default_pose=(0, 0, 0)) is None
+    m = path.on_depth(_msg(depth, "16UC1", t=1.1))
+    assert m is not None and m.stamp == pytest.approx(1.1)
+    assert path.on_depth(_msg(depth, "16UC1", t=1.133)) is None  # nothing waits any more
+
+
 def F_camera():
     from rldwa.config import CameraConfig
 

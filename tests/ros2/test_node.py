@@ -125,8 +125,11 @@ class _Pub:
         self.sent: list = []
 
     def publish(self, msg) -> None:
-        self.sent.append((msg.linear.x, msg.linear.y, msg.linear.z,
-                          msg.angular.x, msg.angular.y, msg.angular.z))
+        if hasattr(msg, "linear"):  # a Twist: its six numbers
+            self.sent.append((msg.linear.x, msg.linear.y, msg.linear.z,
+                              msg.angular.x, msg.angular.y, msg.angular.z))
+        else:
+            self.sent.append(msg)
 
 
 class _Node:
@@ -157,7 +160,8 @@ class _Node:
         return {k: NS(value=v) for k, v in self.params.items() if k.startswith(prefix)}
 
     def create_publisher(self, msg_type, topic, qos):
-        assert msg_type.__name__ == "Twist"
+        assert (msg_type.__name__, topic) in {("Twist", "cmd_vel"),
+                                              ("PointStamped", "person_estimate")}
         self.pubs[topic] = _Pub()
         return self.pubs[topic]
 
@@ -183,6 +187,12 @@ class Twist:
         self.angular = NS(x=0.0, y=0.0, z=0.0)
 
 
+class PointStamped:
+    def __init__(self) -> None:
+        self.header = NS(frame_id="", stamp=NS(sec=0, nanosec=0))
+        self.point = NS(x=0.0, y=0.0, z=0.0)
+
+
 def _fake_ros(monkeypatch, spin) -> NS:
     state = NS(init_args=None, shut=False, spin=spin)
     rclpy = types.ModuleType("rclpy")
@@ -198,9 +208,10 @@ def _fake_ros(monkeypatch, spin) -> NS:
         "tf2_msgs": NS(), "tf2_msgs.msg": NS(TFMessage=type("TFMessage", (), {})),
         "rclpy.signals": NS(SignalHandlerOptions=NS(NO="no")),
         "geometry_msgs": NS(), "nav_msgs": NS(), "sensor_msgs": NS(),
-        "geometry_msgs.msg": NS(Twist=Twist, PointStamped=type("PointStamped", (), {})),
+        "geometry_msgs.msg": NS(Twist=Twist, PointStamped=PointStamped),
         "nav_msgs.msg": NS(Odometry=type("Odometry", (), {})),
-        "sensor_msgs.msg": NS(LaserScan=type("LaserScan", (), {})),
+        "sensor_msgs.msg": NS(LaserScan=type("LaserScan", (), {}),
+                              Image=type("Image", (), {}), CameraInfo=type("CameraInfo", (), {})),
     }
     for name, mod in mods.items():
         monkeypatch.setitem(sys.modules, name, mod)
@@ -261,3 +272,56 @@ def test_node_follows_stops_when_stale_and_on_shutdown(monkeypatch, controller) 
     assert sum("stale" in line for line in node.logs) == 1   # logged once, not every tick
     assert node.destroyed and state.shut
     assert state.init_args == ["rldwa", "--ros-args", "-p", "x:=1"]
+
+
+def test_node_camera_topics_find_the_person_and_drive_to_them(monkeypatch, tmp_path) -> None:
+    """``camera_topics:=true``: colour + aligned depth + camera_info in, the person out on
+    ``person_estimate`` (base frame, capture stamp) and the follower drives toward them."""
+    pytest.importorskip("rosbags")
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    import realframes as F
+    from rldwa.perception.pose import register_backend
+
+    register_backend("oracle", F.Oracle)
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    bag = F.write_camera_bag(tmp_path / "bag", n=20, rate=10.0, t0=100.0)
+    seen: dict = {}
+
+    def spin(node) -> None:
+        seen["node"] = node
+        cam = {"camera/color/image_raw", "camera/aligned_depth_to_color/image_raw",
+               "camera/color/camera_info"}
+        assert cam <= set(node.subs)
+        (_, timer), = node.timers
+        next_tick = 100.0
+        with Reader(bag) as reader:
+            for conn, t_ns, raw in reader.messages():
+                msg = ts.deserialize_cdr(raw, conn.msgtype)
+                node.clock_ns = t_ns
+                while next_tick <= t_ns * 1e-9:
+                    timer()
+                    next_tick += 0.05
+                node.subs[conn.topic.lstrip("/")][1](msg)
+        raise KeyboardInterrupt
+
+    _fake_ros(monkeypatch, spin)
+    _Node.overrides = {"controller": "omni-p", "camera_topics": True, "pose_backend": "oracle"}
+    try:
+        assert node_mod.run_node(None, "omni-p") == 0
+    finally:
+        _Node.overrides = {}
+    node = seen["node"]
+    est = node.pubs["person_estimate"].sent
+    assert len(est) >= 15  # one per colour frame once camera_info and depth have arrived
+    ex, ey = F.expected_position(2.0)
+    for m in est:
+        assert m.header.frame_id == "base_link"
+        assert abs(m.point.x - ex) < 0.03 and abs(m.point.y - ey) < 0.08
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in est]
+    assert all(abs((s - 100.001) * 10 - round((s - 100.001) * 10)) < 1e-3 for s in stamps)
+    sent = np.array(node.pubs["cmd_vel"].sent)
+    late = sent[len(sent) // 2:-1]  # the last one is the stop on shutdown
+    assert (late[:, 0] > 0.05).all() and (late[:, 5] > 0.0).all()  # forward, turning left
+    assert (sent[-1] == 0.0).all()

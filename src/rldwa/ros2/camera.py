@@ -91,6 +91,13 @@ def camera_info_to_camera(msg: Any, base: CameraConfig | None = None) -> CameraC
 class CameraPath:
     """Colour + depth + camera info (+ odometry) -> the person measurement.
 
+    Colour and depth arrive on two topics in either order. A colour image is processed once
+    its pairing is settled: when the newest depth image is no more than half a depth period
+    older than it (no later depth can be closer), at once; otherwise it waits (the newest one
+    only) and is processed by :meth:`on_depth` when such a depth arrives, with the depth
+    nearest its stamp within ``sync_tolerance`` (as ``message_filters``' approximate-time
+    policy, for two topics). The depth period is the median of the recent stamp gaps.
+
     Parameters
     ----------
     perception : FramePerception
@@ -112,6 +119,7 @@ class CameraPath:
         self.history = float(history)
         self._depth: deque[tuple[float, np.ndarray]] = deque()
         self._odom: list[tuple[float, tuple[float, float, float]]] = []
+        self._pending: tuple[float, Any, tuple[float, float, float] | None] | None = None
         self.last_result: FrameResult | None = None
 
     def on_camera_info(self, msg: Any) -> None:
@@ -124,12 +132,31 @@ class CameraPath:
         while self._odom and self._odom[0][0] < odom.stamp - self.history:
             self._odom.pop(0)
 
-    def on_depth(self, msg: Any) -> None:
-        """Keep the depth image for pairing with a colour image."""
+    def on_depth(self, msg: Any) -> PersonMeasurement | None:
+        """Keep the depth image for pairing; process a waiting colour image it settles."""
         t = stamp_to_seconds(msg.header.stamp)
         self._depth.append((t, image_to_depth(msg)))
         while self._depth and self._depth[0][0] < t - self.history:
             self._depth.popleft()
+        if self._pending is not None and self._settled(self._pending[0]):
+            stamp, image, default_pose = self._pending
+            self._pending = None
+            return self._process(stamp, image, default_pose)
+        return None
+
+    def depth_period(self) -> float:
+        """Median gap between the recent depth stamps, s (0 with fewer than two)."""
+        stamps = [s for s, _ in list(self._depth)[-9:]]
+        gaps = np.diff(stamps)
+        gaps = gaps[gaps > 0]
+        return float(np.median(gaps)) if len(gaps) else 0.0
+
+    def _settled(self, t: float) -> bool:
+        """No depth image still to come can be nearer ``t`` than the ones kept."""
+        if not self._depth:
+            return False
+        newest = self._depth[-1][0]
+        return newest >= t - 0.5 * self.depth_period() or newest > t + self.sync_tolerance
 
     def pose_at(self, t: float) -> tuple[float, float, float] | None:
         """The odometry pose nearest ``t`` (``None`` before any odometry)."""
@@ -150,10 +177,19 @@ class CameraPath:
     def on_image(self, msg: Any, default_pose: tuple[float, float, float] | None = None
                  ) -> PersonMeasurement | None:
         """One colour image -> the target measurement (``None``: no target, no camera model yet,
-        no depth within the tolerance, or no odometry and no ``default_pose``)."""
+        no depth within the tolerance, no odometry and no ``default_pose``, or the image waits
+        for its depth: then :meth:`on_depth` returns its measurement)."""
         if self.camera is None:
             return None
         t = stamp_to_seconds(msg.header.stamp)
+        if not self._settled(t):
+            self._pending = (t, msg, default_pose)  # a newer image replaces a waiting one
+            return None
+        return self._process(t, msg, default_pose)
+
+    def _process(self, t: float, msg: Any, default_pose: tuple[float, float, float] | None
+                 ) -> PersonMeasurement | None:
+        assert self.camera is not None
         pose = self.pose_at(t)
         if pose is None:
             pose = default_pose
@@ -199,8 +235,7 @@ def attach_camera(node: Any, core: Any, pose: str = "mediapipe", camera_yaml: st
     path = make_camera_path(pose, camera_yaml or None)
     pub = node.create_publisher(PointStamped, "person_estimate", 10)
 
-    def on_image(msg: Any) -> None:
-        person = path.on_image(msg, default_pose=(0.0, 0.0, 0.0))
+    def publish(person: PersonMeasurement | None) -> None:
         if person is None:
             return
         frame = core.base_frame
@@ -212,8 +247,9 @@ def attach_camera(node: Any, core: Any, pose: str = "mediapipe", camera_yaml: st
         pub.publish(out)
 
     t = DEFAULT_CAMERA_TOPICS
-    node.create_subscription(Image, t.image.lstrip("/"), on_image, qos)
-    node.create_subscription(Image, t.depth.lstrip("/"), path.on_depth, qos)
+    node.create_subscription(Image, t.image.lstrip("/"), lambda m: publish(
+        path.on_image(m, default_pose=(0.0, 0.0, 0.0))), qos)
+    node.create_subscription(Image, t.depth.lstrip("/"), lambda m: publish(path.on_depth(m)), qos)
     node.create_subscription(CameraInfo, t.info.lstrip("/"), path.on_camera_info, qos)
     return path
 
