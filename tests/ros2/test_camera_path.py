@@ -158,3 +158,34 @@ def test_camera_bag_replays_to_commands_with_mediapipe(tmp_path: Path):
     bag = F.write_camera_bag(tmp_path / "bag.mcap", n=15, storage="mcap")
     _, people, records = _replay(bag, "mediapipe")
     _assert_drives_to_the_person(people, records)
+
+
+def test_cli_replay_camera_locates_the_person_from_the_images(tmp_path: Path, capsys):
+    import json
+
+    from rldwa.cli import main
+
+    bag = F.write_camera_bag(tmp_path / "bag", n=15)
+    out = tmp_path / "cmds.json"
+    assert main(["replay", str(bag), "--camera", "--pose-backend", "oracle",
+                 "--controller", "omni-p", "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["meta"]["camera"] == "oracle" and data["meta"]["messages"]["person"] >= 10
+    late = [r for r in data["records"] if r["time"] > data["records"][0]["time"] + 0.5]
+    assert late and all(r["mode"] == "follow" for r in late)
+    assert all(r["vx"] > 0.05 and r["omega"] > 0 for r in late[-5:])
+    capsys.readouterr()
+    assert main(["replay", str(bag), str(bag), "--camera", "--pose-backend", "oracle"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--camera reads one bag" in err
+
+
+@pytest.mark.skipif(pose_available("mediapipe"), reason="the 'pose' extra is installed")
+def test_cli_replay_camera_without_the_pose_extra_is_one_line(tmp_path: Path, capsys):
+    from rldwa.cli import main
+
+    bag = F.write_camera_bag(tmp_path / "bag", n=3)
+    assert main(["replay", str(bag), "--camera", "--out", str(tmp_path / "c.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("rldwa: error: ") and "pose" in err
+    assert not (tmp_path / "c.csv").exists()

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from rldwa.cli_args import check_output_file, pose_arg
+from rldwa.errors import RldwaError
 
 __all__ = ["ALL_STOPPED", "add_ros2_parsers", "cmd_replay", "cmd_ros2"]
 
@@ -39,7 +40,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
     check_controller(args.controller)
     remap = parse_remap(args.remap)
     grid = load_map(args.map)
-    messages = read_bag(args.bag, restamp=args.restamp, remap=remap)
+    if args.camera:  # the person from the colour + aligned depth topics, not /person
+        from rldwa.ros2.camera import make_camera_path
+        from rldwa.ros2.camera_replay import read_camera_bag
+
+        if len(args.bag) != 1 or remap:
+            raise RldwaError("--camera reads one bag and takes no --remap (its topics are "
+                             "realsense-ros' /camera/color/image_raw, "
+                             "/camera/aligned_depth_to_color/image_raw, "
+                             "/camera/color/camera_info)")
+        camera = make_camera_path(args.pose_backend, str(args.camera_file)
+                                  if args.camera_file else None)
+        messages = read_camera_bag(args.bag[0], camera_path=camera, restamp=args.restamp)
+    else:
+        messages = read_bag(args.bag, restamp=args.restamp, remap=remap)
     notes: list[str] = []
     if grid is None and messages.grid is not None:
         grid = messages.grid
@@ -52,7 +66,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         grid = extent_grid(messages.positions(), margin=MAP_MARGIN)
     follower = make_follower(grid, args.controller, args.policy, args.params)
     if messages.counts["person"] == 0:
-        notes.append("the bag has no person topic (/person): the person is never seen")
+        notes.append("the camera never located the person" if args.camera else
+                     "the bag has no person topic (/person): the person is never seen")
     if messages.counts["odom"] == 0:
         notes.append("the bag has no odometry (/odom): the robot stands still at the odom origin")
     t0 = time.perf_counter()
@@ -64,7 +79,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     else:
         meta = {"bag": [str(b) for b in args.bag], "controller": args.controller, "rate_hz": 20.0,
                 "map": str(args.map) if args.map else None, "restamp": bool(args.restamp),
-                "remap": remap, "messages": messages.counts}
+                "remap": remap, "messages": messages.counts,
+                "camera": args.pose_backend if args.camera else None}
         write_records(records, args.out, meta)
     log = sys.stdout if args.out is not None else sys.stderr
     modes = {m: sum(r.mode == m for r in records) for m in ("follow", "search", "stop")}
@@ -126,6 +142,13 @@ def add_ros2_parsers(sub: Any) -> None:
     p.add_argument("--world-frame", help="frame to plan in (default: map with --map, else odom)")
     p.add_argument("--odom-frame", help="odometry frame (default: from /odom)")
     p.add_argument("--base-frame", help="robot base frame (default: /odom's child frame)")
+    p.add_argument("--camera", action="store_true",
+                   help="locate the person from the bag's camera topics (colour, aligned "
+                   "depth, camera_info: pose keypoints -> SORT -> C -> depth) instead of /person")
+    p.add_argument("--pose-backend", default="mediapipe",
+                   help="with --camera: pose estimator (default mediapipe, the 'pose' extra)")
+    p.add_argument("--camera-file", type=Path,
+                   help="with --camera: camera YAML (range and mount; default the D435 mount)")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("ros2", help="run the follower as a ROS 2 node (needs rclpy)")
