@@ -68,13 +68,13 @@ def test_sweep_evaluate_equals_local_evaluate(local_ray, tmp_path: Path) -> None
     from rldwa.eval.runner import evaluate
     from rldwa.scale.sweep import sweep_evaluate
 
-    args = (["s1-u-path"], ["omni-p", "diff"], 2)
+    args = (["s1-u-path"], ["omni-p", "diff"], 1)  # two tasks over the two CPUs
     local = evaluate(*args, seed=3, progress=False)
     remote = sweep_evaluate(*args, seed=3)
     write_report(local, json_path=tmp_path / "local.json")
     write_report(remote, json_path=tmp_path / "ray.json")
     assert (tmp_path / "local.json").read_bytes() == (tmp_path / "ray.json").read_bytes()
-    assert len(json.loads((tmp_path / "ray.json").read_text())["runs"]) == 4
+    assert len(json.loads((tmp_path / "ray.json").read_text())["runs"]) == 2
 
 
 TINY = dict(net_arch=(8, 8), learning_starts=30, checkpoint_every=60, episode_steps=40,
