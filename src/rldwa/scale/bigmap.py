@@ -77,12 +77,31 @@ def measure(map_yaml: str | Path, steps: int = 600) -> dict[str, float]:
     return {"steps_per_s": steps / (time.perf_counter() - t0), "setup_s": setup}
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident memory, MB.
+
+    ``VmHWM`` of ``/proc/self/status`` where there is one (Linux): it belongs to the process's
+    own address space, whereas ``getrusage``'s ``ru_maxrss`` survives ``fork`` + ``exec`` and
+    reports the parent's peak when that was higher (a benchmark run after training's would read
+    the training's memory). ``ru_maxrss`` elsewhere.
+    """
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def measure_in_subprocess(map_yaml: str | Path, steps: int = 600) -> dict[str, float]:
     """:func:`measure` in a fresh interpreter, plus its peak RSS (``peak_rss_mb``)."""
-    code = ("import json, resource, sys\n"
-            "from rldwa.scale.bigmap import measure\n"
+    code = ("import json, sys\n"
+            "from rldwa.scale.bigmap import measure, peak_rss_mb\n"
             "r = measure(sys.argv[1], int(sys.argv[2]))\n"
-            "r['peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024\n"
+            "r['peak_rss_mb'] = peak_rss_mb()\n"
             "print(json.dumps(r))\n")
     p = subprocess.run([sys.executable, "-c", code, str(map_yaml), str(steps)],
                        capture_output=True, text=True, timeout=1800, check=False)
