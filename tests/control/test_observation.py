@@ -74,3 +74,20 @@ def test_sectors_general_path_matches_brute_force(n: int, seed: int, rmax: float
     o = build_observation("lidar36", 3.0, 0.5, -0.2, scan, range_max=rmax)
     assert o.shape == (39,)
     np.testing.assert_allclose(o[:36], got)
+
+
+@given(st.floats(allow_nan=True, allow_infinity=True), st.floats(-10, 10),
+       st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e3, 1e3))
+def test_latency_observation_is_bounded_and_ordered(yaw: float, age: float, w: float,
+                                                    d: float) -> None:
+    from rldwa.control.observation import ObservationBuilder
+
+    spec = obs_spec("latency")
+    assert spec.names == ("d", "dtheta", "omega_prev", "omega_odom", "placement_yaw", "age")
+    b = ObservationBuilder("latency")
+    o = b(d, 0.3, 0.5, None, 0.0, age, w, yaw)
+    assert o.shape == (6,) and o.dtype == np.float32 and np.all(np.isfinite(o))
+    assert np.all(o >= spec.low) and np.all(o <= spec.high)
+    assert o[1] == pytest.approx(0.3) and o[2] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="ObservationBuilder"):
+        build_observation("latency", 1.0, 0.0, 0.0)

@@ -104,3 +104,31 @@ def test_estimator_ignores_an_isolated_jump_and_follows_a_confirmed_one():
     est.update(PersonMeasurement(4.0, 3.0, 0.6))        # the person really is there now...
     est.update(PersonMeasurement(4.05, 3.0, 0.65))      # ...and the next frame agrees
     assert est.estimate(0.65).x == pytest.approx(4.05)
+
+
+def test_placement_yaw_is_the_rotation_the_latest_pose_placement_missed():
+    """Spinning at 1.5 rad/s with 0.12 s latency: latest-pose placement misses 0.18 rad of
+    rotation, and the bearing it gives is off by just that; capture placement misses none."""
+    from rldwa.geometry import bearing_error
+
+    trackers = {s: PersonTracker(s) for s in ("capture", "latest")}
+    diffs, yaws = [], []
+    for k in range(120):
+        t = 0.05 * k
+        pose = _pose(t)
+        z = None
+        if t >= LATENCY:
+            bx, by = _seen_from(_pose(t - LATENCY))
+            z = PersonMeasurement(bx, by, t - LATENCY, 1, "base")
+        for tr in trackers.values():
+            tr.observe(Odometry(*pose, 0.3, 0.0, OMEGA, t), z)
+        if t > 2.0:
+            seen = {s: bearing_error(pose, tr.estimate(t)[:2]) for s, tr in trackers.items()}
+            diffs.append(math.remainder(seen["latest"] - seen["capture"], 2 * math.pi))
+            yaws.append(trackers["latest"].placement_yaw)
+            assert trackers["capture"].placement_yaw == 0.0
+    assert np.mean(yaws) == pytest.approx(OMEGA * LATENCY, abs=1e-6)
+    # the filter mixes measurements placed with the same error: the bearing is off by it too
+    assert np.mean(diffs) == pytest.approx(OMEGA * LATENCY, abs=0.03)
+    trackers["latest"].reset()
+    assert trackers["latest"].placement_yaw == 0.0

@@ -121,6 +121,29 @@ def test_resume_at_an_episode_boundary_is_bit_identical(tmp_path: Path) -> None:
     assert (a.epsilon, a.episodes) == (b.epsilon, b.episodes)
 
 
+def test_resume_under_domain_randomisation_is_bit_identical(tmp_path: Path) -> None:
+    """The same under ``real`` with domain randomisation and the ``latency`` observation: each
+    episode draws latency, rate, misses, lag and placement, and a resumed run draws the same."""
+    from rldwa.config import load_config
+
+    cfg = load_config(None, profile="real")
+    tiny = {**TINY, "episode_steps": 30, "start_every": 2, "val_steps": 10}
+    kw = dict(obs="latency", threads=1, evaluate=False, progress=False, tensorboard=False,
+              config=cfg, randomize=True)
+    train("quick", out=tmp_path / "a", steps=120, **kw, **tiny)
+    r = train("quick", out=tmp_path / "b", steps=60, **kw, **tiny)
+    assert read_state(tmp_path / "b")["exact"] and r.steps == 60
+    train("quick", out=tmp_path / "b", steps=120, resume=True, **kw)
+    a, b = _final_model(tmp_path / "a"), _final_model(tmp_path / "b")
+    pa, pb = a.get_parameters(), b.get_parameters()
+    for key in pa["policy"]:
+        assert torch.equal(pa["policy"][key], pb["policy"][key]), key
+    np.testing.assert_array_equal(a.replay_buffer.observations, b.replay_buffer.observations)
+    # the episodes did see the randomised timing: the placement yaw and the age vary
+    obs = a.replay_buffer.observations[:120, 0]
+    assert np.ptp(obs[:, 5]) > 0.05 and np.any(obs[:, 4] != 0.0)
+
+
 def test_errors(tmp_path: Path) -> None:
     with pytest.raises(RldwaError, match="no checkpoint"):
         train("quick", out=tmp_path / "empty", resume=True)

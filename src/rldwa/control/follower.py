@@ -162,8 +162,9 @@ class PersonFollower:
         omega = None
         if self.drive.external_heading:
             d = math.hypot(est.x - odom.x, est.y - odom.y)
-            omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan,
-                                                    los_rate(est, odom), est.age)))
+            omega = float(self.heading(HeadingInput(
+                d, dth, self._last.omega, scan, los_rate(est, odom), est.age, odom.omega,
+                self.tracker.placement_yaw)))
         # omni: the navigator carries this omega (non-finite -> 0) beside the DWA's (vx, vy)
         nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
         if nav.status == "no_scan":  # REP 117: only NaN / out-of-range beams, nothing usable

@@ -6,7 +6,8 @@ step. ``omega_prev`` may be left ``None``: the controller then uses its own prev
 
 - :class:`SacHeading`: the trained SAC policy (:class:`rldwa.control.policy.NumpyPolicy`) on the
   ``paper`` observation ``[d, dtheta, omega_prev]``, on ``lidar36`` (36 LiDAR sectors + those 3)
-  or on ``delay`` (those 3, five earlier commands, the line-of-sight rate and the age).
+  on ``delay`` (those 3, five earlier commands, the line-of-sight rate and the age) or on
+  ``latency`` (those 3, the odometry yaw rate, the placement yaw and the age).
 - :class:`ProportionalHeading`: the authors' heuristic ``omega = clip(1.3 dtheta, +-1.5)``.
 - :class:`ZeroHeading`: ``omega = 0`` (the robot keeps its heading).
 """
@@ -40,7 +41,13 @@ class HeadingInput(NamedTuple):
         Rate of the line of sight robot -> person in the map frame, rad/s
         (:func:`rldwa.control.target.los_rate`; used by a ``delay`` policy only).
     age : float
-        Age of the newest person measurement (now minus its capture stamp), s (``delay`` only).
+        Age of the newest person measurement (now minus its capture stamp), s (``delay`` and
+        ``latency`` only).
+    omega_odom : float
+        Yaw rate measured by the odometry, rad/s (``latency`` only).
+    placement_yaw : float
+        Rotation the placement of the newest measurement did not account for, rad
+        (:attr:`rldwa.control.target.PersonTracker.placement_yaw`; ``latency`` only).
     """
 
     d: float
@@ -49,6 +56,8 @@ class HeadingInput(NamedTuple):
     scan: LaserScan | None = None
     los_rate: float = 0.0
     age: float = 0.0
+    omega_odom: float = 0.0
+    placement_yaw: float = 0.0
 
 
 @runtime_checkable
@@ -109,7 +118,7 @@ class SacHeading(_Stateful):
     Parameters
     ----------
     policy : NumpyPolicy
-        Loaded policy; its card's ``obs.kind`` (``paper`` or ``lidar36``) selects the observation.
+        Loaded policy; its card's ``obs.kind`` selects the observation.
     range_max : float
         LiDAR range used to clip the ``lidar36`` sectors, m (default: the card's bound).
     """
@@ -138,7 +147,7 @@ class SacHeading(_Stateful):
     def observation(self, inp: HeadingInput):
         """The policy input (float32 array) for ``inp`` (a ``delay`` policy remembers it)."""
         return self.builder(inp.d, inp.dtheta, self._prev(inp), inp.scan, inp.los_rate,
-                            inp.age)
+                            inp.age, inp.omega_odom, inp.placement_yaw)
 
     def __call__(self, inp: HeadingInput) -> float:
         omega = float(self.policy.act(self.observation(inp)))  # within +-action_scale (tanh)

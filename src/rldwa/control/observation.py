@@ -1,6 +1,6 @@
-"""Observation of the yaw policy: the paper's three features, optionally with 36 LiDAR sectors.
+"""Observation of the yaw policy: the paper's three features, optionally with more.
 
-Three layouts (``kind``), all ``float32``:
+Four layouts (``kind``), all ``float32``:
 
 ``paper``
     ``[d, dtheta, omega_prev]`` (3 values): distance robot -> person ``d`` in m, bounded to
@@ -23,6 +23,17 @@ Three layouts (``kind``), all ``float32``:
     lag the truth by what the robot turned since the capture (placed with the latest pose);
     the recent commands and the age make that observable (the delayed task is not Markov in the
     paper's three alone); the line-of-sight rate gives the person's motion the estimate knows.
+``latency``
+    ``[d, dtheta, omega_prev, omega_odom, placement_yaw, age]`` (6 values): the paper's three,
+    the yaw rate the odometry measures (rad/s, ``[-1.5, 1.5]``: the executed rate behind a
+    lagging base, the state of a first-order actuator), the rotation the placement of the
+    newest measurement did not account for (rad, ``[-1, 1]``,
+    :attr:`rldwa.control.target.PersonTracker.placement_yaw`: the robot's own rotation between
+    the capture stamp and the pose it was placed with; 0 with ``perception.sync: capture``)
+    and the measurement age (s, ``[0, 3]``). With the latest-pose placement the bearing seen is
+    off by about ``placement_yaw`` (the robot turned while the frame travelled), which is
+    exactly what makes the delayed task non-Markov in the paper's three; with this feature
+    the one policy serves both placements (it is 0 when the placement is right).
 
 :class:`ObservationBuilder` keeps the command history of one run (``reset()`` at its start;
 each call receives ``omega_prev``, the command just executed, and remembers it), so the
@@ -42,8 +53,8 @@ import numpy as np
 from rldwa.config import RobotConfig
 from rldwa.types import LaserScan
 
-ObsKind = Literal["paper", "lidar36", "delay"]
-OBS_KINDS: tuple[str, ...] = ("paper", "lidar36", "delay")
+ObsKind = Literal["paper", "lidar36", "delay", "latency"]
+OBS_KINDS: tuple[str, ...] = ("paper", "lidar36", "delay", "latency")
 
 D_MAX = 15.0
 """Upper bound of the distance feature, m (the paper's bound)."""
@@ -57,6 +68,8 @@ LOS_RATE_MAX = 3.0
 """Bound of the line-of-sight rate feature, rad/s."""
 AGE_MAX = 3.0
 """Bound of the measurement-age feature, s."""
+PLACEMENT_YAW_MAX = 1.0
+"""Bound of the placement-yaw feature, rad (1.5 rad/s for 0.25 s is 0.375 rad)."""
 
 
 class ObsSpec(NamedTuple):
@@ -107,6 +120,10 @@ def obs_spec(kind: str, range_max: float = 12.0, omega_max: float | None = None)
                  + ("los_rate", "age"))
         low = low3 + [-omega_max] * HISTORY + [-LOS_RATE_MAX, 0.0]
         high = high3 + [omega_max] * HISTORY + [LOS_RATE_MAX, AGE_MAX]
+    elif kind == "latency":
+        names = (*FEATURE_NAMES, "omega_odom", "placement_yaw", "age")
+        low = [*low3, -omega_max, -PLACEMENT_YAW_MAX, 0.0]
+        high = [*high3, omega_max, PLACEMENT_YAW_MAX, AGE_MAX]
     else:
         raise ValueError(f"unknown observation kind {kind!r}; choose from {', '.join(OBS_KINDS)}")
     return ObsSpec(kind, names, np.array(low, np.float32), np.array(high, np.float32))
@@ -180,8 +197,8 @@ def build_observation(
     """
     spec = obs_spec(kind, range_max, omega_max)
     feats = np.array([d, dtheta, omega_prev], dtype=np.float32)
-    if kind == "delay":
-        raise ValueError("the delay observation needs a history: use ObservationBuilder")
+    if kind in ("delay", "latency"):
+        raise ValueError(f"the {kind} observation needs more inputs: use ObservationBuilder")
     if kind == "lidar36":
         if scan is None:
             raise ValueError("the lidar36 observation needs a LaserScan")
@@ -195,7 +212,7 @@ class ObservationBuilder:
     Parameters
     ----------
     kind : str
-        ``paper``, ``lidar36`` or ``delay``.
+        ``paper``, ``lidar36``, ``delay`` or ``latency``.
     range_max : float
         LiDAR range for ``lidar36``, m.
     omega_max : float, optional
@@ -218,8 +235,15 @@ class ObservationBuilder:
 
     def __call__(self, d: float, dtheta: float, omega_prev: float,
                  scan: LaserScan | None = None, los_rate: float = 0.0,
-                 age: float = 0.0) -> np.ndarray:
-        """The observation for this step (``omega_prev``: the command executed last, rad/s)."""
+                 age: float = 0.0, omega_odom: float = 0.0,
+                 placement_yaw: float = 0.0) -> np.ndarray:
+        """The observation for this step (``omega_prev``: the command executed last, rad/s;
+        ``omega_odom``: the measured yaw rate, rad/s; ``placement_yaw``, rad, and ``age``, s:
+        see the module docstring)."""
+        if self.kind == "latency":
+            feats = np.nan_to_num(np.array(
+                [d, dtheta, omega_prev, omega_odom, placement_yaw, age], dtype=np.float64))
+            return np.clip(feats, self.spec.low, self.spec.high).astype(np.float32)
         if self.kind != "delay":
             return build_observation(self.kind, d, dtheta, omega_prev, scan, self.range_max,
                                      self.omega_max)

@@ -157,12 +157,14 @@ class PersonTracker:
         self.history = PoseHistory()
         self.filter = estimator or TargetEstimator(predict_horizon=predict_horizon)
         self._latest: tuple[float, float, float] | None = None
+        self.placement_yaw = 0.0
 
     def reset(self) -> None:
         """Forget the poses and the person."""
         self.history.reset()
         self.filter.reset()
         self._latest = None
+        self.placement_yaw = 0.0
 
     def observe(self, odom: Odometry, person: PersonMeasurement | None) -> None:
         """Add one odometry pose and, when given, place and fuse one measurement."""
@@ -173,9 +175,12 @@ class PersonTracker:
         if person is None:
             return
         if person.frame == "base":
-            pose = self.history.lookup(person.stamp) if self.sync == "capture" else self._latest
-            if pose is None:
+            at_capture = self.history.lookup(person.stamp)
+            pose = at_capture if self.sync == "capture" else self._latest
+            if pose is None or at_capture is None:
                 return
+            if math.isfinite(person.x) and math.isfinite(person.y):
+                self.placement_yaw = math.remainder(pose[2] - at_capture[2], 2.0 * math.pi)
             person = place(person, pose)
         self.filter.update(person)
 

@@ -12,7 +12,8 @@ action
     (:class:`~rldwa.limits.KinematicLimits`, 1.5 rad/s by default).
 observation
     ``paper``: ``[d, dtheta, omega_prev]``, ``lidar36``: 36 LiDAR sectors + those 3, or
-    ``delay``: those 3 + five earlier commands + the line-of-sight rate + the measurement age
+    ``delay``: those 3 + five earlier commands + the line-of-sight rate + the measurement age,
+    or ``latency``: those 3 + the odometry yaw rate + the placement yaw + the measurement age
     (:mod:`rldwa.control.observation`), ``float32``; ``d`` and ``dtheta`` measured after the
     step, from ground truth or (``perceive=True``) from the person estimate as the follower
     makes it (measurements with the configuration's rate, latency, misses, placed at their
@@ -125,6 +126,10 @@ class TaskState(NamedTuple):
         Line-of-sight rate of the estimate, rad/s (:func:`rldwa.control.target.los_rate`).
     seen_age : float
         Age of the newest measurement, s (0 when the task does not perceive).
+    omega_odom : float
+        Yaw rate measured by the odometry, rad/s.
+    placement_yaw : float
+        :attr:`~rldwa.control.target.PersonTracker.placement_yaw`, rad (0 without perceive).
     """
 
     d: float
@@ -138,6 +143,8 @@ class TaskState(NamedTuple):
     seen_dtheta: float = 0.0
     los_rate: float = 0.0
     seen_age: float = 0.0
+    omega_odom: float = 0.0
+    placement_yaw: float = 0.0
 
 
 class YawTask:
@@ -201,7 +208,7 @@ class YawTask:
         person = self.sim.person_state
         d = math.hypot(person[0] - pose[0], person[1] - pose[1])
         dth = bearing_error((pose[0], pose[1], pose[2]), (person[0], person[1]))
-        seen_d, seen_dth, rate, age = d, dth, 0.0, 0.0
+        seen_d, seen_dth, rate, age, yaw = d, dth, 0.0, 0.0, 0.0
         self._goal = (person[0], person[1])
         if self.perceive:
             from rldwa.control.target import los_rate
@@ -214,9 +221,11 @@ class YawTask:
                 seen_dth = bearing_error((o.x, o.y, o.theta), (est.x, est.y))
                 rate = los_rate(est, o)
                 age = est.age
+                yaw = self.tracker.placement_yaw
                 self._goal = (est.x, est.y)
         return TaskState(d, dth, omega_prev, obs.scan, bool(obs.collided),
-                         bool(obs.person_visible), float(obs.time), seen_d, seen_dth, rate, age)
+                         bool(obs.person_visible), float(obs.time), seen_d, seen_dth, rate, age,
+                         float(obs.odom.omega), yaw)
 
     def _reset_navigator(self) -> None:
         if hasattr(self.navigator, "reset"):
@@ -262,7 +271,7 @@ class PersonFollowYawEnv(gym.Env):
 
     Parameters
     ----------
-    obs : {"paper", "lidar36"}
+    obs : {"paper", "lidar36", "delay", "latency"}
         Observation layout.
     scenario : str or Scenario
         ``random`` (procedural apartments, the training default), a scenario name/file, or a
@@ -365,8 +374,8 @@ class PersonFollowYawEnv(gym.Env):
     def _observe(self, s: TaskState) -> np.ndarray:
         if self.perceive:
             return self.builder(s.seen_d, s.seen_dtheta, s.omega_prev, s.scan, s.los_rate,
-                                s.seen_age)
-        return self.builder(s.d, s.dtheta, s.omega_prev, s.scan, s.los_rate)
+                                s.seen_age, s.omega_odom, s.placement_yaw)
+        return self.builder(s.d, s.dtheta, s.omega_prev, s.scan, s.los_rate, 0.0, s.omega_odom)
 
     def _episode_config(self) -> Config | None:
         """This episode's configuration under domain randomisation (``None`` without)."""

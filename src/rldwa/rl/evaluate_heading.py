@@ -54,9 +54,10 @@ def run_heading(
     limit = max_steps if max_steps is not None else 10**9
     while not task.done and steps < limit:
         if perceive:
-            inp = HeadingInput(s.seen_d, s.seen_dtheta, prev, s.scan, s.los_rate, s.seen_age)
+            inp = HeadingInput(s.seen_d, s.seen_dtheta, prev, s.scan, s.los_rate, s.seen_age,
+                               s.omega_odom, s.placement_yaw)
         else:
-            inp = HeadingInput(s.d, s.dtheta, prev, s.scan, s.los_rate)
+            inp = HeadingInput(s.d, s.dtheta, prev, s.scan, s.los_rate, 0.0, s.omega_odom)
         omega = float(controller(inp))
         s = task.step(omega)
         dth.append(abs(s.dtheta))

@@ -166,7 +166,7 @@ def train(
     ----------
     preset : str or TrainPreset
         ``paper`` or ``quick`` (or a custom preset).
-    obs : {"paper", "lidar36"}
+    obs : {"paper", "lidar36", "delay", "latency"}
         Observation layout.
     out : str or Path
         Output directory (see the module docstring).
