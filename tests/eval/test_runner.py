@@ -137,6 +137,34 @@ def test_random_scenario_is_seeded_end_to_end(tmp_path: Path, monkeypatch) -> No
         np.testing.assert_allclose(log["person"][0], apartment.person.waypoints[0], atol=1e-9)
 
 
+@pytest.mark.parametrize("sway", [0.02, 0.0])
+def test_under_real_the_first_pose_is_the_start_and_the_person_sways_off_the_route(
+        sway: float) -> None:
+    """Why the test above pins ``--profile ideal``: under ``real`` the robot's first logged
+    pose is still exactly the scenario's start, but the person's body centre sways sideways by
+    ``person.sway_amplitude sin(phi)`` with a random phase per run (the gait, not a seeding
+    bug): off the first waypoint by at most the amplitude, perpendicular to the first leg."""
+    from rldwa.config import load_config
+    from rldwa.eval.sweep import set_key
+    from rldwa.sim.simulator import Simulator
+
+    apartment = load_scenario("random", seed=3)
+    cfg = set_key(load_config(None, profile="real"), "person.sway_amplitude", sway)
+    firsts = []
+    for seed in (3, 3, 4):
+        sim = Simulator(apartment, cfg, rng=np.random.default_rng(seed))
+        log = sim.log.to_arrays()
+        np.testing.assert_allclose(log["robot"][0], list(apartment.robot_start), atol=1e-12)
+        firsts.append(log["person"][0])
+    w0, w1 = (np.asarray(w, float) for w in apartment.person.waypoints[:2])
+    leg = (w1 - w0) / np.linalg.norm(w1 - w0)
+    off = [f - w0 for f in firsts]
+    np.testing.assert_array_equal(firsts[0], firsts[1])            # same seed, same sway
+    for o in off:
+        assert np.linalg.norm(o) <= sway + 1e-12 and abs(float(o @ leg)) < 1e-9
+    assert (np.linalg.norm(off[0] - off[2]) > 1e-4) == (sway > 0)  # another seed, another phase
+
+
 def test_evaluate_loads_each_scenario_and_the_policy_once(monkeypatch) -> None:
     from types import SimpleNamespace
 

@@ -1,4 +1,5 @@
-"""The shipped policy: a complete card, and it tracks better than the heuristic."""
+"""The shipped policy: a card consistent with its weights and observation, it tracks better
+than the heuristic, and it survives the perception latency it was randomised over."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import numpy as np
 import pytest
 
 from rldwa.control.heading import ProportionalHeading, SacHeading, ZeroHeading
+from rldwa.control.observation import obs_spec
 from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.rl.evaluate_heading import run_heading
 from rldwa.world.registry import load_scenario
@@ -13,15 +15,22 @@ from rldwa.world.registry import load_scenario
 pytestmark = pytest.mark.skipif(not default_policy_path().is_file(), reason="no shipped policy")
 
 
-def test_card_is_complete() -> None:
+def test_card_is_complete_and_matches_the_observation() -> None:
     pol = NumpyPolicy.load(default_policy_path())
     card = pol.card
-    assert card["obs"]["kind"] == "paper" and card["obs"]["size"] == 3
-    assert pol.net_arch == [512, 256, 256] and card["action"]["scale"] == 1.5
+    spec = obs_spec(card["obs"]["kind"], omega_max=card["action"]["scale"])
+    assert card["obs"]["names"] == list(spec.names) and pol.obs_size == spec.size
+    np.testing.assert_allclose(card["obs"]["low"], spec.low)
+    np.testing.assert_allclose(card["obs"]["high"], spec.high)
+    assert card["action"]["scale"] == 1.5
     t = card["training"]
-    for key in ("preset", "seed", "steps", "wall_time_s", "git_commit"):
+    for key in ("preset", "seed", "steps", "wall_time_s", "git_commit", "profile", "randomize"):
         assert key in t
-    assert t["preset"]["name"] == "quick"
+    assert pol.net_arch == list(t["preset"]["net_arch"])
+    if t["randomize"]:  # trained on what the robot sees, over the issue's ranges
+        from rldwa.rl.env import DR_RANGES
+
+        assert t["perceive"] and set(t["randomize"]) == set(DR_RANGES)
     ev = card["evaluation"]
     assert ev["beats_proportional"] and ev["beats_zero"]
     assert set(ev["summary"]) == {"sac", "proportional", "zero"}
@@ -36,13 +45,33 @@ def test_tracks_better_than_the_heuristic_on_a_paper_scenario() -> None:
     assert sac["collisions"] == 0
 
 
+def test_no_worse_than_the_heuristic_with_latest_pose_placement_at_0_2_s() -> None:
+    """The limit cycle of the old high-gain policy (10.7 deg against the heuristic's 2.7 on
+    s1-u-path): placed with the latest pose 0.2 s after capture, the shipped policy must track
+    at least as well as the heuristic and stay smooth (no limit cycle)."""
+    from rldwa.config import load_config
+    from rldwa.eval.sweep import set_key
+
+    cfg = set_key(set_key(load_config(None, profile="real"), "perception.sync", "latest"),
+                  "perception.latency_s", 0.2)
+    sc = load_scenario("s1-u-path")
+    sac = run_heading(SacHeading.load(), sc, cfg, max_steps=400, perceive=True)
+    prop = run_heading(ProportionalHeading(), sc, cfg, max_steps=400, perceive=True)
+    assert sac["dtheta_mae_deg"] <= prop["dtheta_mae_deg"]
+    assert sac["in_view_fraction"] == 1.0 and sac["collisions"] == 0
+    assert sac["domega_abs_mean"] < 0.1  # rad/s per step; the limit cycle was ~0.2
+
+
 def test_policy_is_bounded_and_odd_enough() -> None:
     pol = NumpyPolicy.load(default_policy_path())
+    spec = obs_spec(pol.card["obs"]["kind"])
     rng = np.random.default_rng(0)
-    obs = rng.uniform([0.3, -np.pi, -1.5], [8, np.pi, 1.5], (500, 3)).astype(np.float32)
+    obs = rng.uniform(spec.low, spec.high, (500, spec.size)).astype(np.float32)
     w = pol.act(obs)
     assert np.all(np.abs(w) <= 1.5)
     # it turns toward the person: a person well to the left gives a left turn, and vice versa
-    left = pol.act(np.array([2.0, 1.0, 0.0], np.float32))
-    right = pol.act(np.array([2.0, -1.0, 0.0], np.float32))
-    assert left > 0.3 and right < -0.3
+    rest = np.zeros(spec.size, np.float32)
+    rest[0] = 2.0
+    left, right = rest.copy(), rest.copy()
+    left[1], right[1] = 1.0, -1.0
+    assert pol.act(left) > 0.3 and pol.act(right) < -0.3

@@ -83,8 +83,9 @@ def evaluate_heading(
     config: Config | None = None,
     seeds: Iterable[int] = (0,),
     navigator_factory: NavigatorFactory | None = None,
+    perceive: bool = False,
 ) -> dict[str, Any]:
-    """Run every controller on every scenario and seed.
+    """Run every controller on every scenario and seed (``perceive``: see :func:`run_heading`).
 
     Returns
     -------
@@ -99,7 +100,8 @@ def evaluate_heading(
     for name, ctrl in controllers.items():
         for sc in loaded:
             for seed in seeds:
-                r = run_heading(ctrl, sc, config, seed, navigator_factory)
+                r = run_heading(ctrl, sc, config, seed, navigator_factory,
+                                perceive=perceive)
                 runs.append({"controller": name, "scenario": sc.name, "seed": seed, **r})
     summary: dict[str, Any] = {}
     keys = ("dtheta_mae_deg", "domega_abs_mean", "in_view_fraction", "reward_mean", "collisions",

@@ -32,6 +32,7 @@ from rldwa.rl.observation import OBS_KINDS, obs_spec
 from rldwa.rl.presets import PRESETS, TrainPreset, get_preset, preset_from_dict
 from rldwa.rl.validation import (
     evaluate_policy_card,
+    evaluate_policy_latency,
     validation_configs,
     validation_reward,
     validation_worlds,
@@ -182,7 +183,8 @@ def train(
         Override of the preset's ``torch_threads``.
     evaluate : bool
         Run the closed-loop check (:mod:`rldwa.rl.evaluate_heading`) on the paper scenarios at
-        the end and store it in the card.
+        the end and store it in the card (with ``perceive``, also
+        :func:`~rldwa.rl.validation.evaluate_policy_latency` under ``evaluation.perceived``).
     progress : bool
         Show a tqdm progress bar.
     tensorboard : bool
@@ -346,7 +348,7 @@ def train(
     policy = from_sb3(model, card)
     if best and best_path.is_file():
         policy = NumpyPolicy.load(best_path)
-        policy.card = {}
+        policy.card = {"obs": card["obs"]}  # the checks below build its observation from it
         card["selection"] = {
             "rule": f"best mean validation reward per step ({p.val_worlds} procedural apartments, "
                     f"{p.val_steps} steps each, every {p.val_every} steps)",
@@ -354,6 +356,9 @@ def train(
         }
     if evaluate:
         card["evaluation"] = evaluate_policy_card(policy, eval_scenarios, navigator_factory)
+        if env.unwrapped.perceive:
+            card["evaluation"]["perceived"] = evaluate_policy_latency(
+                policy, env.unwrapped.config, eval_scenarios, navigator_factory)
     result.policy = policy.save(out / f"{POLICY_STEM}.npz", card)
     result.evaluation = card["evaluation"]
     env.close()

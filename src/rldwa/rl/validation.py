@@ -110,6 +110,51 @@ def evaluate_policy_card(
     }
 
 
+#: The perceived checks of :func:`evaluate_policy_latency`: the configuration's own placement,
+#: then the latest-pose placement at 0.2 s (where the old high-gain policy limit-cycled).
+LATENCY_CHECKS: dict[str, dict[str, Any]] = {
+    "profile": {},
+    "latest@0.2s": {"perception.sync": "latest", "perception.latency_s": 0.2},
+}
+
+
+def evaluate_policy_latency(
+    policy: Any, config: Any, scenarios: tuple[str, ...] | None = None,
+    navigator_factory: Any = None,
+) -> dict[str, Any]:
+    """The perceived check for the card of a policy trained on what the robot sees.
+
+    For each of :data:`LATENCY_CHECKS` over ``config``: the yaw task on the paper scenarios
+    with the person estimate as the robot makes it (``perceive``), the policy against the
+    heuristic (mean |dtheta| from ground truth, mean |d omega|, in view, collisions).
+    """
+    from rldwa.control.heading import ProportionalHeading, SacHeading
+    from rldwa.eval.sweep import set_key
+    from rldwa.rl.evaluate_heading import PAPER_SCENARIOS, evaluate_heading
+
+    scen = tuple(scenarios) if scenarios else PAPER_SCENARIOS
+    out: dict[str, Any] = {
+        "protocol": "yaw task as in the ground-truth check, but the controllers see the person "
+        "estimate (measurements with the profile's timing, PersonTracker placement, "
+        "prediction to now); one run per scenario (seed 0)",
+        "profile": config.sim.profile, "scenarios": list(scen), "checks": {},
+    }
+    for name, changes in LATENCY_CHECKS.items():
+        cfg = config
+        for key, value in changes.items():
+            cfg = set_key(cfg, key, value)
+        res = evaluate_heading({"sac": SacHeading(policy), "proportional": ProportionalHeading()},
+                               scen, config=cfg, navigator_factory=navigator_factory,
+                               perceive=True)
+        s = res["summary"]
+        out["checks"][name] = {
+            "set": changes, "summary": _round(s),
+            "beats_proportional": bool(s["sac"]["dtheta_mae_deg"]
+                                       <= s["proportional"]["dtheta_mae_deg"]),
+        }
+    return out
+
+
 def _round(x: Any) -> Any:
     if isinstance(x, dict):
         return {k: _round(v) for k, v in x.items()}
