@@ -19,6 +19,11 @@ def test_lidar_and_world_step_figures() -> None:
         assert math.isfinite(figs[key]) and figs[key] > 0
 
 
+def test_apartment_generation_figure() -> None:
+    figs = run_benchmarks(only=["worlds"], repeats=1)
+    assert math.isfinite(figs["apartment_ms"]) and figs["apartment_ms"] > 0
+
+
 def test_design_keys_are_all_registered() -> None:
     import inspect
 
@@ -47,7 +52,7 @@ def test_bench_cli_writes_json(tmp_path: Path, capsys) -> None:
 
 
 def test_camera_bench_reports_fps_or_a_clear_note() -> None:
-    from rldwa.bench_camera import bench_camera
+    from rldwa.bench.camera import bench_camera
     from rldwa.perception.pose import pose_available
 
     figs = bench_camera(repeats=1, frames=4)
