@@ -8,7 +8,7 @@
 ``quick``
     What reached a good policy fastest here (measured, see the preset's ``note``). The yaw task
     is small (DESIGN.md section 6: SAC beats the heuristic after ~5k steps), so the quick preset
-    trains 9000 steps (~1/110 of the paper's) with the paper's batch 256 and one update per
+    trains 6000 steps (~1/165 of the paper's) with the paper's batch 256 and one update per
     step, 1 torch thread, a faster epsilon decay (the paper's x0.992 per episode would leave
     eps ~ 0.8 after 30 episodes) and validation-based selection of the exported weights.
     Measured here (seed 0, mean |dtheta| on the four paper scenarios, training-only wall time):
@@ -128,7 +128,7 @@ PRESETS: dict[str, TrainPreset] = {
     ),
     "quick": TrainPreset(
         name="quick",
-        total_steps=9000,
+        total_steps=6000,
         batch_size=256,
         train_freq=1,
         gradient_steps=1,
@@ -147,7 +147,11 @@ PRESETS: dict[str, TrainPreset] = {
         "steps on 3 fixed apartments and the best is exported; eps 1.0 x0.85 per episode (the "
         "paper's x0.992 would still be ~0.8 after 30 episodes); a new apartment every 2 "
         "episodes (20 would give 2 worlds); 1 torch thread (2 threads collapse when another "
-        "process shares the cores)",
+        "process shares the cores); 6000 steps (was 9000): under real with domain "
+        "randomisation a step costs ~2x the ideal one (30 Hz timed perception, the tracker, "
+        "validation on the perceived estimate), and the best validation of 9000-step runs came "
+        "at 5000 (latency obs, DR) and 6000 (paper obs, ideal), so 6000 exports the same "
+        "policies within the 10-minute budget",
     ),
 }
 
