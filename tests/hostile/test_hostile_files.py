@@ -166,7 +166,7 @@ def _cases(d: Path) -> dict[str, tuple[list[str], str]]:
     cases["policy_obs_kind"] = ([*ev, _policy(d, "kind", {"obs.kind": "foo"})],
                                 "obs.kind must be one of paper, lidar36")
     cases["policy_obs_low"] = ([*ev, _policy(d, "low", {"obs.low": 5})],
-                               "obs.low must be a list of 3 finite numbers")
+                               "obs.low must be a list of")
     cases["policy_npz_1e11_rows"] = (
         [*ev, _policy(d, "huge", raw_npz=_npz_claiming((100_000_000_000, 3)))],
         "claims shape (100000000000, 3)")

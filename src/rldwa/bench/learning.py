@@ -26,6 +26,7 @@ def bench_rl(repeats: int = 5, updates: int = 10) -> dict[str, float]:
     spec = obs_spec("paper")
     try:
         policy = NumpyPolicy.load(default_policy_path())
+        spec = obs_spec(policy.card["obs"]["kind"])  # the shipped policy's own observation
     except RldwaError:
         sizes = [spec.size, 512, 256, 256]
         layers = [(rng.normal(0, 0.05, (o, i)), rng.normal(0, 0.05, o))
