@@ -216,11 +216,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="train the SAC yaw policy (checkpoints, resume, export)")
     p.add_argument("--preset", choices=("paper", "quick"), default="quick",
                    help="paper: 3300 episodes x 300 steps; quick: minutes on a CPU")
-    p.add_argument("--obs", choices=("paper", "lidar36", "delay", "latency"),
-                   default="latency",
+    p.add_argument("--obs", choices=("paper", "lidar36", "delay", "latency"), default=None,
                    help="observation: [d, dtheta, omega_prev], 36 LiDAR sectors + those 3, "
                    "those 3 + five earlier commands + the line-of-sight rate + age (delay), or "
-                   "those 3 + odometry yaw rate + placement yaw + age (latency)")
+                   "those 3 + odometry yaw rate + placement yaw + age (latency, the default; "
+                   "with --resume: the checkpoint's)")
     p.add_argument("--out", type=Path, default=Path("runs/yaw"), help="output folder")
     p.add_argument("--seed", type=seed, default=0, help="seed of torch, env and exploration")
     p.add_argument("--resume", action="store_true", help="continue from OUT's latest checkpoint")

@@ -145,7 +145,7 @@ def check_out_dir(out: Path) -> None:
 
 def train(
     preset: str | TrainPreset = "quick",
-    obs: str = "paper",
+    obs: str | None = "paper",
     out: str | Path = "runs/yaw",
     seed: int = 0,
     resume: bool = False,
@@ -167,8 +167,8 @@ def train(
     ----------
     preset : str or TrainPreset
         ``paper`` or ``quick`` (or a custom preset).
-    obs : {"paper", "lidar36", "delay", "latency"}
-        Observation layout.
+    obs : {"paper", "lidar36", "delay", "latency"} or None
+        Observation layout (None: the checkpoint's when resuming, else ``latency``).
     out : str or Path
         Output directory (see the module docstring).
     seed : int
@@ -209,7 +209,7 @@ def train(
     RldwaError
         Unknown preset or observation, ``resume`` without a checkpoint, CUDA unavailable.
     """
-    if obs not in OBS_KINDS:
+    if obs is not None and obs not in OBS_KINDS:
         raise RldwaError(f"unknown observation {obs!r}; choose from {', '.join(OBS_KINDS)}")
     if device not in ("cpu", "cuda"):
         raise RldwaError(f"--device must be cpu or cuda, got {device!r}")
@@ -225,6 +225,9 @@ def train(
     if out.exists() and not out.is_dir():
         raise RldwaError(f"--out {out} exists and is not a folder")
     state = read_state(out) if resume else None
+    if obs is None:
+        saved_obs = state.get("obs") if state else None
+        obs = saved_obs if saved_obs in OBS_KINDS else "latency"
     if resume and state is None:
         raise RldwaError(f"--resume: no checkpoint in {out / 'checkpoints'}")
     if state:
