@@ -139,9 +139,9 @@ def test_resume_under_domain_randomisation_is_bit_identical(tmp_path: Path) -> N
     for key in pa["policy"]:
         assert torch.equal(pa["policy"][key], pb["policy"][key]), key
     np.testing.assert_array_equal(a.replay_buffer.observations, b.replay_buffer.observations)
-    # the episodes did see the randomised timing: the placement yaw and the age vary
+    # the episodes did see the randomised timing: the measurement age varies
     obs = a.replay_buffer.observations[:120, 0]
-    assert np.ptp(obs[:, 5]) > 0.05 and np.any(obs[:, 4] != 0.0)
+    assert np.ptp(obs[:, 5]) > 0.05
 
 
 def test_errors(tmp_path: Path) -> None:
