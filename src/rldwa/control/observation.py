@@ -30,10 +30,11 @@ Four layouts (``kind``), all ``float32``:
     newest measurement did not account for (rad, ``[-1, 1]``,
     :attr:`rldwa.control.target.PersonTracker.placement_yaw`: the robot's own rotation between
     the capture stamp and the pose it was placed with; 0 with ``perception.sync: capture``)
-    and the measurement age (s, ``[0, 3]``). With the latest-pose placement the bearing seen is
-    off by about ``placement_yaw`` (the robot turned while the frame travelled), which is
-    exactly what makes the delayed task non-Markov in the paper's three; with this feature
-    the one policy serves both placements (it is 0 when the placement is right).
+    and the measurement age (s, ``[0, 0.4]``, :data:`LATENCY_AGE_MAX`). With the latest-pose
+    placement the bearing seen is off by about ``placement_yaw`` (the robot turned while the
+    frame travelled), which is exactly what makes the delayed task non-Markov in the paper's
+    three; with this feature the one policy serves both placements (it is 0 when the placement
+    is right).
 
 :class:`ObservationBuilder` keeps the command history of one run (``reset()`` at its start;
 each call receives ``omega_prev``, the command just executed, and remembers it), so the
@@ -70,6 +71,11 @@ AGE_MAX = 3.0
 """Bound of the measurement-age feature, s."""
 PLACEMENT_YAW_MAX = 1.0
 """Bound of the placement-yaw feature, rad (1.5 rad/s for 0.25 s is 0.375 rad)."""
+LATENCY_AGE_MAX = 0.4
+"""Bound of the ``latency`` observation's age feature, s: the trained ranges (latency up to
+0.25 s, frames at 10 Hz, short miss bursts) give ages below it, and the shipped policy, trained
+with the bound 3 s, turns right whatever the bearing for ages beyond ~0.6 s (measured on a grid,
+d = 2 m) -- an estimate older than this is shown as this old."""
 
 
 class ObsSpec(NamedTuple):
@@ -123,7 +129,7 @@ def obs_spec(kind: str, range_max: float = 12.0, omega_max: float | None = None)
     elif kind == "latency":
         names = (*FEATURE_NAMES, "omega_odom", "placement_yaw", "age")
         low = [*low3, -omega_max, -PLACEMENT_YAW_MAX, 0.0]
-        high = [*high3, omega_max, PLACEMENT_YAW_MAX, AGE_MAX]
+        high = [*high3, omega_max, PLACEMENT_YAW_MAX, LATENCY_AGE_MAX]
     else:
         raise ValueError(f"unknown observation kind {kind!r}; choose from {', '.join(OBS_KINDS)}")
     return ObsSpec(kind, names, np.array(low, np.float32), np.array(high, np.float32))
