@@ -54,9 +54,10 @@ def run_heading(
     limit = max_steps if max_steps is not None else 10**9
     while not task.done and steps < limit:
         if perceive:
-            inp = HeadingInput(s.seen_d, s.seen_dtheta, prev, s.scan, s.los_rate, s.seen_age)
+            inp = HeadingInput(s.seen_d, s.seen_dtheta, prev, s.scan, s.los_rate, s.seen_age,
+                               s.omega_odom, s.placement_yaw)
         else:
-            inp = HeadingInput(s.d, s.dtheta, prev, s.scan, s.los_rate)
+            inp = HeadingInput(s.d, s.dtheta, prev, s.scan, s.los_rate, 0.0, s.omega_odom)
         omega = float(controller(inp))
         s = task.step(omega)
         dth.append(abs(s.dtheta))
@@ -82,8 +83,9 @@ def evaluate_heading(
     config: Config | None = None,
     seeds: Iterable[int] = (0,),
     navigator_factory: NavigatorFactory | None = None,
+    perceive: bool = False,
 ) -> dict[str, Any]:
-    """Run every controller on every scenario and seed.
+    """Run every controller on every scenario and seed (``perceive``: see :func:`run_heading`).
 
     Returns
     -------
@@ -98,7 +100,8 @@ def evaluate_heading(
     for name, ctrl in controllers.items():
         for sc in loaded:
             for seed in seeds:
-                r = run_heading(ctrl, sc, config, seed, navigator_factory)
+                r = run_heading(ctrl, sc, config, seed, navigator_factory,
+                                perceive=perceive)
                 runs.append({"controller": name, "scenario": sc.name, "seed": seed, **r})
     summary: dict[str, Any] = {}
     keys = ("dtheta_mae_deg", "domega_abs_mean", "in_view_fraction", "reward_mean", "collisions",

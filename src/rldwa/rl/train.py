@@ -32,6 +32,7 @@ from rldwa.rl.observation import OBS_KINDS, obs_spec
 from rldwa.rl.presets import PRESETS, TrainPreset, get_preset, preset_from_dict
 from rldwa.rl.validation import (
     evaluate_policy_card,
+    evaluate_policy_latency,
     validation_configs,
     validation_reward,
     validation_worlds,
@@ -144,7 +145,7 @@ def check_out_dir(out: Path) -> None:
 
 def train(
     preset: str | TrainPreset = "quick",
-    obs: str = "paper",
+    obs: str | None = "paper",
     out: str | Path = "runs/yaw",
     seed: int = 0,
     resume: bool = False,
@@ -166,8 +167,8 @@ def train(
     ----------
     preset : str or TrainPreset
         ``paper`` or ``quick`` (or a custom preset).
-    obs : {"paper", "lidar36"}
-        Observation layout.
+    obs : {"paper", "lidar36", "delay", "latency"} or None
+        Observation layout (None: the checkpoint's when resuming, else ``latency``).
     out : str or Path
         Output directory (see the module docstring).
     seed : int
@@ -182,7 +183,8 @@ def train(
         Override of the preset's ``torch_threads``.
     evaluate : bool
         Run the closed-loop check (:mod:`rldwa.rl.evaluate_heading`) on the paper scenarios at
-        the end and store it in the card.
+        the end and store it in the card (with ``perceive``, also
+        :func:`~rldwa.rl.validation.evaluate_policy_latency` under ``evaluation.perceived``).
     progress : bool
         Show a tqdm progress bar.
     tensorboard : bool
@@ -207,7 +209,7 @@ def train(
     RldwaError
         Unknown preset or observation, ``resume`` without a checkpoint, CUDA unavailable.
     """
-    if obs not in OBS_KINDS:
+    if obs is not None and obs not in OBS_KINDS:
         raise RldwaError(f"unknown observation {obs!r}; choose from {', '.join(OBS_KINDS)}")
     if device not in ("cpu", "cuda"):
         raise RldwaError(f"--device must be cpu or cuda, got {device!r}")
@@ -223,6 +225,9 @@ def train(
     if out.exists() and not out.is_dir():
         raise RldwaError(f"--out {out} exists and is not a folder")
     state = read_state(out) if resume else None
+    if obs is None:
+        saved_obs = state.get("obs") if state else None
+        obs = saved_obs if saved_obs in OBS_KINDS else "latency"
     if resume and state is None:
         raise RldwaError(f"--resume: no checkpoint in {out / 'checkpoints'}")
     if state:
@@ -346,7 +351,7 @@ def train(
     policy = from_sb3(model, card)
     if best and best_path.is_file():
         policy = NumpyPolicy.load(best_path)
-        policy.card = {}
+        policy.card = {"obs": card["obs"]}  # the checks below build its observation from it
         card["selection"] = {
             "rule": f"best mean validation reward per step ({p.val_worlds} procedural apartments, "
                     f"{p.val_steps} steps each, every {p.val_every} steps)",
@@ -354,6 +359,9 @@ def train(
         }
     if evaluate:
         card["evaluation"] = evaluate_policy_card(policy, eval_scenarios, navigator_factory)
+        if env.unwrapped.perceive:
+            card["evaluation"]["perceived"] = evaluate_policy_latency(
+                policy, env.unwrapped.config, eval_scenarios, navigator_factory)
     result.policy = policy.save(out / f"{POLICY_STEM}.npz", card)
     result.evaluation = card["evaluation"]
     env.close()
