@@ -60,5 +60,6 @@ def test_sweep_values_and_set_key():
         set_key(Config(), "perception.nope", 1)
     rows = [{"value": 0.1, "controller": "omni-p", "dtheta_mae_deg": 3.0,
              "dtheta_uwb_mae_deg": 6.0, "mean_abs_domega": 0.01, "in_view_fraction": 1.0,
-             "collisions": 0.0}]
-    assert "| 0.1 | omni-p | 3.00 | 6.00 | 0.0100 | 100.0 % | 0.0 |" in format_sweep(rows, key)
+             "wall_collisions": 0.0, "person_contacts": 0.0}]
+    assert ("| 0.1 | omni-p | 3.00 | 6.00 | 0.0100 | 100.0 % | 0.0 | 0.0 |"
+            in format_sweep(rows, key))

@@ -197,6 +197,11 @@ class PersonConfig:
         Rate of short unscripted stops while walking, 1/s (0: none).
     stop_s : float
         Mean length of such a stop (exponential), s.
+    behaviour : {"scripted", "yielding"}
+        How the person and the scenario's other walkers move (:mod:`rldwa.sim.pedestrians`):
+        ``scripted`` walks the route and never yields (the worst case); ``yielding`` is the
+        social force model (Helbing & Molnar 1995) steering around the robot, the others and
+        the walls.
     """
 
     radius: float = 0.25
@@ -206,11 +211,16 @@ class PersonConfig:
     speed_jitter: float = 0.0
     stop_rate_hz: float = 0.0
     stop_s: float = 1.0
+    behaviour: Literal["scripted", "yielding"] = "scripted"
 
     def __post_init__(self) -> None:
         _positive(self, "radius", "speed", "sway_freq_hz", "stop_s")
         _nonnegative(self, "sway_amplitude", "stop_rate_hz")
         _fraction(self, "speed_jitter")
+        if self.behaviour not in ("scripted", "yielding"):
+            raise ConfigError(
+                f"person.behaviour must be 'scripted' or 'yielding', got {self.behaviour!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -263,6 +273,12 @@ class FollowConfig:
         The robot has arrived within ``truncate_distance + goal_tolerance`` of the person (with
         a clear line of sight), m (Nav2's goal checker ``xy_goal_tolerance`` around the truncated
         path's end).
+    min_distance : float
+        Personal space kept from the person, between body centres, m (0: off). 0.8 m lies in
+        Hall's personal zone (0.45-1.2 m; Hall 1966, as surveyed for robot navigation by
+        Rios-Martinez et al., Int. J. Social Robotics 7:137-153, 2015). When the person's
+        predicted motion would bring them closer, the robot backs away or steps aside
+        (:mod:`rldwa.planning.dwa.proximity`).
     """
 
     truncate_distance: float = 1.0
@@ -273,11 +289,12 @@ class FollowConfig:
     stale_timeout: float = 0.5
     clock_skew: float = 0.1
     goal_tolerance: float = 0.1
+    min_distance: float = 0.8
 
     def __post_init__(self) -> None:
         _positive(self, "replan_rate", "detection_timeout", "stale_timeout")
         _nonnegative(self, "truncate_distance", "search_omega", "goal_tolerance",
-                     "predict_horizon", "clock_skew")
+                     "predict_horizon", "clock_skew", "min_distance")
 
 
 @dataclass(frozen=True)
@@ -299,6 +316,10 @@ class DwaConfig:
         (the ``omni-dwa`` baseline, whose heading only the critics decide); Nav2 DWB's PathAlign
         default, 32. Measured on s1-u-path / s3-clutter (seed 0): MAE 45 / 76 deg at 8,
         22 / 18 deg at 32, 20 / 15 deg at 96 with the robot falling 3.2 m behind.
+    person_scale : float
+        Weight of the person-proximity critic, per m of intrusion into ``follow.min_distance``
+        (:class:`~rldwa.planning.dwa.proximity.PersonProximityCritic`); 100: 0.1 m of intrusion
+        outweighs 0.4 m of goal distance (a design choice, not a Nav2 value).
     """
 
     vx_samples: int = 20
@@ -311,12 +332,13 @@ class DwaConfig:
     goal_dist_scale: float = 24.0
     path_align_scale: float = 8.0
     heading_align_scale: float = 32.0
+    person_scale: float = 100.0
 
     def __post_init__(self) -> None:
         _positive(self, "vx_samples", "vy_samples", "vtheta_samples", "sim_time", "sim_step")
         _nonnegative(
             self, "obstacle_scale", "path_dist_scale", "goal_dist_scale", "path_align_scale",
-            "heading_align_scale",
+            "heading_align_scale", "person_scale",
         )
 
 

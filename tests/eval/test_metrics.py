@@ -40,7 +40,7 @@ def test_known_error_sequence() -> None:
     assert m.dtheta_rmse_deg == pytest.approx(math.sqrt(200 / 3))
     assert m.dtheta_std_deg == pytest.approx(math.sqrt(200 / 3))
     assert m.min_person_distance_m == pytest.approx(2.0)
-    assert m.in_view_fraction == 1.0 and m.collisions == 0
+    assert m.in_view_fraction == 1.0 and m.wall_collisions == 0 and m.person_contacts == 0
 
 
 def test_summary_means_over_runs() -> None:

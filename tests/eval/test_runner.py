@@ -22,7 +22,7 @@ def test_paper_scenario_run_is_collision_free_and_reproducible(controller: str) 
     assert a.metrics == b.metrics
     np.testing.assert_array_equal(a.log["robot"], b.log["robot"])
     m = a.metrics
-    assert m.collisions == 0
+    assert m.wall_collisions == 0 and m.person_contacts == 0
     assert m.min_person_distance_m > 0.47  # never touches the person
     assert m.dtheta_mae_deg < 45.0  # it follows: the person stays roughly ahead
     assert m.in_view_fraction > 0.5
@@ -53,8 +53,10 @@ def test_evaluate_cli_writes_metrics_json_and_plots(tmp_path: Path, capsys) -> N
     doc = json.loads(js.read_text())
     run = doc["runs"][0]
     for key in ("scenario", "controller", "seed", "dtheta_mean_deg", "dtheta_std_deg",
-                "dtheta_rmse_deg", "dtheta_mae_deg", "in_view_fraction", "collisions",
-                "min_person_distance_m", "mean_person_distance_m", "steps", "profile",
+                "dtheta_rmse_deg", "dtheta_mae_deg", "in_view_fraction", "wall_collisions",
+                "person_contacts", "min_person_distance_m", "mean_person_distance_m",
+                "time_too_close_s", "target_switches", "time_on_wrong_person_s", "lost_events",
+                "reacquire_time_s", "stuck_s", "final_mode", "final_reason", "steps", "profile",
                 "dtheta_uwb_mae_deg"):
         assert key in run
     assert doc["summary"][0]["runs"] == 1
@@ -69,7 +71,7 @@ def test_omni_dwa_follows_through_s1_from_the_cli(tmp_path: Path, capsys) -> Non
     assert code == 0
     run = json.loads(js.read_text())["runs"][0]
     assert run["controller"] == "omni-dwa" and run["seed"] == 0
-    assert run["collisions"] == 0
+    assert run["wall_collisions"] == 0 and run["person_contacts"] == 0
     assert run["min_person_distance_m"] > 0.47
     assert run["mean_person_distance_m"] < 3.5  # it keeps up with the person
     assert run["in_view_fraction"] > 0.0
@@ -105,7 +107,7 @@ def test_shipped_policy_beats_the_heuristic_in_closed_loop() -> None:
     sc = load_scenario("s2-narrow")
     rl = run_episode(sc, "omni-rl", seed=1).metrics
     p = run_episode(sc, "omni-p", seed=1).metrics
-    assert rl.collisions == 0
+    assert rl.wall_collisions == 0 and rl.person_contacts == 0
     assert rl.dtheta_mae_deg < p.dtheta_mae_deg
     assert rl.in_view_fraction >= 0.99
 

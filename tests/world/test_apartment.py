@@ -36,7 +36,8 @@ def test_fifty_seeds_are_valid(apartments) -> None:
         w, h = sc.grid.size_m
         assert 8.0 <= w <= 14.0 and 6.0 <= h <= 10.0, seed
         assert sc.duration == pytest.approx(sc.person.walk_time + 10.0, abs=0.06), seed
-        assert 15.0 - 1e-6 <= sc.person.length <= 40.0 + 1e-6, seed  # route_length default
+        # route_length default, plus at most 2 turn-backs of <= 3 m there and back
+        assert 15.0 - 1e-6 <= sc.person.length <= 40.0 + 2 * 2 * 3.0 + 1e-6, seed
 
 
 def test_routes_visit_several_rooms(apartments) -> None:

@@ -264,7 +264,7 @@ def test_missing_scenario_file(tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------------- paper scenarios
 def test_the_four_paper_scenarios_are_listed() -> None:
-    assert list_scenarios() == list(PAPER)
+    assert set(PAPER) <= set(list_scenarios())
 
 
 @pytest.mark.parametrize("name", PAPER)

@@ -16,11 +16,15 @@ heading controller is not used. Drive ``omni-dwa`` is the naive omnidirectional 
 Nav2 DWB on a holonomic base): its DWA chooses (vx, vy, omega) and the heading controller is not
 used either. Modes (``FollowerOutput.mode``):
 
-- ``follow``: navigating toward the person estimate;
-- ``search``: the person has been unseen longer than ``detection_timeout``: first go on to where
-  they are predicted to be (their last velocity carried ``predict_horizon`` s past the last
-  sighting), then, once there or if it cannot be reached, stand and rotate toward the side
-  where they were last seen (also when they were never seen);
+- ``follow``: navigating toward the person estimate, keeping ``min_distance`` from their
+  predicted motion (reason ``retreat`` while backing away or stepping aside);
+- ``search``: the person has been unseen longer than ``detection_timeout``
+  (:mod:`rldwa.control.search`): go to where they are predicted to be (their last velocity
+  carried ``predict_horizon`` s past the last sighting), then on along their way through the
+  nearest doorway or frontier, then stand and rotate toward the side where they were last seen
+  for a full turn (rotating also when they were never seen);
+  once all that failed the reason says the search gave up (and what was searched), and the
+  robot goes on turning in place toward that side until the person is seen again;
 - ``stop``: inputs missing, stale (older than ``stale_timeout``), stamped in the future (beyond
   ``clock_skew``) or otherwise unusable (:func:`rldwa.control.watchdog.input_problem`): exactly
   zero command, in the same cycle, with the reason.
@@ -31,8 +35,12 @@ from __future__ import annotations
 import math
 from typing import Literal, NamedTuple
 
+import numpy as np
+
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
+from rldwa.control.others import OthersTracker
+from rldwa.control.search import Search
 from rldwa.control.target import PersonTracker, TargetEstimate, TargetEstimator, los_rate
 from rldwa.control.watchdog import input_problem
 from rldwa.geometry import bearing_error
@@ -41,6 +49,8 @@ from rldwa.types import STOP, Command, Drive, LaserScan, Odometry, PersonMeasure
 from rldwa.world.grid import OccupancyGrid
 
 Mode = Literal["follow", "search", "stop"]
+#: Navigator statuses after which a search goal counts as unreachable.
+UNREACHABLE = ("no_path", "start_blocked", "invalid_input", "invalid_goal")
 
 
 class FollowerInput(NamedTuple):
@@ -56,12 +66,16 @@ class FollowerInput(NamedTuple):
         Latest LiDAR scan, robot frame.
     person : PersonMeasurement or None
         A new person measurement in the map frame, or ``None`` if not seen this step.
+    others : tuple of PersonMeasurement
+        Other people the perception located this step (map frame); the robot keeps its
+        personal-space distance from them too (:mod:`rldwa.control.others`).
     """
 
     time: float
     odom: Odometry | None
     scan: LaserScan | None
     person: PersonMeasurement | None = None
+    others: tuple[PersonMeasurement, ...] = ()
 
 
 class FollowerOutput(NamedTuple):
@@ -119,10 +133,12 @@ class PersonFollower:
         self.heading = heading if heading is not None else ProportionalHeading(
             max_omega=self.limits.max_omega
         )
-        t = self.config.target
-        self.target = TargetEstimator(t.alpha, t.beta, self.config.follow.predict_horizon,
-                                      t.max_speed, t.gate)
+        t, f = self.config.target, self.config.follow
+        self.target = TargetEstimator(t.alpha, t.beta, f.predict_horizon, t.max_speed, t.gate)
         self.tracker = PersonTracker(self.config.perception.sync, estimator=self.target)
+        self.others = OthersTracker()
+        self.search = Search(grid, self.navigator.planner, self.config.robot.radius,
+                             f.search_omega, f.predict_horizon)
         self.reset()
 
     def reset(self) -> None:
@@ -130,6 +146,9 @@ class PersonFollower:
         self.tracker.reset()
         self.heading.reset()
         self.navigator.reset()
+        self.search.reset()
+        self.others.reset()
+        self._nav_status = ""
         self._last = STOP
         self._last_side = 1.0
 
@@ -158,24 +177,41 @@ class PersonFollower:
         if inp.person is not None and abs(dth) > 1e-3:
             self._last_side = math.copysign(1.0, dth)
         lost = est.age > self.config.follow.detection_timeout
+        goal = np.array([est.x, est.y])
+        search = None
+        if not lost:
+            self.search.reset()
+        else:
+            search = self.search.step(inp.time, np.array([odom.x, odom.y]), est,
+                                      self._nav_status == "arrived",
+                                      self._nav_status in UNREACHABLE)
+            if search.goal is None:  # look around (also once given up: the reason says so)
+                self._nav_status = ""
+                return self._rotate(search.reason, est)
+            goal = search.goal
+            dth = bearing_error((odom.x, odom.y, odom.theta), (goal[0], goal[1]))
 
         omega = None
         if self.drive.external_heading:
-            d = math.hypot(est.x - odom.x, est.y - odom.y)
+            d = math.hypot(goal[0] - odom.x, goal[1] - odom.y)
             omega = float(self.heading(HeadingInput(d, dth, self._last.omega, scan,
                                                     los_rate(est, odom), est.age)))
+        self.others.update(inp.time, inp.others or ())
+        people = self.others.states(inp.time)
+        if not lost:
+            people = np.vstack((np.array([[est.x, est.y, est.vx, est.vy]]), people))
+        person = people if len(people) else None
         # omni: the navigator carries this omega (non-finite -> 0) beside the DWA's (vx, vy)
-        nav = self.navigator.compute(inp.time, odom, scan, (est.x, est.y), omega=omega)
+        nav = self.navigator.compute(inp.time, odom, scan, goal, omega=omega, person=person)
+        self._nav_status = nav.status
         if nav.status == "no_scan":  # REP 117: only NaN / out-of-range beams, nothing usable
             self._last = STOP
             return FollowerOutput(STOP, "stop", "scan has no usable beam (NaN or out of range)")
-        if lost and nav.status != "ok":  # at the last seen place (or unreachable): look around
-            return self._rotate(f"person unseen for {est.age:.1f} s ({nav.status})", est, nav)
-        cmd = self.limits.clamp(nav.command)
+        limits = self.navigator.retreat_limits if nav.status == "retreat" else self.limits
+        cmd = limits.clamp(nav.command)
         self._last = cmd
-        if lost:
-            why = f"person unseen for {est.age:.1f} s: going on from where they were last seen"
-            return FollowerOutput(cmd, "search", why, est, nav)
+        if search is not None:
+            return FollowerOutput(cmd, "search", search.reason, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
 
     def _rotate(self, why: str, est: TargetEstimate | None, nav: NavOutput | None = None

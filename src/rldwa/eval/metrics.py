@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from rldwa.eval.follow_metrics import diagnostics
 from rldwa.geometry import wrap_angle
 
 #: UWB position noise, m (standard deviation per axis).
@@ -49,10 +50,14 @@ class RunMetrics:
         error along the run, degrees.
     in_view_fraction : float
         Fraction of steps with the person inside the camera's view (FOV, range, line of sight).
-    collisions : int
-        Steps in collision (robot-map or robot-person).
+    wall_collisions, person_contacts : int
+        Steps of robot-map overlap, resp. robot-person body overlap
+        (:mod:`rldwa.eval.follow_metrics`, as the rest of the home diagnostics below).
     min_person_distance_m, mean_person_distance_m : float
         Robot-person centre distance, m.
+    time_too_close_s, target_switches, time_on_wrong_person_s, lost_events, reacquire_time_s, \
+stuck_s, final_person_distance_m, final_mode, final_reason
+        Personal space, identity, losses, being stuck and how the run ended.
     mean_abs_domega : float
         Mean absolute change of the executed yaw rate between steps, rad/s (smoothness).
     steps : int
@@ -71,7 +76,8 @@ class RunMetrics:
     dtheta_rmse_deg: float
     dtheta_mae_deg: float
     in_view_fraction: float
-    collisions: int
+    wall_collisions: int
+    person_contacts: int
     min_person_distance_m: float
     mean_person_distance_m: float
     mean_abs_domega: float
@@ -81,6 +87,15 @@ class RunMetrics:
     dtheta_uwb_std_deg: float = float("nan")
     dtheta_uwb_rmse_deg: float = float("nan")
     dtheta_uwb_mae_deg: float = float("nan")
+    time_too_close_s: float = 0.0
+    target_switches: int = 0
+    time_on_wrong_person_s: float = 0.0
+    lost_events: int = 0
+    reacquire_time_s: float = 0.0
+    stuck_s: float = 0.0
+    final_person_distance_m: float = float("nan")
+    final_mode: str = ""
+    final_reason: str = ""
 
     def to_dict(self) -> dict[str, float | int | str]:
         """A JSON-ready dict."""
@@ -149,11 +164,16 @@ def compute_metrics(
     controller: str = "",
     seed: int = 0,
     profile: str = "ideal",
+    trace: Mapping[str, np.ndarray] | None = None,
+    min_distance: float = 0.8,
+    truncate_distance: float = 1.0,
 ) -> RunMetrics:
     """Metrics of one run from a :class:`~rldwa.sim.simulator.SimLog` array dict.
 
     Uses the keys ``robot`` (N, 3), ``person`` (N, 2), ``visible`` (N,), ``collision`` (N,) and
-    ``robot_vel`` (N, 3). The first record (the reset state) is excluded: it precedes any command.
+    ``robot_vel`` (N, 3), and for the home diagnostics ``t`` and the optional keys of
+    :func:`~rldwa.eval.follow_metrics.diagnostics` with the follower's ``trace``. The first
+    record (the reset state) is excluded: it precedes any command.
     """
     robot = np.asarray(log["robot"], float)[1:]
     person = np.asarray(log["person"], float)[1:]
@@ -168,6 +188,9 @@ def compute_metrics(
                                                                   _UWB_STREAM])))
     if len(uwb) == 0:
         uwb = np.array([np.nan])
+    if "t" not in log:
+        log = {**log, "t": np.arange(len(robot) + 1, dtype=float)}
+    diag = diagnostics(log, trace, min_distance, truncate_distance)
     return RunMetrics(
         scenario=scenario,
         controller=controller,
@@ -177,7 +200,8 @@ def compute_metrics(
         dtheta_rmse_deg=float(np.sqrt(np.mean(dth**2))),
         dtheta_mae_deg=float(np.abs(dth).mean()),
         in_view_fraction=float(np.mean(np.asarray(log["visible"], bool)[1:])),
-        collisions=int(np.count_nonzero(np.asarray(log["collision"], bool)[1:])),
+        wall_collisions=diag.wall_collisions,
+        person_contacts=diag.person_contacts,
         min_person_distance_m=float(dist.min()),
         mean_person_distance_m=float(dist.mean()),
         mean_abs_domega=float(np.abs(np.diff(omega)).mean()) if len(omega) > 1 else 0.0,
@@ -187,11 +211,21 @@ def compute_metrics(
         dtheta_uwb_std_deg=float(uwb.std()),
         dtheta_uwb_rmse_deg=float(np.sqrt(np.mean(uwb**2))),
         dtheta_uwb_mae_deg=float(np.abs(uwb).mean()),
+        time_too_close_s=diag.time_too_close_s,
+        target_switches=diag.target_switches,
+        time_on_wrong_person_s=diag.time_on_wrong_person_s,
+        lost_events=diag.lost_events,
+        reacquire_time_s=diag.reacquire_time_s,
+        stuck_s=diag.stuck_s,
+        final_person_distance_m=diag.final_person_distance_m,
+        final_mode=diag.final_mode,
+        final_reason=diag.final_reason,
     )
 
 
 _NUMERIC = [f.name for f in fields(RunMetrics)
-            if f.name not in ("scenario", "controller", "seed", "profile")]
+            if f.name not in ("scenario", "controller", "seed", "profile", "final_mode",
+                              "final_reason")]
 
 
 def summarise(runs: Sequence[RunMetrics]) -> list[dict[str, float | int | str]]:

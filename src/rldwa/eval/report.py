@@ -175,11 +175,12 @@ def format_table(summary: Sequence[Mapping[str, Any]], with_paper: bool = True) 
 
     Columns: dtheta mean / std / RMSE / MAE in degrees (exact), the MAE as the paper's UWB
     measured it (:func:`rldwa.eval.metrics.uwb_bearing`), the fraction of time the person was in
-    the camera's view, collisions per run, mean robot-person distance; then the paper's four
+    the camera's view, wall collisions and person contacts (steps) per run, the minimum and mean
+    robot-person distance, target switches and lost events per run; then the paper's four
     figures where the paper has that cell (its "Omnidir." is ``omni-rl``).
     """
     head = ["Scenario", "Controller", "Runs", "Mean", "Std", "RMSE", "MAE", "UWB MAE", "In view",
-            "Coll.", "Dist. m"]
+            "Wall", "Contact", "Min d. m", "Dist. m", "Switch", "Lost"]
     if with_paper:
         head += ["Paper mean", "Paper std", "Paper RMSE", "Paper MAE"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -189,8 +190,10 @@ def format_table(summary: Sequence[Mapping[str, Any]], with_paper: bool = True) 
             f"{row['dtheta_mean_deg']:.2f}", f"{row['dtheta_std_deg']:.2f}",
             f"{row['dtheta_rmse_deg']:.2f}", f"{row['dtheta_mae_deg']:.2f}",
             f"{float(row.get('dtheta_uwb_mae_deg', float('nan'))):.2f}",
-            f"{100 * float(row['in_view_fraction']):.1f} %", f"{row['collisions']:.1f}",
-            f"{row['mean_person_distance_m']:.2f}",
+            f"{100 * float(row['in_view_fraction']):.1f} %", f"{row['wall_collisions']:.1f}",
+            f"{row['person_contacts']:.1f}", f"{row['min_person_distance_m']:.2f}",
+            f"{row['mean_person_distance_m']:.2f}", f"{row['target_switches']:.1f}",
+            f"{row['lost_events']:.1f}",
         ]
         if with_paper:
             paper = PAPER_TABLE1.get((str(row["scenario"]), str(row["controller"])))

@@ -32,6 +32,7 @@ from rldwa.control.controllers import (
 from rldwa.control.follower import FollowerInput, FollowerOutput
 from rldwa.control.policy import NumpyPolicy
 from rldwa.errors import RldwaError
+from rldwa.eval.follow_metrics import FollowTrace
 from rldwa.eval.metrics import RunMetrics, compute_metrics
 from rldwa.world.registry import load_scenario
 from rldwa.world.scenario import Scenario
@@ -98,17 +99,21 @@ def run_episode(
     follower = make_follower(controller, scenario.grid, config, policy, gain=gain)
     base = scenario
     sim = Simulator(scenario, config, sim_drive(drive), rng=rng)
+    trace = FollowTrace()
 
     def control(obs: Any) -> Any:
-        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person))
+        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person, obs.others))
+        trace.append(out.mode, out.reason, None if out.target is None else out.target[:2])
         if on_step is not None:
             on_step(obs, out, sim)
         return out.command
 
     EpisodeRunner(sim, control).run()
     log = sim.log.to_arrays()
-    return RunResult(compute_metrics(log, scenario.name, controller, seed,
-                                     config.sim.profile), log, base)
+    f = config.follow
+    metrics = compute_metrics(log, scenario.name, controller, seed, config.sim.profile,
+                              trace.to_arrays(), f.min_distance, f.truncate_distance)
+    return RunResult(metrics, log, base)
 
 
 def _job(

@@ -3,7 +3,8 @@
 For every value of one configuration key (e.g. ``perception.latency_s``) the same scenarios x
 controllers x seeds are run, and each controller's figures are averaged over its runs and
 scenarios: exact and UWB MAE (deg), mean |d omega| between steps (rad/s, the smoothness the
-paper's reward asks for; a limit cycle shows as a jump), in-view fraction and wall collisions.
+paper's reward asks for; a limit cycle shows as a jump), in-view fraction, wall collisions and
+person contacts.
 Same seeds for every value: a latency sweep changes nothing but the latency.
 """
 
@@ -23,7 +24,7 @@ from rldwa.config import Config, merge_config
 from rldwa.errors import ConfigError, RldwaError
 
 FIELDS = ("dtheta_mae_deg", "dtheta_uwb_mae_deg", "mean_abs_domega", "in_view_fraction",
-          "collisions")
+          "wall_collisions", "person_contacts")
 
 
 def parse_assignment(text: str) -> tuple[str, Any]:
@@ -101,13 +102,14 @@ def run_sweep(
 def format_sweep(rows: Sequence[dict[str, Any]], key: str) -> str:
     """A Markdown table: one line per value and controller."""
     head = [key, "Controller", "MAE deg", "UWB MAE deg", "mean |d omega| rad/s", "In view",
-            "Coll."]
+            "Wall", "Contact"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append(
             f"| {r['value']} | {r['controller']} | {r['dtheta_mae_deg']:.2f} | "
             f"{r['dtheta_uwb_mae_deg']:.2f} | {r['mean_abs_domega']:.4f} | "
-            f"{100 * r['in_view_fraction']:.1f} % | {r['collisions']:.1f} |")
+            f"{100 * r['in_view_fraction']:.1f} % | {r['wall_collisions']:.1f} | "
+            f"{r['person_contacts']:.1f} |")
     return "\n".join(lines) + "\n"
 
 

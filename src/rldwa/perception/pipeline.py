@@ -28,6 +28,11 @@
      ``appearance_gate`` of the target's (an exponential average of its signatures while
      locked); the cost is the sum of both distances, each divided by its gate. None within the
      gates: no measurement, try again next frame;
+   - every measurement of the locked track passes the same gates: when SORT has handed the
+     track to someone else (two people crossing, IoU association only), it fails, the lock is
+     dropped and the candidates are searched as above (``rejected_switches`` counts these);
+   - every other reported track that can be located is listed in ``others`` (map frame), so
+     that the follower keeps its personal space from those people too;
 
 4. the locked person's centre C (:func:`~rldwa.perception.keypoints.centre_point`), its depth
    (median over a small window, :func:`~rldwa.perception.localize.depth_at`) and the camera model
@@ -102,11 +107,18 @@ class PersonLocalizer:
         ``tracking.max_age_s > 0``, makes track age and confirmation durations.
     output_frame : {"map", "base"}
         Frame of the emitted measurements (see the module docstring).
+    report_others : bool
+        Locate the reported tracks other than the target every frame (``others``); off, no
+        depth is read for them.
 
     Attributes
     ----------
     last_people : list of TrackedDetection
         The reported tracks of the last :meth:`update` (every person SORT reports, target or not).
+    others : list of PersonMeasurement
+        The other people located in the last frame (map frame, their track ids).
+    rejected_switches : int
+        Measurements of the locked track rejected by the gates since :meth:`reset`.
     """
 
     def __init__(
@@ -126,6 +138,7 @@ class PersonLocalizer:
         appearance_distance: Callable[[np.ndarray, np.ndarray], float] = bhattacharyya,
         tracking: TrackingConfig | None = None,
         output_frame: str = "map",
+        report_others: bool = True,
     ) -> None:
         self.camera = camera
         self.min_score = float(min_score)
@@ -139,6 +152,7 @@ class PersonLocalizer:
         if output_frame not in ("map", "base"):
             raise ValueError(f"output_frame must be 'map' or 'base', got {output_frame!r}")
         self.output_frame = output_frame
+        self.report_others = bool(report_others)
         if tracking is not None:
             timed = tracking.max_age_s > 0
             self.tracker = SortTracker(
@@ -160,6 +174,8 @@ class PersonLocalizer:
         self._signature: np.ndarray | None = None
         self._look: np.ndarray | None = None  # the emitted frame's signature
         self.last_people: list[TrackedDetection] = []
+        self.others: list[PersonMeasurement] = []
+        self.rejected_switches = 0
 
     @property
     def locked_id(self) -> int | None:
@@ -265,19 +281,66 @@ class PersonLocalizer:
         if len(ids) and depth is not None and isinstance(depth, np.ndarray):
             depth = image_lookup(depth)
 
-        def measure(j: int) -> np.ndarray | None:
+        located: dict[int, np.ndarray | None] = {}
+
+        def measure(j: int) -> np.ndarray | None:  # once per track and frame (depth draws)
             if depth is None:
                 return None
-            return self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
+            if j not in located:
+                located[j] = self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
+            return located[j]
 
+        out = self._select(ids, tracks, centre_col, measure, look, stamp, robot_pose)
+        self.others = []
+        if self.report_others:
+            for j in range(len(ids)):
+                if int(ids[j]) != self._locked and (p := measure(j)) is not None:
+                    self.others.append(PersonMeasurement(float(p[0]), float(p[1]), float(stamp),
+                                                         int(ids[j])))
+        return out
+
+    def _cost(self, p: np.ndarray, sig: np.ndarray | None, stamp: float) -> float:
+        """Gated cost of a candidate at ``p`` (m) with signature ``sig``: inf outside a gate."""
+        if self._last_xy is None:
+            return 0.0
+        elapsed = max(stamp - self._last_stamp, 0.0)
+        gate = self.reacquire_gate + self.max_person_speed * elapsed
+        predicted = self._last_xy + self._velocity * elapsed
+        cost = float(np.hypot(*(p - predicted))) / gate
+        if cost > 1.0:
+            return math.inf
+        if sig is not None and self._signature is not None:
+            app = float(self.appearance_distance(sig, self._signature))
+            if app > self.appearance_gate:
+                return math.inf
+            cost += app / self.appearance_gate
+        return cost
+
+    def _select(
+        self,
+        ids: np.ndarray,
+        tracks: np.ndarray,
+        centre_col: float,
+        measure: Callable[[int], np.ndarray | None],
+        look: Callable[[int], np.ndarray | None],
+        stamp: float,
+        robot_pose: tuple[float, float, float],
+    ) -> PersonMeasurement | None:
+        """The lock and the followed person's measurement (module docstring, step 3)."""
         if self._locked is not None:
             hit = np.flatnonzero(ids == self._locked)
             if len(hit):
-                self._look = look(int(hit[0]))
-                return self._emit(measure(int(hit[0])), self._locked, stamp, robot_pose)
-            if np.any(self.tracker.track_ids == self._locked):
+                j = int(hit[0])
+                p = measure(j)
+                if p is None or math.isfinite(self._cost(p, look(j), stamp)):
+                    self._look = look(j)
+                    return self._emit(p, self._locked, stamp, robot_pose)
+                self.rejected_switches += 1  # SORT gave the track to someone else
+                self._locked = None
+            elif np.any(self.tracker.track_ids == self._locked):
                 return None  # coasting: SORT may still re-associate it
-            self._locked = None
+            else:
+                self._locked = None
         if len(ids) == 0:
             return None
         if self._last_xy is None:
@@ -289,23 +352,12 @@ class PersonLocalizer:
                     self._look = look(int(j))
                     return self._emit(p, self._locked, stamp, robot_pose)
             return None
-        elapsed = max(stamp - self._last_stamp, 0.0)
-        gate = self.reacquire_gate + self.max_person_speed * elapsed
-        predicted = self._last_xy + self._velocity * elapsed
         best, best_cost, best_p = -1, math.inf, None
         for j in range(len(ids)):
             p = measure(j)
             if p is None:
                 continue
-            cost = float(np.hypot(*(p - predicted))) / gate
-            if cost > 1.0:
-                continue
-            sig = look(j)
-            if sig is not None and self._signature is not None:
-                app = float(self.appearance_distance(sig, self._signature))
-                if app > self.appearance_gate:
-                    continue
-                cost += app / self.appearance_gate
+            cost = self._cost(p, look(j), stamp)
             if cost < best_cost:
                 best, best_cost, best_p = j, cost, p
         if best < 0:

@@ -17,6 +17,15 @@ rotation toward the goal saturates at ``max_omega``, and the follower's output c
 ``(vx, vy, omega)`` (``omni-dwa``, plain DWB, no heading controller) turn in place toward the goal
 once arrived (Nav2's ``RotateToGoal`` toward the truncated path's last pose, which faces the
 person).
+
+Personal space (``follow.min_distance``): the DWA scores the person's predicted motion
+(:class:`~rldwa.planning.dwa.proximity.PersonProximityCritic`), and when a standing robot would
+have the person (or another person) closer than ``min_distance`` within the DWA horizon
+(they turn back, or pass it), a *retreat* DWA runs instead of stopping: no path, critics obstacle
+(admissibility: never into a wall), person proximity and speed (the least motion that keeps the
+distance); status ``retreat``. A differential base may reverse in a retreat (its kinematics
+allow it; Nav2's ``min_vel_x: 0`` holds for forward driving only): the follower clamps a
+retreat command to :attr:`Navigator.retreat_limits`.
 """
 
 from __future__ import annotations
@@ -29,7 +38,9 @@ import numpy as np
 from rldwa.config import Config
 from rldwa.geometry import bearing_error
 from rldwa.planning.costmap import Costmap, scan_points
+from rldwa.planning.dwa.critics import ObstacleCritic
 from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA, OmniDWA
+from rldwa.planning.dwa.proximity import PersonProximityCritic, SpeedCritic, threatened
 from rldwa.planning.global_planner import GlobalPlanner, PlanResult
 from rldwa.planning.path import project_onto_path, prune_path, truncate_path
 from rldwa.types import Command, Drive, LaserScan, Odometry, scan_problem
@@ -37,6 +48,8 @@ from rldwa.world.grid import OccupancyGrid
 
 #: The drives and their DWA planners.
 DRIVES = {Drive.OMNI: HolonomicDWA, Drive.OMNI_DWA: OmniDWA, Drive.DIFF: DifferentialDWA}
+#: Weight of the retreat planner's speed critic, per m/s (it only breaks ties in favour of rest).
+RETREAT_SPEED_SCALE = 1.0
 
 
 class NavOutput(NamedTuple):
@@ -51,7 +64,8 @@ class NavOutput(NamedTuple):
     status : str
         ``ok``, ``arrived``, ``no_admissible`` (DWA found nothing safe), a planner failure
         (``no_path``, ``start_blocked``, ``invalid_input``), ``invalid_odometry``,
-        ``invalid_goal`` or ``no_scan`` (no usable beam: no return and no clear ``+inf`` beam).
+        ``invalid_goal``, ``no_scan`` (no usable beam: no return and no clear ``+inf`` beam)
+        or ``retreat`` (backing away or stepping aside from the person).
     dwa : DwaResult or None
         The DWA's debug record when it ran.
     plan : PlanResult or None
@@ -89,8 +103,20 @@ class Navigator:
         c = self.config
         self.costmap = Costmap.from_grid(grid, c.robot, c.costmap)
         self.planner = GlobalPlanner(self.costmap)
-        self.dwa = DRIVES[drive](c.robot, c.dwa, c.costmap, dt=c.sim.dt)
+        m = c.follow.min_distance
+        self.dwa = DRIVES[drive](c.robot, c.dwa, c.costmap, dt=c.sim.dt, min_person_distance=m)
         self.limits = self.dwa.limits
+        self.retreat_dwa = DRIVES[drive](
+            c.robot, c.dwa, c.costmap, dt=c.sim.dt, min_vx=-c.robot.max_vx,
+            critics=(
+                ObstacleCritic(c.dwa.obstacle_scale, c.robot.radius, c.costmap.inflation_radius,
+                               c.costmap.cost_scaling_factor),
+                PersonProximityCritic(max(c.dwa.person_scale, 1.0), m),
+                SpeedCritic(RETREAT_SPEED_SCALE),
+            ),
+        )
+        #: The limits of a ``retreat`` command: as :attr:`limits`, but any base may reverse.
+        self.retreat_limits = self.retreat_dwa.limits
         self.reset()
 
     def reset(self) -> None:
@@ -133,6 +159,7 @@ class Navigator:
         scan: LaserScan,
         goal_xy: np.ndarray,
         omega: float | None = None,
+        person: np.ndarray | None = None,
     ) -> NavOutput:
         """The command for this control period.
 
@@ -149,6 +176,9 @@ class Navigator:
         omega : float, optional
             ``omni`` only: the heading controller's yaw rate, carried in the command (None: 0);
             ignored by the drives whose DWA chooses omega.
+        person : ndarray, shape (4,) or (K, 4), optional
+            The person's estimate ``[x, y, vx, vy]`` (m, m/s) for the personal space, and rows
+            for other people nearby; None (or no finite row): no personal space is kept.
 
         Returns
         -------
@@ -170,6 +200,30 @@ class Navigator:
         if len(pts) == 0 and scan_problem(scan):  # all +inf (nothing in range) is usable
             return self._stop("no_scan")
         xy = pose[:2]
+        if person is not None:
+            person = np.asarray(person, dtype=float)
+            if person.size == 0 or person.size % 4:
+                person = None
+            else:
+                person = person.reshape(-1, 4)
+                person = person[np.isfinite(person).all(axis=1)]
+                person = person if len(person) else None
+        m = self.config.follow.min_distance
+        w_exec = (self.limits.executed_omega(vel[2], w_keep, self.config.sim.dt)
+                  if external else None)
+        if person is not None and threatened(xy, person, m, self.config.dwa.sim_time):
+            res = self.retreat_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
+                                        person=person)
+            if res.status == "ok":
+                cmd = res.command
+                if external:
+                    cmd = Command(cmd.vx, cmd.vy, w_keep)
+                elif self.drive == Drive.OMNI_DWA:  # turn toward the person while backing off
+                    err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
+                    lim = self.limits.max_omega
+                    w = min(max(self.config.navigation.rotate_gain * err, -lim), lim)
+                    cmd = Command(cmd.vx, cmd.vy, w)
+                return NavOutput(cmd, self._path, "retreat", res, self._plan)
         if self.arrived(xy, goal):
             if not external:
                 err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
@@ -187,9 +241,8 @@ class Navigator:
                 return self._stop(plan.status, w_keep)
             self._path = truncate_path(plan.path, self.config.follow.truncate_distance, goal)
         self._path = prune_path(self._path, xy)
-        w_exec = (self.limits.executed_omega(vel[2], w_keep, self.config.sim.dt)
-                  if external else None)
-        res = self.dwa.plan(pose, vel, self._path, pts, self.costmap, omega=w_exec)
+        res = self.dwa.plan(pose, vel, self._path, pts, self.costmap, omega=w_exec,
+                            person=person)
         if res.status != "ok":
             return NavOutput(Command(0.0, 0.0, w_keep), self._path, res.status, res, self._plan)
         cmd = res.command

@@ -202,7 +202,8 @@ def sweep_gains(grid: Mapping[str, Sequence[float]], scenarios: Sequence[str],
     """Evaluate ``controller`` at every point of ``grid`` (config keys), ranked by mean MAE.
 
     Returns one record per point: the overrides, the mean over its runs and scenarios of
-    ``dtheta_mae_deg``, ``in_view_fraction`` and ``collisions``, best first.
+    ``dtheta_mae_deg``, ``in_view_fraction`` and ``collisions`` (steps of wall collision or
+    person contact), best first.
     """
     from rldwa.config import Config, merge_config
     from rldwa.eval.runner import _job, check_controller
@@ -225,5 +226,6 @@ def sweep_gains(grid: Mapping[str, Sequence[float]], scenarios: Sequence[str],
         out.append({"overrides": p, "runs": len(ms),
                     "dtheta_mae_deg": statistics.fmean(m.dtheta_mae_deg for m in ms),
                     "in_view_fraction": statistics.fmean(m.in_view_fraction for m in ms),
-                    "collisions": statistics.fmean(m.collisions for m in ms)})
+                    "collisions": statistics.fmean(m.wall_collisions + m.person_contacts
+                                                   for m in ms)})
     return sorted(out, key=lambda r: (r["collisions"], r["dtheta_mae_deg"]))

@@ -24,7 +24,8 @@ def follower_controller(follower: PersonFollower) -> Controller:
     """The controller that hands each observation to ``follower`` and sends its command."""
 
     def control(obs: Observation) -> Command:
-        return follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person)).command
+        return follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person,
+                                           obs.others)).command
 
     return control
 

@@ -72,6 +72,8 @@ from rldwa.sim.camera import Camera
 from rldwa.sim.gait import GaitPerson, has_gait
 from rldwa.sim.kinematics import integrate_twist_scalar, make_kinematics
 from rldwa.sim.lidar import Lidar, grid_arrays
+from rldwa.sim.pedestrians import ScriptedWalker, make_walker
+from rldwa.sim.people import People
 from rldwa.sim.person import PersonState, WalkingPerson
 from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MissChain
 from rldwa.types import Command, LaserScan, Odometry, PersonMeasurement
@@ -95,6 +97,9 @@ class Observation(NamedTuple):
         The perception's measurement (see the module docstring), else ``None``.
     collided : bool
         Whether this step collided (see the module docstring).
+    others : tuple of PersonMeasurement
+        The other people the ``keypoints`` perception located this step (empty without
+        others in the scenario).
     """
 
     time: float
@@ -103,6 +108,7 @@ class Observation(NamedTuple):
     person_visible: bool
     person: PersonMeasurement | None
     collided: bool
+    others: tuple[PersonMeasurement, ...] = ()
 
 
 _LOG_COLUMNS = 15  # t, robot x y th, vel vx vy w, person x y heading, cmd vx vy w, visible, coll
@@ -116,6 +122,8 @@ class SimLog:
 
     def __init__(self) -> None:
         self._rows: list[tuple[float, ...]] = []
+        #: Positions (K, 2) of the other walkers per record (empty without others).
+        self.others: list[np.ndarray] = []
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -128,9 +136,12 @@ class SimLog:
         person: PersonState,
         cmd: Command,
         visible: bool,
-        collided: bool,
+        collided: bool | int,
     ) -> None:
-        """Add one record (times s, poses m/rad, velocities m/s and rad/s)."""
+        """Add one record (times s, poses m/rad, velocities m/s and rad/s).
+
+        ``collided``: a bool, or the contact code (1 map, 2 person, 3 both).
+        """
         self._rows.append(
             (t, pose[0], pose[1], pose[2], vel[0], vel[1], vel[2], person[0], person[1],
              person[2], cmd[0], cmd[1], cmd[2], float(visible), float(collided))
@@ -139,6 +150,7 @@ class SimLog:
     def clear(self) -> None:
         """Drop every record."""
         self._rows.clear()
+        self.others.clear()
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The log as arrays (N records).
@@ -149,10 +161,13 @@ class SimLog:
             ``t`` (N,) s; ``robot`` (N, 3) x, y, theta; ``robot_vel`` (N, 3) body vx, vy, omega;
             ``person`` (N, 2) x, y; ``person_heading`` (N,) rad; ``command`` (N, 3) the command
             received at that step (zeros for the reset record); ``visible`` (N,) bool;
-            ``collision`` (N,) bool.
+            ``collision`` (N,) bool; ``wall_collision``, ``person_contact`` (N,) bool: which
+            body the robot disc overlapped (a person: the target or another walker); with other
+            walkers ``others`` (N, K, 2) their positions, m.
         """
         a = np.array(self._rows, dtype=float).reshape(-1, _LOG_COLUMNS)
-        return {
+        extra = {"others": np.array(self.others, dtype=float)} if self.others else {}
+        return {**extra,
             "t": a[:, 0].copy(),
             "robot": a[:, 1:4].copy(),
             "robot_vel": a[:, 4:7].copy(),
@@ -161,6 +176,8 @@ class SimLog:
             "command": a[:, 10:13].copy(),
             "visible": a[:, 13] > 0.5,
             "collision": a[:, 14] > 0.5,
+            "wall_collision": (a[:, 14].astype(int) & 1) > 0,
+            "person_contact": (a[:, 14].astype(int) & 6) > 0,
         }
 
     def save_npz(self, path: str | Path) -> Path:
@@ -221,7 +238,18 @@ class Simulator:
             self.localizer = PersonLocalizer(cc, tracking=cfg.tracking,
                                              output_frame="base" if self._timed else "map")
         self.person = WalkingPerson(scenario.person, cfg.person.radius)
-        self.walker: WalkingPerson | GaitPerson = self.person
+        pe = cfg.person
+        self.people = People(
+            make_walker(scenario.person, pe.radius, pe.behaviour, scenario.grid),
+            [make_walker(o, pe.radius, pe.behaviour, scenario.grid) for o in scenario.others],
+            rc.radius,
+        )
+        #: The target's closed-form walk (scripted person; with the gait effects at reset), or
+        #: None for a yielding person (a capture between steps then interpolates).
+        self.walker: WalkingPerson | GaitPerson | None = (
+            self.person if isinstance(self.people.walkers[0], ScriptedWalker) else None)
+        if self.localizer is not None:
+            self.localizer.report_others = bool(scenario.others)
         frame_rate = pc.rate_hz if pc.rate_hz > 0 else 1.0 / cfg.sim.dt
         self.frames = FrameClock(pc.rate_hz)
         self.misses = MissChain(pc.miss_prob, pc.miss_burst_s * frame_rate)
@@ -235,8 +263,6 @@ class Simulator:
         self._dt = float(self.config.sim.dt)
         self._r_robot = float(self.config.robot.radius)
         self._r_contact = self._r_robot + float(self.config.person.radius)
-        self._disc = np.zeros((1, 3))
-        self._disc[0, 2] = self.config.person.radius
         self.log = SimLog()
         self.reset()
 
@@ -305,10 +331,16 @@ class Simulator:
 
     def in_collision(self, pose: Pose2D, person: PersonState | None = None) -> bool:
         """Whether the robot disc at ``pose`` overlaps the map or the person disc."""
-        if self.clearance(pose[0], pose[1]) < self._r_robot:
-            return True
+        return self.contact_code(pose, person) > 0
+
+    def contact_code(self, pose: Pose2D, person: PersonState | None = None) -> int:
+        """What the robot disc at ``pose`` overlaps: 0 nothing, +1 the map, +2 the person
+        (+4 another walker: :meth:`People.contact_code <rldwa.sim.people.People.contact_code>`)."""
+        code = 1 if self.clearance(pose[0], pose[1]) < self._r_robot else 0
         p = self._person if person is None else person
-        return math.hypot(pose[0] - p[0], pose[1] - p[1]) < self._r_contact
+        if math.hypot(pose[0] - p[0], pose[1] - p[1]) < self._r_contact:
+            code += 2
+        return code
 
     # ------------------------------------------------------------------ stepping
     def reset(
@@ -340,16 +372,17 @@ class Simulator:
         self._still_time = 0.0
         if self._effects:
             self._fx = np.random.default_rng(int(self._rng.integers(0, 2**63)))
-            if has_gait(self.config.person):
+            if has_gait(self.config.person) and self.walker is not None:
                 self.walker = GaitPerson(self.person, self.config.person, self._fx,
                                          self.scenario.duration + 10.0)
+                self.people.walkers[0] = ScriptedWalker.of(self.walker)
             self.misses.reset(self._fx)
             self.odometry.reset(self._pose, self._fx)
         self.frames.reset()
         self.lidar_clock.reset()
         self.delay.reset()
         self._scan = None
-        self._person = self.walker.state(0.0)
+        self._person = self._person_prev = self.people.reset(self._rng)
         self.log.clear()
         if self.localizer is not None:
             self.localizer.reset()
@@ -363,8 +396,10 @@ class Simulator:
         pose, vel = self.kinematics.step(self._pose, cmd, self._vel, dt)
         self._k += 1
         self._time = self._k * dt
-        self._person = person = self.walker.state(self._time)
-        collided = self.in_collision(pose, person)
+        self._person_prev = self._person
+        self._person = person = self.people.advance(self._time, dt, self._pose)
+        code = self.contact_code(pose, person) | self.people.contact_code(pose)
+        collided = code > 0
         if collided:
             self._collisions += 1
             vel = Command(0.0, 0.0, 0.0)
@@ -375,28 +410,30 @@ class Simulator:
             self._still_time += dt
         else:
             self._still_time = 0.0
-        self._obs = self._sense(cmd, collided, prev)
+        self._obs = self._sense(cmd, code, prev)
         return self._obs
 
-    def _sense(self, cmd: Command, collided: bool, prev: Pose2D | None) -> Observation:
+    def _sense(self, cmd: Command, collided: bool | int, prev: Pose2D | None) -> Observation:
         t = self._time
         t_prev = t - self._dt if prev is not None else -1.0
         pose = self._pose
         vel = self._vel
         person = self._person
-        disc = self._disc
-        disc[0, 0] = person[0]
-        disc[0, 1] = person[1]
         if self.lidar_clock.rate_hz <= 0 or self.lidar_clock.due(t_prev, t) or self._scan is None:
-            scan = self.lidar.scan(self.grid, pose, self._rng, disc, t)
+            scan = self.lidar.scan(self.grid, pose, self._rng, self.people.discs(), t)
             if self.config.lidar.noise_frac > 0 and self._fx is not None:
                 scan = self._range_noise(scan)
             self._scan = scan
         scan = self._scan
         visible = self.camera.sees(self.grid, pose, (person[0], person[1]))
+        if visible and self.people.others:
+            visible = not self.people.occluded(pose, 0)
         meas = None
         if self._timed:
             meas = self._timed_measurement(prev, t_prev, visible)
+        elif self.localizer is not None and self.people.others:
+            meas = self.people.perceive(self.camera, self.localizer, self.grid, pose, t,
+                                        self._rng, visible)
         elif self.localizer is not None:
             meas = self._keypoints_measurement(visible)
         elif visible:
@@ -406,11 +443,15 @@ class Simulator:
                 person[0] + sigma * float(n[0]), person[1] + sigma * float(n[1]), t, 0
             )
         self.log.append(t, pose, vel, person, cmd, visible, collided)
+        if self.people.others:
+            self.log.others.append(self.people.positions()[1:])
         o = pose
         if self.odometry.drift > 0:
             o = self.odometry.advance(prev, pose) if prev is not None else self.odometry.pose
         odom = Odometry(o[0], o[1], o[2], vel[0], vel[1], vel[2], t)
-        return Observation(t, odom, scan, visible, meas, collided)
+        others = tuple(self.localizer.others) if self.localizer is not None and \
+            self.people.others else ()
+        return Observation(t, odom, scan, visible, meas, bool(collided), others)
 
     def _range_noise(self, scan: LaserScan) -> LaserScan:
         """Add ``N(0, (noise_frac r)^2)`` to every finite range (REP 117 limits re-applied)."""
@@ -438,7 +479,7 @@ class Simulator:
                 a = tc - t_prev
                 pose_c = Pose2D(*integrate_twist_scalar(prev[0], prev[1], prev[2], twist[0],
                                                         twist[1], twist[2], a))
-                person_c = self.walker.state(tc)
+                person_c = self._person_at(tc, t_prev)
                 vis_c = self.camera.sees(self.grid, pose_c, (person_c[0], person_c[1]))
             odom_c = pose_c
             if self.odometry.drift > 0 and prev is not None:
@@ -455,9 +496,22 @@ class Simulator:
         ready = self.delay.pop_ready(t)
         return ready[-1] if ready else None
 
+    def _person_at(self, tc: float, t_prev: float) -> PersonState:
+        """The target at a capture time ``tc`` in ``(t_prev, t]``: its closed-form walk, or
+        (yielding person) the straight line between its states at ``t_prev`` and ``t``."""
+        if self.walker is not None:
+            return self.walker.state(tc)
+        a, b = self._person_prev, self._person
+        u = min(max((tc - t_prev) / self._dt, 0.0), 1.0)
+        return b._replace(x=a.x + u * (b.x - a.x), y=a.y + u * (b.y - a.y))
+
     def _frame(self, pose: Pose2D, odom: Pose2D, person: PersonState, seen: bool, tc: float
                ) -> PersonMeasurement | None:
         """The perception of one frame captured at ``tc``: the person in the robot frame."""
+        if self.localizer is not None and self.people.others:
+            return self.people.perceive(self.camera, self.localizer, self.grid, pose, tc,
+                                        self._rng, seen, target=person, odom=odom,
+                                        effects_rng=self._fx if self._depth_fx else None)
         if self.localizer is not None:
             if not seen:
                 return self.localizer.update([], None, odom, tc)

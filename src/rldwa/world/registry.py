@@ -22,11 +22,15 @@ from rldwa.config import suggest
 from rldwa.errors import RldwaError, ScenarioError
 from rldwa.safeio import MAX_YAML_BYTES, load_yaml, read_text
 from rldwa.world.apartment import random_apartment
+from rldwa.world.home import add_home_life
 from rldwa.world.scenario import Scenario
 from rldwa.world.schema import scenario_from_dict, scenario_to_dict
 
 RANDOM = "random"
-"""Name of the procedural scenario (:func:`rldwa.world.apartment.random_apartment`)."""
+"""Name of the procedural scenario (:func:`rldwa.world.apartment.random_apartment`, with
+:func:`rldwa.world.home.add_home_life`)."""
+HOME_LIFE_TAG = 0x4F3E
+"""Second seed word of the ``random`` scenario's turn-backs and walkers."""
 
 Factory = Callable[[int | None, bool | None], Scenario]
 """``factory(seed, unknown_is_obstacle) -> Scenario`` (``None``: the entry's own default)."""
@@ -81,6 +85,9 @@ def _packaged_factory(fname: str) -> Factory:
 
 def _random(seed: int | None, unknown_is_obstacle: bool | None) -> Scenario:
     scenario = random_apartment(np.random.default_rng(seed), seed=seed)
+    # turn-backs and 0-2 other walkers, from their own stream (the same apartment as without)
+    home_seed = None if seed is None else [int(seed), HOME_LIFE_TAG]
+    scenario = add_home_life(scenario, np.random.default_rng(home_seed))
     if unknown_is_obstacle is not None:
         scenario.grid.unknown_is_obstacle = bool(unknown_is_obstacle)
     return scenario
@@ -92,7 +99,8 @@ register_scenario(RANDOM, _random, seeded=True)
 
 
 def list_scenarios() -> list[str]:
-    """Names of the packaged scenarios (the paper's four), sorted; ``random`` is not listed."""
+    """Names of the packaged scenarios (the paper's four and the home ``h*`` ones), sorted;
+    ``random`` is not listed."""
     return sorted(name for name, e in _REGISTRY.items() if e.packaged)
 
 

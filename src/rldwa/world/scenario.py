@@ -77,6 +77,8 @@ class Scenario:
         File the scenario came from.
     description : str
         One line for humans.
+    others : tuple of PersonRoute
+        Other people walking their routes (they occlude, cross and are seen by the sensors).
     """
 
     name: str
@@ -86,3 +88,4 @@ class Scenario:
     duration: float = 90.0
     source: Path | None = field(default=None, compare=False)
     description: str = ""
+    others: tuple[PersonRoute, ...] = ()

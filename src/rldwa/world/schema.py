@@ -32,7 +32,8 @@ from rldwa.world.mapio import MAX_COORDINATE, check_grid_size
 from rldwa.world.scenario import Pause, PersonRoute, Scenario
 from rldwa.world.shapes import parse_shape
 
-_TOP_KEYS = ("name", "map", "unknown_is_obstacle", "robot", "person", "duration", "description")
+_TOP_KEYS = ("name", "map", "unknown_is_obstacle", "robot", "person", "duration", "description",
+             "others")
 _ROBOT_KEYS = ("start",)
 _PERSON_KEYS = ("route", "speed", "pauses", "start_delay")
 _PAUSE_KEYS = ("at", "seconds")
@@ -48,6 +49,8 @@ MAX_PAUSES = 10_000
 MAX_OBSTACLES = 2_000
 MAX_SPEED = 10.0
 """Fastest person ``speed``, m/s."""
+MAX_OTHERS = 50
+"""Most other walkers (``others``) in one scenario."""
 MAX_RASTER_WORK = 4e9
 """Inline obstacles are rasterised over every cell: (vertices + 1) x cells summed over the
 obstacles must stay below this (a few seconds of NumPy)."""
@@ -225,33 +228,13 @@ def scenario_from_dict(
     start = r.vector(r.required(robot, "start", "robot.start"), 3, "robot.start",
                      "[x, y, theta] (m, m, rad)")
 
-    person = r.keys(r.required(top, "person", "person"), _PERSON_KEYS, "person")
-    route = r.required(person, "route", "person.route")
-    if not isinstance(route, list) or len(route) < 1:
-        raise r.fail(f"person.route must be a non-empty list of [x, y], got {_short(route)}")
-    if len(route) > MAX_ROUTE_POINTS:
-        raise r.fail(f"person.route has {len(route)} points, more than the limit of "
-                     f"{MAX_ROUTE_POINTS}")
-    waypoints = np.array([r.vector(p, 2, f"person.route[{i}]", "[x, y] in m")
-                          for i, p in enumerate(route)], dtype=float).reshape(-1, 2)
-    speed = r.number(person.get("speed", PersonConfig().speed), "person.speed", positive=True,
-                     limit=MAX_SPEED)
-    delay = r.number(person.get("start_delay", 0.0), "person.start_delay", nonnegative=True,
-                     limit=MAX_DURATION)
-    raw_pauses = person.get("pauses", []) or []
-    if not isinstance(raw_pauses, list):
-        raise r.fail(f"person.pauses must be a list of {{at, seconds}}, got {_short(raw_pauses)}")
-    if len(raw_pauses) > MAX_PAUSES:
-        raise r.fail(f"person.pauses has {len(raw_pauses)} entries, more than the limit of "
-                     f"{MAX_PAUSES}")
-    pauses = []
-    for i, p in enumerate(raw_pauses):
-        where = f"person.pauses[{i}]"
-        p = r.keys(p, _PAUSE_KEYS, where)
-        at = r.integer(r.required(p, "at", f"{where}.at"), f"{where}.at")
-        sec = r.number(r.required(p, "seconds", f"{where}.seconds"), f"{where}.seconds",
-                       nonnegative=True, limit=MAX_DURATION)
-        pauses.append(Pause(at, sec))
+    person = parse_route(r, r.required(top, "person", "person"), "person")
+    raw_others = top.get("others", []) or []
+    if not isinstance(raw_others, list):
+        raise r.fail(f"others must be a list of {{route, speed, ...}}, got {_short(raw_others)}")
+    if len(raw_others) > MAX_OTHERS:
+        raise r.fail(f"others has {len(raw_others)} entries, more than the limit of {MAX_OTHERS}")
+    others = tuple(parse_route(r, o, f"others[{i}]") for i, o in enumerate(raw_others))
 
     duration = r.number(top.get("duration", 90.0), "duration", positive=True,
                         limit=MAX_DURATION)
@@ -263,13 +246,46 @@ def scenario_from_dict(
         name=name,
         grid=grid,
         robot_start=Pose2D(float(start[0]), float(start[1]), float(start[2])),
-        person=PersonRoute(waypoints, speed, tuple(pauses), delay),
+        person=person,
         duration=duration,
         source=Path(source) if source is not None else None,
         description=" ".join(description.split()),
+        others=others,
     )
     validate_scenario(scenario, source)
     return scenario
+
+
+def parse_route(r: _Reader, data: Any, where: str) -> PersonRoute:
+    """A walker's route block (``person`` or ``others[i]``): route, speed, pauses, start delay."""
+    block = r.keys(data, _PERSON_KEYS, where)
+    route = r.required(block, "route", f"{where}.route")
+    if not isinstance(route, list) or len(route) < 1:
+        raise r.fail(f"{where}.route must be a non-empty list of [x, y], got {_short(route)}")
+    if len(route) > MAX_ROUTE_POINTS:
+        raise r.fail(f"{where}.route has {len(route)} points, more than the limit of "
+                     f"{MAX_ROUTE_POINTS}")
+    waypoints = np.array([r.vector(p, 2, f"{where}.route[{i}]", "[x, y] in m")
+                          for i, p in enumerate(route)], dtype=float).reshape(-1, 2)
+    speed = r.number(block.get("speed", PersonConfig().speed), f"{where}.speed", positive=True,
+                     limit=MAX_SPEED)
+    delay = r.number(block.get("start_delay", 0.0), f"{where}.start_delay", nonnegative=True,
+                     limit=MAX_DURATION)
+    raw_pauses = block.get("pauses", []) or []
+    if not isinstance(raw_pauses, list):
+        raise r.fail(f"{where}.pauses must be a list of {{at, seconds}}, got {_short(raw_pauses)}")
+    if len(raw_pauses) > MAX_PAUSES:
+        raise r.fail(f"{where}.pauses has {len(raw_pauses)} entries, more than the limit of "
+                     f"{MAX_PAUSES}")
+    pauses = []
+    for i, p in enumerate(raw_pauses):
+        at_where = f"{where}.pauses[{i}]"
+        p = r.keys(p, _PAUSE_KEYS, at_where)
+        at = r.integer(r.required(p, "at", f"{at_where}.at"), f"{at_where}.at")
+        sec = r.number(r.required(p, "seconds", f"{at_where}.seconds"), f"{at_where}.seconds",
+                       nonnegative=True, limit=MAX_DURATION)
+        pauses.append(Pause(at, sec))
+    return PersonRoute(waypoints, speed, tuple(pauses), delay)
 
 
 def validate_scenario(
@@ -286,22 +302,9 @@ def validate_scenario(
     ``person_radius`` (m) sampled every half cell along it (the swept person disc is clear).
     """
     r = _Reader(source if source is not None else scenario.source)
-    route = scenario.person
-    grid = scenario.grid
-    wp = np.asarray(route.waypoints, dtype=float)
-    if wp.ndim != 2 or wp.shape[1] != 2 or len(wp) == 0 or not np.isfinite(wp).all():
-        raise r.fail("person.route must be a non-empty list of finite [x, y]")
-    if not route.speed > 0:
-        raise r.fail(f"person.speed must be positive, got {route.speed}")
     if not 0 < scenario.duration <= MAX_DURATION:
         raise r.fail(f"duration must lie in (0, {MAX_DURATION:g}] s, got {scenario.duration:.6g}")
-    for i, p in enumerate(route.pauses):
-        if not 0 <= p.at < len(wp):
-            raise r.fail(f"person.pauses[{i}].at = {p.at} is out of range: the route has "
-                         f"{len(wp)} points (valid 0..{len(wp) - 1})")
-        if p.seconds < 0:
-            raise r.fail(f"person.pauses[{i}].seconds must be non-negative, got {p.seconds}")
-
+    grid = scenario.grid
     x0, x1, y0, y1 = grid.extent
     s = scenario.robot_start
     xy = np.array([s.x, s.y])
@@ -314,19 +317,39 @@ def validate_scenario(
     if c < robot_radius:
         raise r.fail(f"robot.start {_fmt(xy)} is {c:.2f} m from an obstacle, closer than the "
                      f"robot radius {robot_radius:.2f} m")
+    validate_route(r, grid, scenario.person, "person", person_radius)
+    for i, other in enumerate(scenario.others):
+        validate_route(r, grid, other, f"others[{i}]", person_radius)
 
+
+def validate_route(r: _Reader, grid: OccupancyGrid, route: PersonRoute, where: str,
+                   person_radius: float = PERSON_RADIUS) -> None:
+    """Check one walker's route (``where``: ``person`` or ``others[i]``); raise if impossible."""
+    wp = np.asarray(route.waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[1] != 2 or len(wp) == 0 or not np.isfinite(wp).all():
+        raise r.fail(f"{where}.route must be a non-empty list of finite [x, y]")
+    if not route.speed > 0:
+        raise r.fail(f"{where}.speed must be positive, got {route.speed}")
+    for i, p in enumerate(route.pauses):
+        if not 0 <= p.at < len(wp):
+            raise r.fail(f"{where}.pauses[{i}].at = {p.at} is out of range: the route has "
+                         f"{len(wp)} points (valid 0..{len(wp) - 1})")
+        if p.seconds < 0:
+            raise r.fail(f"{where}.pauses[{i}].seconds must be non-negative, got {p.seconds}")
+    x0, x1, y0, y1 = grid.extent
     for i, p in enumerate(wp):
         if not (x0 <= p[0] < x1 and y0 <= p[1] < y1):
-            raise r.fail(f"person.route[{i}] {_fmt(p)} is outside the map")
+            raise r.fail(f"{where}.route[{i}] {_fmt(p)} is outside the map")
         if bool(grid.is_obstacle(p)):
-            raise r.fail(f"person.route[{i}] {_fmt(p)} is inside an obstacle")
-    bad = route_segment_problem(grid, wp, person_radius)
+            raise r.fail(f"{where}.route[{i}] {_fmt(p)} is inside an obstacle")
+    bad = route_segment_problem(grid, wp, person_radius, where)
     if bad is not None:
         raise r.fail(bad)
 
 
 def route_segment_problem(
-    grid: OccupancyGrid, waypoints: np.ndarray, radius: float = PERSON_RADIUS
+    grid: OccupancyGrid, waypoints: np.ndarray, radius: float = PERSON_RADIUS,
+    where: str = "person",
 ) -> str | None:
     """The first route segment a disc of ``radius`` (m) cannot walk, as a message, or None.
 
@@ -340,7 +363,7 @@ def route_segment_problem(
     sight = np.atleast_1d(grid.line_of_sight(a, b))
     step = 0.5 * grid.resolution
     for k in range(len(a)):
-        seg = f"person.route segment {k} ({_fmt(a[k])} -> {_fmt(b[k])})"
+        seg = f"{where}.route segment {k} ({_fmt(a[k])} -> {_fmt(b[k])})"
         if not sight[k]:
             return f"{seg} passes through an obstacle"
         n = max(2, math.ceil(float(np.hypot(*(b[k] - a[k]))) / step) + 1)
@@ -366,6 +389,7 @@ def scenario_to_dict(scenario: Scenario, map_ref: str | Mapping[str, Any]) -> di
                             for p in scenario.person.pauses]
     if scenario.person.start_delay:
         person["start_delay"] = float(scenario.person.start_delay)
+    others = [route_to_dict(o) for o in scenario.others]
     data: dict[str, Any] = {
         "name": scenario.name,
         "description": scenario.description,
@@ -378,4 +402,19 @@ def scenario_to_dict(scenario: Scenario, map_ref: str | Mapping[str, Any]) -> di
     }
     if not data["description"]:
         del data["description"]
+    if others:
+        data["others"] = others
     return data
+
+
+def route_to_dict(route: PersonRoute) -> dict[str, Any]:
+    """The YAML mapping of one walker's route."""
+    out: dict[str, Any] = {
+        "route": [[round(float(x), 4), round(float(y), 4)] for x, y in route.waypoints],
+        "speed": float(route.speed),
+    }
+    if route.pauses:
+        out["pauses"] = [{"at": int(p.at), "seconds": float(p.seconds)} for p in route.pauses]
+    if route.start_delay:
+        out["start_delay"] = float(route.start_delay)
+    return out

@@ -38,6 +38,9 @@ class CriticContext:
         The local goal; default the path's last point.
     path_remaining : float, optional
         Length of the global path beyond the local path's end, m (added to the goal distance).
+    person : ndarray, shape (4,) or (K, 4), optional
+        The followed person (and other people) ``[x, y, vx, vy]`` (map frame, m and m/s) for the
+        person-proximity critic (:mod:`rldwa.planning.dwa.proximity`); None: unknown.
     """
 
     def __init__(
@@ -47,6 +50,7 @@ class CriticContext:
         costmap: Costmap | None,
         goal: np.ndarray | None = None,
         path_remaining: float = 0.0,
+        person: np.ndarray | None = None,
     ) -> None:
         p = np.asarray(path, dtype=float)
         self.path = np.ascontiguousarray(p[:, :2]) if p.ndim == 2 and len(p) else np.empty((0, 2))
@@ -57,6 +61,11 @@ class CriticContext:
             goal = self.path[-1] if len(self.path) else np.full(2, np.nan)
         self.goal = np.asarray(goal, dtype=float).reshape(2)
         self.path_remaining = float(path_remaining)
+        self.person = None
+        if person is not None and np.size(person) % 4 == 0 and np.size(person) > 0:
+            q = np.asarray(person, dtype=float).reshape(-1, 4)
+            q = q[np.isfinite(q).all(axis=1)]
+            self.person = q if len(q) else None
         self._cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
 
     def nearest_vertex(self, q: np.ndarray, cache: bool = True) -> tuple[np.ndarray, np.ndarray]:

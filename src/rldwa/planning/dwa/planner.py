@@ -36,6 +36,7 @@ from rldwa.planning.dwa.critics import (
     PathDistCritic,
 )
 from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
+from rldwa.planning.dwa.proximity import PersonProximityCritic
 from rldwa.planning.path import arc_length, prune_path
 from rldwa.types import Command
 from rldwa.world.grid import OccupancyGrid
@@ -112,6 +113,7 @@ class _DwaPlanner:
         local_path_length: float | None = None,
         obstacle_margin: float = 0.02,
         min_vx: float | None = None,
+        min_person_distance: float = 0.0,
     ) -> None:
         self.robot = robot or RobotConfig()
         self.dwa = dwa or DwaConfig()
@@ -134,6 +136,8 @@ class _DwaPlanner:
             if self.sample_omega and self.holonomic:
                 # DWB's GoalAlign on the heading, weighted as GoalDist (Nav2's defaults: 24, 24).
                 critics = (*critics, GoalAlignCritic(d.goal_dist_scale))
+            if min_person_distance > 0 and d.person_scale > 0:
+                critics = (*critics, PersonProximityCritic(d.person_scale, min_person_distance))
         self.critics = tuple(critics)
         vmax = math.hypot(self.limits.max_vx, self.limits.max_vy)
         self.local_path_length = (
@@ -172,6 +176,7 @@ class _DwaPlanner:
         scan_points: np.ndarray | None = None,
         costmap: Costmap | OccupancyGrid | None = None,
         omega: float | None = None,
+        person: np.ndarray | None = None,
     ) -> DwaResult:
         """Choose the velocity command for this control period.
 
@@ -192,6 +197,9 @@ class _DwaPlanner:
             for the heading controller's command (:meth:`KinematicLimits.executed_omega`; None:
             0); every candidate is rolled out with it and the command carries it. Ignored by the
             planners that sample omega.
+        person : ndarray, shape (4,) or (K, 4), optional
+            The person (and other people) ``[x, y, vx, vy]`` (m, m/s) for the person-proximity
+            critic.
 
         Returns
         -------
@@ -210,7 +218,7 @@ class _DwaPlanner:
         pts = _finite_rows(scan_points, 2)[:, :2]
         external = self.holonomic and not self.sample_omega
         traj = self.generator.generate(p, v, omega if external else None)
-        ctx = CriticContext(local, pts, cm, path_remaining=remaining)
+        ctx = CriticContext(local, pts, cm, path_remaining=remaining, person=person)
         return self._select(traj, ctx)
 
     def _select(self, traj: Trajectories, ctx: CriticContext) -> DwaResult:

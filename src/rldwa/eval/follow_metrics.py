@@ -1,0 +1,161 @@
+"""Following-in-a-home diagnostics: contacts, personal space, identity, losses, being stuck.
+
+Computed from the simulator's ground-truth log and the follower's per-step :class:`FollowTrace`
+(what it did and why), so a failed run says what went wrong (DESIGN.md section 5 keys):
+
+- ``wall_collisions``, ``person_contacts``: steps whose robot disc overlapped the map, resp. a
+  person's disc (the target or another walker; a person walking into a standing robot counts);
+- ``time_too_close_s``: time with the target closer than ``follow.min_distance`` (centres);
+- ``target_switches``: times the follower's person estimate moved onto someone else (it is
+  within ``WRONG_GATE`` of another walker who is nearer to it than the target);
+  ``time_on_wrong_person_s``: time spent so;
+- ``lost_events``: entries into the ``search`` mode; ``reacquire_time_s``: mean time from an
+  entry to the next ``follow`` step (a search that never ends counts up to the run's end; 0 when
+  the person was never lost);
+- ``stuck_s``: time the robot stood (planar speed < ``STUCK_SPEED``) while following, neither
+  arrived nor retreating, the target farther than ``truncate_distance + STUCK_MARGIN``;
+- ``final_mode``, ``final_reason``: the follower's last mode and reason; and
+  ``final_person_distance_m``: the centre distance at the end.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import NamedTuple
+
+import numpy as np
+
+#: The estimate counts as on another walker within this distance of them, m.
+WRONG_GATE = 0.6
+#: Below this planar speed the robot counts as standing, m/s.
+STUCK_SPEED = 0.05
+#: Standing farther than ``truncate_distance`` plus this from the person counts as stuck, m.
+STUCK_MARGIN = 0.5
+
+
+class FollowTrace:
+    """The follower's output per step, collected by the episode loop.
+
+    One :meth:`append` per control step (the reset record of the simulator log has none).
+    """
+
+    def __init__(self) -> None:
+        self.mode: list[str] = []
+        self.reason: list[str] = []
+        self.goal: list[tuple[float, float]] = []
+
+    def __len__(self) -> int:
+        return len(self.mode)
+
+    def append(self, mode: str, reason: str, goal: tuple[float, float] | None) -> None:
+        """Record one step: the mode, its reason and the person estimate used (m) or None."""
+        self.mode.append(str(mode))
+        self.reason.append(str(reason))
+        self.goal.append((float("nan"), float("nan")) if goal is None else
+                         (float(goal[0]), float(goal[1])))
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """``mode`` (N,) str, ``reason`` (N,) str, ``goal`` (N, 2) m (NaN when none)."""
+        return {"mode": np.array(self.mode, dtype=object),
+                "reason": np.array(self.reason, dtype=object),
+                "goal": np.array(self.goal, dtype=float).reshape(-1, 2)}
+
+
+class FollowDiagnostics(NamedTuple):
+    """See the module docstring (times in s, distances in m)."""
+
+    wall_collisions: int
+    person_contacts: int
+    time_too_close_s: float
+    target_switches: int
+    time_on_wrong_person_s: float
+    lost_events: int
+    reacquire_time_s: float
+    stuck_s: float
+    final_person_distance_m: float
+    final_mode: str
+    final_reason: str
+
+
+def _rising(flags: np.ndarray) -> int:
+    f = np.asarray(flags, bool)
+    return int(np.count_nonzero(f[1:] & ~f[:-1]) + (1 if len(f) and f[0] else 0))
+
+
+def diagnostics(
+    log: Mapping[str, np.ndarray],
+    trace: Mapping[str, np.ndarray] | None = None,
+    min_distance: float = 0.8,
+    truncate_distance: float = 1.0,
+) -> FollowDiagnostics:
+    """The diagnostics of one run (module docstring).
+
+    Parameters
+    ----------
+    log : mapping
+        :meth:`~rldwa.sim.simulator.SimLog.to_arrays`: ``t`` (N,), ``robot`` (N, 3),
+        ``robot_vel`` (N, 3), ``person`` (N, 2), ``collision`` (N,); optional ``wall_collision``
+        and ``person_contact`` (N,) (else every collision counts as a wall collision) and
+        ``others`` (N, K, 2) other walkers. The first record (reset) is excluded.
+    trace : mapping, optional
+        :meth:`FollowTrace.to_arrays` with N - 1 steps; without it the follower-side figures
+        are 0 and the final mode and reason empty.
+    min_distance, truncate_distance : float
+        ``follow.min_distance`` and ``follow.truncate_distance``, m.
+    """
+    t = np.asarray(log["t"], float)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    robot = np.asarray(log["robot"], float)[1:]
+    person = np.asarray(log["person"], float)[1:]
+    coll = np.asarray(log["collision"], bool)[1:]
+    wall = np.asarray(log.get("wall_collision", coll), bool)[1:]
+    contact = np.asarray(log.get("person_contact", np.zeros(len(coll) + 1, bool)), bool)[1:]
+    dist = np.hypot(*(person - robot[:, :2]).T)
+    speed = np.hypot(*np.asarray(log["robot_vel"], float)[1:, :2].T)
+    n = len(robot)
+    switches, wrong_s, lost, reacq, stuck = 0, 0.0, 0, 0.0, 0.0
+    mode_last, reason_last = "", ""
+    if trace is not None and len(trace["mode"]) == n and n > 0:
+        mode = np.asarray(trace["mode"], dtype=object)
+        reason = np.asarray(trace["reason"], dtype=object)
+        goal = np.asarray(trace["goal"], float).reshape(-1, 2)
+        mode_last, reason_last = str(mode[-1]), str(reason[-1])
+        others = log.get("others")
+        if others is not None and np.asarray(others).size:
+            oth = np.asarray(others, float)[1:]  # (n, K, 2)
+            d_oth = np.hypot(oth[..., 0] - goal[:, None, 0], oth[..., 1] - goal[:, None, 1])
+            d_tgt = np.hypot(*(goal - person).T)
+            with np.errstate(invalid="ignore"):
+                near = np.nanmin(np.where(np.isfinite(d_oth), d_oth, np.inf), axis=1)
+                wrong = np.isfinite(goal).all(axis=1) & (near < WRONG_GATE) & (near < d_tgt)
+            switches = _rising(wrong)
+            wrong_s = float(np.count_nonzero(wrong) * dt)
+        search = mode == "search"
+        lost = _rising(search)
+        if lost:
+            starts = np.flatnonzero(search & ~np.r_[False, search[:-1]])
+            follow = np.flatnonzero(mode == "follow")
+            waits = []
+            for s in starts:
+                later = follow[follow > s]
+                waits.append(((later[0] if len(later) else n) - s) * dt)
+            reacq = float(np.mean(waits))
+        standing = (mode == "follow") & (speed < STUCK_SPEED) \
+            & ~np.isin(reason, ("arrived", "retreat")) & (dist > truncate_distance + STUCK_MARGIN)
+        stuck = float(np.count_nonzero(standing) * dt)
+    return FollowDiagnostics(
+        wall_collisions=int(np.count_nonzero(wall)),
+        person_contacts=int(np.count_nonzero(contact)),
+        time_too_close_s=float(np.count_nonzero(dist < min_distance) * dt),
+        target_switches=switches,
+        time_on_wrong_person_s=wrong_s,
+        lost_events=lost,
+        reacquire_time_s=reacq,
+        stuck_s=stuck,
+        final_person_distance_m=float(dist[-1]) if n else float("nan"),
+        final_mode=mode_last,
+        final_reason=reason_last,
+    )
+
+
+__all__ = ["FollowDiagnostics", "FollowTrace", "diagnostics"]

@@ -1,0 +1,179 @@
+"""Everyone walking in the scene: the followed person (index 0) and the scenario's ``others``.
+
+:class:`People` steps the walkers (:mod:`rldwa.sim.pedestrians`; each sees the robot and the other
+walkers as discs, positions of the previous step), reports them to the LiDAR as discs, tells
+whether one hides another from the camera, and renders what the camera sees of them for the
+real perception pipeline: per visible walker its synthetic keypoints
+(:meth:`~rldwa.sim.camera.Camera.synthetic_keypoints`), one depth source for all
+(:meth:`~rldwa.sim.camera.Camera.depth_lookup`, nearest body wins) and an **appearance
+feature**: walker ``i`` has a fixed signature ``s_i``, a unit vector of ``APPEARANCE_DIM``
+drawn from ``default_rng(APPEARANCE_SEED + i)`` (a stand-in for a colour histogram or re-id
+embedding), and each frame reports ``normalise(s_i + N(0, APPEARANCE_NOISE^2 I))``.
+
+A walker is *occluded* when the segment from the camera to its centre passes closer than a
+body radius to the centre of another walker nearer to the camera (whole-body occlusion; partial
+occlusion of single joints by other people is not modelled).
+
+Random draws, with others in the scene, per visible walker in index order: the keypoints' 34
+normals and 17 uniforms from the simulator's generator, then the depth pixels the pipeline reads;
+appearance noise comes from a child generator spawned from the simulator's seed (the main
+stream is not consumed by it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from rldwa.geometry import Pose2D
+from rldwa.perception.pipeline import PersonLocalizer
+from rldwa.sim.camera import Camera
+from rldwa.sim.pedestrians import Walker
+from rldwa.sim.person import PersonState
+from rldwa.types import PersonMeasurement
+from rldwa.world.grid import OccupancyGrid
+
+#: Length of the simulated appearance feature.
+APPEARANCE_DIM = 16
+#: Base seed of the per-walker appearance signatures.
+APPEARANCE_SEED = 7100
+#: Per-component standard deviation of the per-frame appearance noise (a unit signature).
+APPEARANCE_NOISE = 0.05
+
+
+def appearance_signature(index: int) -> np.ndarray:
+    """The fixed appearance signature (APPEARANCE_DIM,) unit vector of walker ``index``."""
+    v = np.random.default_rng(APPEARANCE_SEED + index).standard_normal(APPEARANCE_DIM)
+    return v / np.linalg.norm(v)
+
+
+class People:
+    """The target walker (index 0) and the other walkers.
+
+    Parameters
+    ----------
+    target : Walker
+        The followed person.
+    others : sequence of Walker
+        Other walkers.
+    robot_radius : float
+        The robot's disc radius, m (walkers steer around it; contacts).
+    """
+
+    def __init__(self, target: Walker, others: Sequence[Walker], robot_radius: float) -> None:
+        self.walkers: list[Walker] = [target, *others]
+        self.robot_radius = float(robot_radius)
+        self.signatures = np.array([appearance_signature(i) for i in range(len(self.walkers))])
+        self._states: list[PersonState] = []
+        self._app_rng = np.random.default_rng(0)
+
+    @property
+    def others(self) -> list[Walker]:
+        """The walkers other than the target."""
+        return self.walkers[1:]
+
+    def reset(self, rng: np.random.Generator) -> PersonState:
+        """Everyone back to the start; returns the target's state."""
+        seq = getattr(rng.bit_generator, "seed_seq", None)
+        self._app_rng = np.random.default_rng(seq.spawn(1)[0] if seq is not None else 0)
+        self._states = [w.reset() for w in self.walkers]
+        return self._states[0]
+
+    def states(self) -> list[PersonState]:
+        """Every walker's current state, target first."""
+        return list(self._states)
+
+    def positions(self) -> np.ndarray:
+        """Centres (1 + K, 2), m."""
+        return np.array([[s[0], s[1]] for s in self._states], dtype=float).reshape(-1, 2)
+
+    def discs(self) -> np.ndarray:
+        """Bodies ``[x, y, r]`` (1 + K, 3) for the LiDAR, m."""
+        r = np.array([w.radius for w in self.walkers], dtype=float)
+        return np.column_stack((self.positions(), r))
+
+    def advance(self, t: float, dt: float, robot_pose: Pose2D) -> PersonState:
+        """Step every walker to time ``t``; returns the target's state."""
+        discs = self.discs()
+        robot = np.array([[robot_pose[0], robot_pose[1], self.robot_radius]])
+        new = []
+        for i, w in enumerate(self.walkers):
+            bodies = np.vstack((robot, np.delete(discs, i, axis=0)))
+            new.append(w.advance(t, dt, bodies))
+        self._states = new
+        return new[0]
+
+    def contact_code(self, pose: Pose2D) -> int:
+        """4 when the robot disc at ``pose`` overlaps another walker (not the target), else 0."""
+        for w, s in zip(self.others, self._states[1:], strict=True):
+            if math.hypot(pose[0] - s[0], pose[1] - s[1]) < self.robot_radius + w.radius:
+                return 4
+        return 0
+
+    def occluded(self, pose: Pose2D, index: int) -> bool:
+        """Whether walker ``index`` is hidden from the camera at ``pose`` by another walker."""
+        p = self.positions()
+        c = np.array([pose[0], pose[1]], dtype=float)
+        d = p[index] - c
+        length = float(np.hypot(*d))
+        if length < 1e-9:
+            return False
+        u = d / length
+        for j, w in enumerate(self.walkers):
+            if j == index:
+                continue
+            q = p[j] - c
+            along = float(q @ u)
+            if 0.0 < along < length and abs(float(q[0] * u[1] - q[1] * u[0])) < w.radius:
+                return True
+        return False
+
+    def appearance(self, index: int) -> np.ndarray:
+        """One noisy appearance feature (APPEARANCE_DIM,) of walker ``index`` (unit vector)."""
+        f = self.signatures[index] + APPEARANCE_NOISE * self._app_rng.standard_normal(
+            APPEARANCE_DIM)
+        return f / np.linalg.norm(f)
+
+    def perceive(
+        self,
+        camera: Camera,
+        localizer: PersonLocalizer,
+        grid: OccupancyGrid,
+        pose: Pose2D,
+        t: float,
+        rng: np.random.Generator,
+        target_visible: bool,
+        target: PersonState | None = None,
+        odom: Pose2D | None = None,
+        effects_rng: np.random.Generator | None = None,
+    ) -> PersonMeasurement | None:
+        """One camera frame of everyone in view through the real pipeline (module docstring).
+
+        ``pose`` is the camera's true pose at the frame time ``t``; ``target`` the target's
+        state then (default: its current state; the others are taken at their current state);
+        ``odom`` the pose handed to the localizer (default ``pose``: the odometry pose at the
+        capture in the ``real`` profile); ``effects_rng`` the depth effects' generator
+        (:meth:`~rldwa.sim.camera.Camera.depth_lookup`).
+        """
+        states = list(self._states)
+        if target is not None:
+            states[0] = target
+        kps, feats = [], []
+        for i, s in enumerate(states):
+            vis = target_visible if i == 0 else (
+                camera.sees(grid, pose, (s[0], s[1])) and not self.occluded(pose, i))
+            if not vis:
+                continue
+            kps.append(camera.synthetic_keypoints(grid, pose, s, rng))
+            feats.append(self.appearance(i))
+        at = pose if odom is None else odom
+        if not kps:
+            return localizer.update([], None, at, t)
+        people = np.array([[s[0], s[1], s[2]] for s in states], dtype=float)
+        depth = camera.depth_lookup(grid, pose, people, rng, effects_rng)
+        return localizer.update(kps, depth, at, t, appearance=feats)
+
+
+__all__ = ["APPEARANCE_DIM", "People", "appearance_signature"]

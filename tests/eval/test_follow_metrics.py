@@ -1,0 +1,53 @@
+"""Home diagnostics: contacts, personal space, identity switches, losses, being stuck."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rldwa.eval.follow_metrics import FollowTrace, diagnostics
+
+
+def _log(n: int) -> dict[str, np.ndarray]:
+    return {
+        "t": 0.05 * np.arange(n),
+        "robot": np.zeros((n, 3)),
+        "robot_vel": np.zeros((n, 3)),
+        "person": np.tile([2.0, 0.0], (n, 1)),
+        "collision": np.zeros(n, bool),
+        "wall_collision": np.zeros(n, bool),
+        "person_contact": np.zeros(n, bool),
+    }
+
+
+def test_contacts_and_time_too_close() -> None:
+    log = _log(11)
+    log["person"][6:] = [0.4, 0.0]  # 5 steps at 0.4 m: too close and touching
+    log["person_contact"][6:] = True
+    log["wall_collision"][2] = True
+    d = diagnostics(log, None, min_distance=0.8)
+    assert d.person_contacts == 5 and d.wall_collisions == 1
+    assert d.time_too_close_s == pytest.approx(5 * 0.05)
+    assert d.final_person_distance_m == pytest.approx(0.4)
+    assert d.final_mode == "" and d.lost_events == 0
+
+
+def test_switch_to_another_walker_lost_and_reacquired_and_stuck() -> None:
+    n = 21
+    log = _log(n)
+    log["others"] = np.tile([[5.0, 5.0]], (n, 1, 1))
+    tr = FollowTrace()
+    for k in range(1, n):
+        if 5 <= k < 9:
+            tr.append("follow", "", (5.1, 5.0))  # the estimate sits on the other walker
+        elif 12 <= k < 16:
+            tr.append("search", "person unseen", (2.0, 0.0))
+        else:
+            tr.append("follow", "no_admissible" if k == 20 else "", (2.0, 0.0))
+    d = diagnostics(log, tr.to_arrays(), truncate_distance=1.0)
+    assert d.target_switches == 1
+    assert d.time_on_wrong_person_s == pytest.approx(4 * 0.05)
+    assert d.lost_events == 1 and d.reacquire_time_s == pytest.approx(4 * 0.05)
+    # standing 2 m from the person while following (not arrived, not retreating): stuck
+    assert d.stuck_s == pytest.approx((20 - 4) * 0.05)
+    assert d.final_mode == "follow" and d.final_reason == "no_admissible"

@@ -1,0 +1,62 @@
+"""Following in a home (issue #10): the home scenarios and seeded random apartments.
+
+The default run keeps a small sample; the ``slow`` tests are the issue's acceptance figures
+(every scenario file, 500 random apartments per drive with turn-backs and 0-2 others).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rldwa.eval.runner import run_episode
+from rldwa.world.registry import list_scenarios, load_scenario
+
+HOME = ("h1-corridor-turn-back", "h2-walk-past", "h3-crossing", "h4-door-and-back")
+
+
+def _check(m) -> None:
+    assert m.wall_collisions == 0, (m.scenario, m.seed, m.final_reason)
+    assert m.person_contacts == 0, (m.scenario, m.seed, m.min_person_distance_m)
+
+
+def test_home_scenarios_are_packaged() -> None:
+    assert set(HOME) <= set(list_scenarios())
+    assert len(load_scenario("h3-crossing").others) == 2
+
+
+def test_omni_rl_backs_off_in_the_corridor_turn_back() -> None:
+    m = run_episode(load_scenario("h1-corridor-turn-back"), "omni-rl", 0).metrics
+    _check(m)
+    assert m.min_person_distance_m > 0.6  # kept (nearly) the 0.8 m personal space
+    assert m.final_person_distance_m < 1.5 and m.target_switches == 0
+
+
+def test_random_sample_omni_rl() -> None:
+    for seed in (0, 1):
+        _check(run_episode(load_scenario("random", seed=seed), "omni-rl", seed).metrics)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
+def test_every_scenario_file(controller: str) -> None:
+    for name in list_scenarios():
+        for seed in range(7):
+            m = run_episode(load_scenario(name), controller, seed).metrics
+            if controller == "omni-rl":
+                _check(m)
+                assert m.final_person_distance_m < 1.5, (name, seed, m.final_reason)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
+def test_500_random_apartments(controller: str) -> None:
+    ms = [run_episode(load_scenario("random", seed=s), controller, s).metrics for s in range(500)]
+    near = np.mean([m.final_person_distance_m < 1.5 for m in ms])
+    crossings = sum(len(load_scenario("random", seed=s).others) for s in range(500))
+    print(f"\n{controller}: walls {sum(m.wall_collisions > 0 for m in ms)}, contacts "
+          f"{sum(m.person_contacts > 0 for m in ms)}, near {100 * near:.1f} %, switches "
+          f"{sum(m.target_switches for m in ms)} ({crossings} walkers)")
+    if controller == "omni-rl":
+        assert all(m.wall_collisions == 0 and m.person_contacts == 0 for m in ms)
+        assert near >= 0.95

@@ -1,0 +1,85 @@
+"""Other walkers: a crossing person does not take over the track; walkers that yield."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rldwa.config import Config
+from rldwa.perception.pipeline import PersonLocalizer
+from rldwa.sim.camera import Camera
+from rldwa.sim.pedestrians import ScriptedWalker, SocialForceWalker
+from rldwa.sim.people import People
+from rldwa.world.grid import OccupancyGrid
+from rldwa.world.scenario import PersonRoute
+
+CFG = Config()
+
+
+def _room() -> OccupancyGrid:
+    g = OccupancyGrid.empty((8.0, 6.0), 0.05, origin=(-2.0, -3.0))
+    g.add_wall((-1.95, -2.95), (5.95, -2.95), 0.1)
+    g.add_wall((5.95, -2.95), (5.95, 2.95), 0.1)
+    g.add_wall((5.95, 2.95), (-1.95, 2.95), 0.1)
+    g.add_wall((-1.95, 2.95), (-1.95, -2.95), 0.1)
+    return g
+
+
+def _crossing(localizer: PersonLocalizer, seed: int) -> list[tuple[float, np.ndarray | None]]:
+    """The target stands 4 m ahead; another person crosses in front of it at 2.5 m."""
+    grid = _room()
+    target = ScriptedWalker(PersonRoute(np.array([[4.0, 0.0], [4.0, 0.05]]), 0.01), 0.25)
+    other = ScriptedWalker(PersonRoute(np.array([[2.5, -2.0], [2.5, 2.0]]), 0.6,
+                                       start_delay=1.0), 0.25)
+    people = People(target, [other], CFG.robot.radius)
+    rng = np.random.default_rng(seed)
+    people.reset(rng)
+    cam = Camera(CFG.camera)
+    pose = (0.0, 0.0, 0.0)
+    out = []
+    for k in range(1, 180):
+        t = 0.05 * k
+        people.advance(t, 0.05, pose)
+        visible = cam.sees(grid, pose, tuple(people.positions()[0])) and not people.occluded(
+            pose, 0)
+        m = people.perceive(cam, localizer, grid, pose, t, rng, visible)
+        out.append((t, None if m is None else np.array([m.x, m.y])))
+    return out
+
+
+def test_a_crossing_person_does_not_take_over_the_track() -> None:
+    switched = 0
+    for seed in range(3):
+        loc = PersonLocalizer(CFG.camera)
+        meas = _crossing(loc, seed)
+        got = [p for _, p in meas if p is not None]
+        assert len(got) > 100
+        far = [p for p in got if np.hypot(*(p - [4.0, 0.0])) > 0.5]
+        assert not far, f"seed {seed}: {len(far)} measurements on someone else"
+        assert any(p is not None for t, p in meas if t > 7.0)  # the target is found again
+        # without the identity checks the same crossing hands the track to the other person
+        blind = PersonLocalizer(CFG.camera, reacquire_gate=100.0, min_similarity=-2.0)
+        bad = [p for _, p in _crossing(blind, seed) if p is not None
+               and np.hypot(*(p - [4.0, 0.0])) > 0.5]
+        switched += bool(bad)
+    assert switched >= 1  # the test scene does provoke a switch
+
+
+def test_yielding_walker_steers_around_a_standing_robot_and_the_walls() -> None:
+    grid = _room()
+    w = SocialForceWalker(PersonRoute(np.array([[-1.0, 0.05], [5.0, 0.05]]), 0.5), 0.25, grid)
+    w.reset()
+    robot = np.array([[2.0, 0.0, CFG.robot.radius]])
+    dmin, states = math.inf, []
+    for k in range(1, 600):
+        s = w.advance(0.05 * k, 0.05, robot)
+        states.append(s)
+        dmin = min(dmin, math.hypot(s.x - 2.0, s.y))
+        assert float(grid.clearance(np.array([s.x, s.y]))) >= 0.25
+    assert dmin > CFG.robot.radius + 0.25 + 0.1  # never touched the robot
+    assert states[-1].x > 4.5  # and went on to the route's end
+    scripted = ScriptedWalker(w.route, 0.25)
+    assert min(math.hypot(scripted.advance(t, 0.05, robot).x - 2.0,
+                          scripted.advance(t, 0.05, robot).y)
+               for t in np.arange(0, 15, 0.05)) < 0.1  # the scripted one walks right through
