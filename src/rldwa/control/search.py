@@ -2,20 +2,26 @@
 
 Phases (:class:`Search`; the reason of each step names the phase):
 
-1. ``last_seen``: go to where the person was predicted to be (the follower's estimate: the last
-   sighting carried ``predict_horizon`` s on with their last velocity), cut back along that
-   line to the last point a robot fits (the prediction does not know walls), until arrived
-   there or it is unreachable;
-2. ``onward``: go on in the direction they were walking, through the nearest doorway or
+1. ``last_seen``: go to where the person is predicted to be (the follower's estimate, followed
+   every step: the last sighting carried on with their last velocity for ``predict_horizon``
+   s, then held), cut back along that line to the last point a robot fits (the prediction does
+   not know walls), until arrived there once the prediction is held, or it is unreachable;
+2. ``look``: stand and rotate toward the side where they were last seen for one full turn
+   (``2 pi / search_omega`` s): a person who turned a corner there is seen from that place;
+3. ``onward``: go on in the direction they were walking, through the nearest doorway or
    frontier that way: the goal is the free cell (clearance >= ``robot.radius + ONWARD_MARGIN``)
    within ``ONWARD_RANGE`` m of that place and ``ONWARD_CONE`` of their heading that the global
    planner can reach, farthest along the heading (lateral offset counts half against it) and
    out of the robot's present line of sight first (behind a door frame or a corner: where a
-   person who walked out of view is). Skipped when they were standing still or nothing fits;
-3. ``look``: stand and rotate toward the side where they were last seen for one full turn
-   (``2 pi / search_omega`` s);
+   person who walked out of view is), then one more full turn there. Skipped when they were
+   standing still or nothing fits;
 4. ``gave_up``: the reason says what was searched and for how long; the follower keeps turning
    in place toward the last seen side until the person is seen again.
+
+Looking around before the onward leg matters where the person turned off their line: on
+s2-narrow (diff, seed 0) going on first drove the robot past the corridor they had turned into
+and it never saw them again (MAE 54.6 deg, 30 % in view; with the look first 24.8 deg, 65 %,
+as before the search existed).
 
 Any new sighting ends the search (the follower calls :meth:`Search.reset`).
 """
@@ -95,6 +101,7 @@ class Search:
         self._start = math.nan
         self._searched: list[str] = []
         self._place = np.full(2, np.nan)
+        self._went_on = False
 
     @property
     def active(self) -> bool:
@@ -156,31 +163,32 @@ class Search:
             or found it unreachable.
         """
         if self.phase == "idle":
-            self._place = self.predicted_place(est)
+            self.phase, self._start = "last_seen", time
+            self._searched, self._went_on = [], False
+        if self.phase == "last_seen":  # the estimate moves on until the prediction is held
+            self._place = self._goal = self.predicted_place(est)
         place = self._place
-        if self.phase == "idle":
-            self.phase, self._goal, self._start = "last_seen", place, time
-            self._searched = []
         near = self._goal is not None and float(np.hypot(*(self._goal - robot_xy))) < REACHED
-        if self.phase == "last_seen" and (arrived or unreachable or near):
+        held = est.age >= self.predict_horizon
+        turned = self.search_omega <= 0 or \
+            time - self._look_start >= 2.0 * math.pi / self.search_omega
+        if self.phase == "last_seen" and (unreachable or ((arrived or near) and held)):
             self._searched.append("the last seen place")
-            speed = math.hypot(est.vx, est.vy)
-            goal = None
-            if speed >= MIN_SPEED:
-                goal = self.onward_goal(place, math.atan2(est.vy, est.vx), robot_xy)
-            if goal is not None:
-                self.phase, self._goal = "onward", goal
-            else:
-                self.phase, self._goal, self._look_start = "look", None, time
+            self.phase, self._goal, self._look_start = "look", None, time
         elif self.phase == "onward" and (arrived or unreachable or near):
             self._searched.append("on along their way")
             self.phase, self._goal, self._look_start = "look", None, time
-        elif self.phase == "look" and self.search_omega > 0 and \
-                time - self._look_start >= 2.0 * math.pi / self.search_omega:
-            self._searched.append("a full turn")
-            self.phase = "gave_up"
-        elif self.phase == "look" and self.search_omega <= 0:
-            self.phase = "gave_up"
+        elif self.phase == "look" and turned:
+            if self.search_omega > 0:
+                self._searched.append("a full turn")
+            goal = None
+            if not self._went_on and math.hypot(est.vx, est.vy) >= MIN_SPEED:
+                goal = self.onward_goal(place, math.atan2(est.vy, est.vx), robot_xy)
+            self._went_on = True
+            if goal is not None:
+                self.phase, self._goal = "onward", goal
+            else:
+                self.phase = "gave_up"
         unseen = f"person unseen for {est.age:.1f} s"
         if self.phase == "last_seen":
             return SearchStep("last_seen", self._goal, f"{unseen}: going to where they were "
