@@ -9,6 +9,7 @@ import pytest
 
 import worlds
 from rldwa.config import Config
+from rldwa.limits import KinematicLimits
 from rldwa.planning.dwa.critics import CriticContext
 from rldwa.planning.dwa.generator import TrajectoryGenerator
 from rldwa.planning.dwa.proximity import PersonProximityCritic, intrusion, threatened
@@ -31,7 +32,7 @@ def test_intrusion_is_worst_plus_mean_gap() -> None:
 
 
 def test_critic_prefers_moving_away_from_an_approaching_person() -> None:
-    gen = TrajectoryGenerator(CFG.robot, CFG.dwa, 0.05, holonomic=True)
+    gen = TrajectoryGenerator(KinematicLimits.from_robot(CFG.robot, holonomic=True), CFG.dwa, 0.05)
     traj = gen.generate(np.array([2.0, 2.0, 0.0]), np.zeros(3), 0.0)
     person = np.array([3.0, 2.0, -0.5, 0.0])  # 1 m ahead, walking at the robot
     ctx = CriticContext(np.empty((0, 2)), np.empty((0, 2)), None, person=person)
@@ -70,6 +71,6 @@ def test_retreat_never_goes_into_the_wall_behind() -> None:
         out = nav.compute(0.05 * k, odom, _scan(grid, *pose), (1.3, 0.8), omega=0.0,
                           person=np.array([1.3, 0.8, -0.5, 0.0]))
         assert out.status == "retreat"
-        traj = out.dwa.best_trajectory
+        traj = out.dwa.trajectories[out.dwa.best_index]
         assert float(grid.clearance(traj[:, :2]).min()) >= CFG.robot.radius
     assert abs(out.command.vy) > 0.05 or out.command.vx >= 0

@@ -10,7 +10,7 @@ from rldwa.config import Config
 from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.camera import Camera
 from rldwa.sim.pedestrians import ScriptedWalker, SocialForceWalker
-from rldwa.sim.people import People
+from rldwa.sim.people import People, localizer_options
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
 
@@ -51,7 +51,7 @@ def _crossing(localizer: PersonLocalizer, seed: int) -> list[tuple[float, np.nda
 def test_a_crossing_person_does_not_take_over_the_track() -> None:
     switched = 0
     for seed in range(3):
-        loc = PersonLocalizer(CFG.camera)
+        loc = PersonLocalizer(CFG.camera, **localizer_options())
         meas = _crossing(loc, seed)
         got = [p for _, p in meas if p is not None]
         assert len(got) > 100
@@ -59,7 +59,7 @@ def test_a_crossing_person_does_not_take_over_the_track() -> None:
         assert not far, f"seed {seed}: {len(far)} measurements on someone else"
         assert any(p is not None for t, p in meas if t > 7.0)  # the target is found again
         # without the identity checks the same crossing hands the track to the other person
-        blind = PersonLocalizer(CFG.camera, reacquire_gate=100.0, min_similarity=-2.0)
+        blind = PersonLocalizer(CFG.camera, reacquire_gate=100.0, appearance_gate=2.0)
         bad = [p for _, p in _crossing(blind, seed) if p is not None
                and np.hypot(*(p - [4.0, 0.0])) > 0.5]
         switched += bool(bad)

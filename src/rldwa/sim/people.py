@@ -7,8 +7,11 @@ real perception pipeline: per visible walker its synthetic keypoints
 (:meth:`~rldwa.sim.camera.Camera.synthetic_keypoints`), one depth source for all
 (:meth:`~rldwa.sim.camera.Camera.depth_lookup`, nearest body wins) and an **appearance
 feature**: walker ``i`` has a fixed signature ``s_i``, a unit vector of ``APPEARANCE_DIM``
-drawn from ``default_rng(APPEARANCE_SEED + i)`` (a stand-in for a colour histogram or re-id
-embedding), and each frame reports ``normalise(s_i + N(0, APPEARANCE_NOISE^2 I))``.
+drawn from ``default_rng(APPEARANCE_SEED + i)`` (a stand-in for a re-id embedding), and each
+frame reports ``normalise(s_i + N(0, APPEARANCE_NOISE^2 I))``. The simulator's
+:class:`~rldwa.perception.pipeline.PersonLocalizer` compares them as embeddings:
+:func:`~rldwa.perception.appearance.cosine_distance` within ``APPEARANCE_GATE``
+(:func:`localizer_options`; real frames use the torso colour histogram and Bhattacharyya).
 
 A walker is *occluded* when the segment from the camera to its centre passes closer than a
 body radius to the centre of another walker nearer to the camera (whole-body occlusion; partial
@@ -24,10 +27,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from rldwa.geometry import Pose2D
+from rldwa.perception.appearance import cosine_distance
 from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.camera import Camera
 from rldwa.sim.pedestrians import Walker
@@ -41,6 +46,14 @@ APPEARANCE_DIM = 16
 APPEARANCE_SEED = 7100
 #: Per-component standard deviation of the per-frame appearance noise (a unit signature).
 APPEARANCE_NOISE = 0.05
+#: Largest cosine distance ``(1 - cos) / 2`` of a feature to the target's signature: cos >= 0.8
+#: (a frame's noise alone gives cos ~0.98; two random 16-d signatures reach 0.8 with p ~0.01 %).
+APPEARANCE_GATE = 0.1
+
+
+def localizer_options() -> dict[str, Any]:
+    """The :class:`~rldwa.perception.pipeline.PersonLocalizer` keywords for these features."""
+    return {"appearance_distance": cosine_distance, "appearance_gate": APPEARANCE_GATE}
 
 
 def appearance_signature(index: int) -> np.ndarray:
@@ -176,4 +189,5 @@ class People:
         return localizer.update(kps, depth, at, t, appearance=feats)
 
 
-__all__ = ["APPEARANCE_DIM", "People", "appearance_signature"]
+__all__ = ["APPEARANCE_DIM", "APPEARANCE_GATE", "People", "appearance_signature",
+           "localizer_options"]

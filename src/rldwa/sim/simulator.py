@@ -73,7 +73,7 @@ from rldwa.sim.gait import GaitPerson, has_gait
 from rldwa.sim.kinematics import integrate_twist_scalar, make_kinematics
 from rldwa.sim.lidar import Lidar, grid_arrays
 from rldwa.sim.pedestrians import ScriptedWalker, make_walker
-from rldwa.sim.people import People
+from rldwa.sim.people import People, localizer_options
 from rldwa.sim.person import PersonState, WalkingPerson
 from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MissChain
 from rldwa.types import Command, LaserScan, Odometry, PersonMeasurement
@@ -236,7 +236,9 @@ class Simulator:
         self.localizer: PersonLocalizer | None = None
         if cfg.sim.perception == "keypoints":
             self.localizer = PersonLocalizer(cc, tracking=cfg.tracking,
-                                             output_frame="base" if self._timed else "map")
+                                             output_frame="base" if self._timed else "map",
+                                             report_others=bool(scenario.others),
+                                             **localizer_options())
         self.person = WalkingPerson(scenario.person, cfg.person.radius)
         pe = cfg.person
         self.people = People(
@@ -248,8 +250,6 @@ class Simulator:
         #: None for a yielding person (a capture between steps then interpolates).
         self.walker: WalkingPerson | GaitPerson | None = (
             self.person if isinstance(self.people.walkers[0], ScriptedWalker) else None)
-        if self.localizer is not None:
-            self.localizer.report_others = bool(scenario.others)
         frame_rate = pc.rate_hz if pc.rate_hz > 0 else 1.0 / cfg.sim.dt
         self.frames = FrameClock(pc.rate_hz)
         self.misses = MissChain(pc.miss_prob, pc.miss_burst_s * frame_rate)
