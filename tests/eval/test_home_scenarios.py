@@ -33,8 +33,11 @@ def test_omni_rl_backs_off_in_the_corridor_turn_back() -> None:
 
 
 def test_random_sample_omni_rl() -> None:
-    for seed in (0, 1):
-        _check(run_episode(load_scenario("random", seed=seed), "omni-rl", seed).metrics)
+    sc = load_scenario("random", seed=2)  # two wandering others and a turn-back
+    assert len(sc.others) == 2
+    m = run_episode(sc, "omni-rl", 2).metrics
+    _check(m)
+    assert m.final_person_distance_m < 1.5 and m.target_switches == 0
 
 
 @pytest.mark.slow

@@ -207,6 +207,9 @@ class PersonFollower:
         if nav.status == "no_scan":  # REP 117: only NaN / out-of-range beams, nothing usable
             self._last = STOP
             return FollowerOutput(STOP, "stop", "scan has no usable beam (NaN or out of range)")
+        if search is not None and search.phase == "last_seen" and (
+                nav.status == "arrived" or nav.status in UNREACHABLE):
+            return self._rotate(search.reason, est, nav)  # at the place: look while it moves on
         limits = self.navigator.retreat_limits if nav.status == "retreat" else self.limits
         cmd = limits.clamp(nav.command)
         self._last = cmd

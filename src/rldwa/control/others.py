@@ -19,8 +19,12 @@ from rldwa.types import PersonMeasurement
 
 #: Association radius, m.
 GATE = 0.8
-#: An entry unseen this long is forgotten, s.
-FORGET = 1.0
+#: An entry unseen this long is forgotten, s (as the target's ``predict_horizon``: someone who
+#: walked at the robot and left the camera's view beside it is most likely still there). On
+#: random-0, run seed 2, a scripted walker seen in a few frames only walks into the robot from
+#: the side: 24 contact steps at 1 s, 20 at 3 s (its velocity is under-estimated; tracking people
+#: in the LiDAR scan would be needed).
+FORGET = 3.0
 #: Weight of a new finite-difference velocity, (0, 1].
 SMOOTH = 0.3
 #: Velocities are clipped to this walking speed, m/s.

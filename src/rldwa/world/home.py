@@ -11,7 +11,7 @@ own generator (so the apartment itself is the same as without it):
   legs to random lattice nodes (shortest lattice paths, simplified), at ``U(0.4, 0.7)`` m/s
   after ``U(0, 10)`` s.
 
-The duration grows by the added walking time.
+The duration grows by the added walking time (the apartment's margin over the walk time kept).
 """
 
 from __future__ import annotations
@@ -118,9 +118,10 @@ def add_home_life(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     """The apartment with turn-backs and 0-2 other walkers (module docstring)."""
     route = with_turn_backs(scenario.person, rng)
     others = wandering_routes(scenario, rng, int(rng.integers(0, 3)))
-    extra = route.walk_time - scenario.person.walk_time
+    # the apartment's margin over the walk time (10 s) kept, rounded once as the apartment's
+    margin = round(scenario.duration - scenario.person.walk_time)
     return dataclasses.replace(scenario, person=route, others=others,
-                               duration=round(scenario.duration + extra, 1))
+                               duration=round(route.walk_time + margin, 1))
 
 
 __all__ = ["add_home_life", "wandering_routes", "with_turn_backs"]
