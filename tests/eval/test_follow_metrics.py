@@ -51,3 +51,8 @@ def test_switch_to_another_walker_lost_and_reacquired_and_stuck() -> None:
     # standing 2 m from the person while following (not arrived, not retreating): stuck
     assert d.stuck_s == pytest.approx((20 - 4) * 0.05)
     assert d.final_mode == "follow" and d.final_reason == "no_admissible"
+    # another walker brushing past the target, both within the gate of the (lagging) estimate,
+    # the other one nearer to it: not a switch
+    log["person"] = np.tile([1.6, 0.0], (n, 1))
+    log["others"] = np.tile([[2.3, 0.0]], (n, 1, 1))
+    assert diagnostics(log, tr.to_arrays()).target_switches == 0

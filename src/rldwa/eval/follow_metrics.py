@@ -7,7 +7,8 @@ Computed from the simulator's ground-truth log and the follower's per-step :clas
   person's disc (the target or another walker; a person walking into a standing robot counts);
 - ``time_too_close_s``: time with the target closer than ``follow.min_distance`` (centres);
 - ``target_switches``: times the follower's person estimate moved onto someone else (it is
-  within ``WRONG_GATE`` of another walker who is nearer to it than the target);
+  within ``WRONG_GATE`` of another walker and farther than ``WRONG_GATE`` from the target: a
+  walker brushing past the target, both near the estimate, is not a switch);
   ``time_on_wrong_person_s``: time spent so;
 - ``lost_events``: entries into the ``search`` mode; ``reacquire_time_s``: mean time from an
   entry to the next ``follow`` step (a search that never ends counts up to the run's end; 0 when
@@ -127,7 +128,7 @@ def diagnostics(
             d_tgt = np.hypot(*(goal - person).T)
             with np.errstate(invalid="ignore"):
                 near = np.nanmin(np.where(np.isfinite(d_oth), d_oth, np.inf), axis=1)
-                wrong = np.isfinite(goal).all(axis=1) & (near < WRONG_GATE) & (near < d_tgt)
+                wrong = np.isfinite(goal).all(axis=1) & (near < WRONG_GATE) & (d_tgt > WRONG_GATE)
             switches = _rising(wrong)
             wrong_s = float(np.count_nonzero(wrong) * dt)
         search = mode == "search"
