@@ -96,6 +96,33 @@ def test_camera_path_pairs_depth_by_stamp_and_places_with_odometry():
     assert m.x == pytest.approx(0.5 - ey, abs=1e-6) and m.y == pytest.approx(1.0 + ex, abs=1e-6)
 
 
+def test_colour_before_its_depth_waits_for_it_and_pairs_the_nearest():
+    """Colour and aligned depth arrive in either order; a colour image is processed once no
+    later depth can be nearer its stamp, with the depth nearest it."""
+    rgb, depth = F.scene()
+    far = np.full_like(depth, 4000)  # a wrong pairing would place the person at 4 m
+    path = CameraPath(FramePerception(F.Oracle(), F_camera()))
+    path.on_camera_info(SimpleNamespace(width=F.W, height=F.H,
+                                        k=[F.FX, 0, F.PPX, 0, F.FY, F.PPY, 0, 0, 1]))
+    path.on_depth(_msg(far, "16UC1", t=0.9))
+    path.on_depth(_msg(far, "16UC1", t=0.933))
+    # the depth of this frame is 1 ms early and arrives after the colour image
+    assert path.on_image(_msg(rgb, "rgb8", t=1.0), default_pose=(0, 0, 0)) is None
+    m = path.on_depth(_msg(depth, "16UC1", t=0.999))
+    ex, _ = F.expected_position(2.0)
+    assert m is not None and m.stamp == pytest.approx(1.0) and m.x == pytest.approx(ex, abs=0.03)
+    # depth first, then its colour: processed at once
+    path.on_depth(_msg(depth, "16UC1", t=1.033))
+    m = path.on_image(_msg(rgb, "rgb8", t=1.033), default_pose=(0, 0, 0))
+    assert m is not None and m.x == pytest.approx(ex, abs=0.03)
+    # a waiting image is replaced by a newer one (only the newest waits)
+    assert path.on_image(_msg(rgb, "rgb8", t=1.066), default_pose=(0, 0, 0)) is None
+    assert path.on_image(_msg(rgb, "rgb8", t=1.1), default_pose=(0, 0, 0)) is None
+    m = path.on_depth(_msg(depth, "16UC1", t=1.1))
+    assert m is not None and m.stamp == pytest.approx(1.1)
+    assert path.on_depth(_msg(depth, "16UC1", t=1.133)) is None  # nothing waits any more
+
+
 def F_camera():
     from rldwa.config import CameraConfig
 
@@ -131,3 +158,34 @@ def test_camera_bag_replays_to_commands_with_mediapipe(tmp_path: Path):
     bag = F.write_camera_bag(tmp_path / "bag.mcap", n=15, storage="mcap")
     _, people, records = _replay(bag, "mediapipe")
     _assert_drives_to_the_person(people, records)
+
+
+def test_cli_replay_camera_locates_the_person_from_the_images(tmp_path: Path, capsys):
+    import json
+
+    from rldwa.cli import main
+
+    bag = F.write_camera_bag(tmp_path / "bag", n=15)
+    out = tmp_path / "cmds.json"
+    assert main(["replay", str(bag), "--camera", "--pose-backend", "oracle",
+                 "--controller", "omni-p", "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["meta"]["camera"] == "oracle" and data["meta"]["messages"]["person"] >= 10
+    late = [r for r in data["records"] if r["time"] > data["records"][0]["time"] + 0.5]
+    assert late and all(r["mode"] == "follow" for r in late)
+    assert all(r["vx"] > 0.05 and r["omega"] > 0 for r in late[-5:])
+    capsys.readouterr()
+    assert main(["replay", str(bag), str(bag), "--camera", "--pose-backend", "oracle"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--camera reads one bag" in err
+
+
+@pytest.mark.skipif(pose_available("mediapipe"), reason="the 'pose' extra is installed")
+def test_cli_replay_camera_without_the_pose_extra_is_one_line(tmp_path: Path, capsys):
+    from rldwa.cli import main
+
+    bag = F.write_camera_bag(tmp_path / "bag", n=3)
+    assert main(["replay", str(bag), "--camera", "--out", str(tmp_path / "c.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("rldwa: error: ") and "pose" in err
+    assert not (tmp_path / "c.csv").exists()

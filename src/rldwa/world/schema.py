@@ -120,6 +120,16 @@ class _Reader:
             raise self.fail(f"{where} must be true or false, got {_short(value)}")
         return value
 
+    def sequence(self, value: Any, where: str, what: str, limit: int,
+                 unit: str = "entries") -> list[Any]:
+        """``value`` (None: empty) as a list of at most ``limit`` items, else a one-line error."""
+        value = [] if value is None else value
+        if not isinstance(value, list):
+            raise self.fail(f"{where} must be a list{what}, got {_short(value)}")
+        if len(value) > limit:
+            raise self.fail(f"{where} has {len(value)} {unit}, more than the limit of {limit}")
+        return value
+
     def string(self, value: Any, where: str) -> str:
         if not isinstance(value, str) or not value.strip():
             raise self.fail(f"{where} must be a non-empty string, got {_short(value)}")
@@ -142,12 +152,7 @@ def _inline_map(spec: Any, unknown_is_obstacle: bool, r: _Reader) -> OccupancyGr
         raise r.fail(f"map.size must be positive, got {size.tolist()}")
     res = r.number(m.get("resolution", 0.05), "map.resolution", positive=True)
     origin = r.vector(m.get("origin", [0.0, 0.0]), 2, "map.origin", "[x, y] in m")
-    obstacles = m.get("obstacles", []) or []
-    if not isinstance(obstacles, list):
-        raise r.fail(f"map.obstacles must be a list, got {_short(obstacles)}")
-    if len(obstacles) > MAX_OBSTACLES:
-        raise r.fail(f"map.obstacles has {len(obstacles)} entries, more than the limit of "
-                     f"{MAX_OBSTACLES}")
+    obstacles = r.sequence(m.get("obstacles") or None, "map.obstacles", "", MAX_OBSTACLES)
     try:
         rows, cols = check_grid_size(float(size[0]), float(size[1]), res, "map")
     except MapError as exc:
@@ -229,11 +234,8 @@ def scenario_from_dict(
                      "[x, y, theta] (m, m, rad)")
 
     person = parse_route(r, r.required(top, "person", "person"), "person")
-    raw_others = top.get("others", []) or []
-    if not isinstance(raw_others, list):
-        raise r.fail(f"others must be a list of {{route, speed, ...}}, got {_short(raw_others)}")
-    if len(raw_others) > MAX_OTHERS:
-        raise r.fail(f"others has {len(raw_others)} entries, more than the limit of {MAX_OTHERS}")
+    raw_others = r.sequence(top.get("others") or None, "others", " of {route, speed, ...}",
+                            MAX_OTHERS)
     others = tuple(parse_route(r, o, f"others[{i}]") for i, o in enumerate(raw_others))
 
     duration = r.number(top.get("duration", 90.0), "duration", positive=True,
@@ -271,12 +273,8 @@ def parse_route(r: _Reader, data: Any, where: str) -> PersonRoute:
                      limit=MAX_SPEED)
     delay = r.number(block.get("start_delay", 0.0), f"{where}.start_delay", nonnegative=True,
                      limit=MAX_DURATION)
-    raw_pauses = block.get("pauses", []) or []
-    if not isinstance(raw_pauses, list):
-        raise r.fail(f"{where}.pauses must be a list of {{at, seconds}}, got {_short(raw_pauses)}")
-    if len(raw_pauses) > MAX_PAUSES:
-        raise r.fail(f"{where}.pauses has {len(raw_pauses)} entries, more than the limit of "
-                     f"{MAX_PAUSES}")
+    raw_pauses = r.sequence(block.get("pauses") or None, f"{where}.pauses",
+                            " of {at, seconds}", MAX_PAUSES)
     pauses = []
     for i, p in enumerate(raw_pauses):
         at_where = f"{where}.pauses[{i}]"
