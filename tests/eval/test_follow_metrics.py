@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rldwa.eval.follow_metrics import FollowTrace, diagnostics
+from rldwa.eval.follow_metrics import FollowTrace, crossings, diagnostics
 
 
 def _log(n: int) -> dict[str, np.ndarray]:
@@ -56,3 +56,19 @@ def test_switch_to_another_walker_lost_and_reacquired_and_stuck() -> None:
     log["person"] = np.tile([1.6, 0.0], (n, 1))
     log["others"] = np.tile([[2.3, 0.0]], (n, 1, 1))
     assert diagnostics(log, tr.to_arrays()).target_switches == 0
+
+
+def test_crossings_count_walkers_entering_between_robot_and_person() -> None:
+    t = np.linspace(0.0, 1.0, 41)
+    robot = np.zeros((41, 3))
+    person = np.tile([4.0, 0.0], (41, 1))
+    across = np.column_stack((np.full(41, 2.0), 2.0 - 4.0 * t))  # walks across at x = 2
+    behind = np.column_stack((np.full(41, 5.0), 2.0 - 4.0 * t))  # behind the person: none
+    there_and_back = np.column_stack((np.full(41, 1.0), 0.8 * np.cos(2 * np.pi * t)))
+    lingering = np.column_stack((np.full(41, 1.0), 0.3 * np.cos(2 * np.pi * t)))
+    assert crossings(robot, person, across[:, None, :]) == 1
+    assert crossings(robot, person, behind[:, None, :]) == 0
+    assert crossings(robot, person, there_and_back[:, None, :]) == 2  # across and back
+    assert crossings(robot, person, lingering[:, None, :]) == 1  # stays in between: once
+    both = np.stack((across, behind), axis=1)
+    assert crossings(robot, person, both) == 1

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rldwa.config import load_config
 from rldwa.eval.runner import run_episode
 from rldwa.world.registry import list_scenarios, load_scenario
 
@@ -40,12 +41,15 @@ def test_random_sample_omni_rl() -> None:
     assert m.final_person_distance_m < 1.5 and m.target_switches == 0
 
 
+REAL = load_config({}, profile="real")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
 def test_every_scenario_file(controller: str) -> None:
     for name in list_scenarios():
         for seed in range(7):
-            m = run_episode(load_scenario(name), controller, seed).metrics
+            m = run_episode(load_scenario(name), controller, seed, REAL).metrics
             if controller == "omni-rl":
                 _check(m)
                 assert m.final_person_distance_m < 1.5, (name, seed, m.final_reason)
@@ -54,12 +58,14 @@ def test_every_scenario_file(controller: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
 def test_500_random_apartments(controller: str) -> None:
-    ms = [run_episode(load_scenario("random", seed=s), controller, s).metrics for s in range(500)]
+    ms = [run_episode(load_scenario("random", seed=s), controller, s, REAL).metrics
+          for s in range(500)]
     near = np.mean([m.final_person_distance_m < 1.5 for m in ms])
-    crossings = sum(len(load_scenario("random", seed=s).others) for s in range(500))
+    switches, cross = sum(m.target_switches for m in ms), sum(m.crossings for m in ms)
     print(f"\n{controller}: walls {sum(m.wall_collisions > 0 for m in ms)}, contacts "
           f"{sum(m.person_contacts > 0 for m in ms)}, near {100 * near:.1f} %, switches "
-          f"{sum(m.target_switches for m in ms)} ({crossings} walkers)")
+          f"{switches} in {cross} crossings")
     if controller == "omni-rl":
         assert all(m.wall_collisions == 0 and m.person_contacts == 0 for m in ms)
         assert near >= 0.95
+        assert switches <= max(cross, 1) / 100

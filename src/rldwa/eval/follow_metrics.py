@@ -9,6 +9,9 @@ Computed from the simulator's ground-truth log and the follower's per-step :clas
 - ``target_switches``: times the follower's person estimate moved onto someone else (it is
   within ``WRONG_GATE`` of another walker and farther than ``WRONG_GATE`` from the target: a
   walker brushing past the target, both near the estimate, is not a switch);
+  ``crossings``: times another walker's centre entered the corridor of half-width
+  ``CROSS_WIDTH`` around the robot-target segment (between them, not behind either), the
+  occasions for a switch (the issue's rate: switches per 100 crossings);
   ``time_on_wrong_person_s``: time spent so;
 - ``lost_events``: entries into the ``search`` mode; ``reacquire_time_s``: mean time from an
   entry to the next ``follow`` step (a search that never ends counts up to the run's end; 0 when
@@ -28,6 +31,8 @@ import numpy as np
 
 #: The estimate counts as on another walker within this distance of them, m.
 WRONG_GATE = 0.6
+#: Half-width of the robot-target corridor a crossing walker enters, m (two body radii).
+CROSS_WIDTH = 0.5
 #: Below this planar speed the robot counts as standing, m/s.
 STUCK_SPEED = 0.05
 #: Standing farther than ``truncate_distance`` plus this from the person counts as stuck, m.
@@ -76,6 +81,22 @@ class FollowDiagnostics(NamedTuple):
     final_person_distance_m: float
     final_mode: str
     final_reason: str
+    crossings: int = 0
+
+
+def crossings(robot: np.ndarray, person: np.ndarray, others: np.ndarray) -> int:
+    """Entries of other walkers into the robot-target corridor (module docstring).
+
+    ``robot`` (N, >=2), ``person`` (N, 2), ``others`` (N, K, 2) positions, m.
+    """
+    a, b = robot[:, None, :2], person[:, None, :]
+    ab = b - a
+    n2 = np.maximum(np.sum(ab * ab, axis=-1), 1e-12)
+    u = np.sum((others - a) * ab, axis=-1) / n2  # (N, K) along the segment
+    foot = a + np.clip(u, 0.0, 1.0)[..., None] * ab
+    d = np.hypot(*(others - foot).transpose(2, 0, 1))
+    inside = (u > 0.0) & (u < 1.0) & (d < CROSS_WIDTH)
+    return int(sum(_rising(inside[:, k]) for k in range(inside.shape[1])))
 
 
 def _rising(flags: np.ndarray) -> int:
@@ -115,13 +136,16 @@ def diagnostics(
     speed = np.hypot(*np.asarray(log["robot_vel"], float)[1:, :2].T)
     n = len(robot)
     switches, wrong_s, lost, reacq, stuck = 0, 0.0, 0, 0.0, 0.0
+    others = log.get("others")
+    n_cross = 0
+    if others is not None and np.asarray(others).size:
+        n_cross = crossings(robot, person, np.asarray(others, float)[1:])
     mode_last, reason_last = "", ""
     if trace is not None and len(trace["mode"]) == n and n > 0:
         mode = np.asarray(trace["mode"], dtype=object)
         reason = np.asarray(trace["reason"], dtype=object)
         goal = np.asarray(trace["goal"], float).reshape(-1, 2)
         mode_last, reason_last = str(mode[-1]), str(reason[-1])
-        others = log.get("others")
         if others is not None and np.asarray(others).size:
             oth = np.asarray(others, float)[1:]  # (n, K, 2)
             d_oth = np.hypot(oth[..., 0] - goal[:, None, 0], oth[..., 1] - goal[:, None, 1])
@@ -156,7 +180,8 @@ def diagnostics(
         final_person_distance_m=float(dist[-1]) if n else float("nan"),
         final_mode=mode_last,
         final_reason=reason_last,
+        crossings=n_cross,
     )
 
 
-__all__ = ["FollowDiagnostics", "FollowTrace", "diagnostics"]
+__all__ = ["FollowDiagnostics", "FollowTrace", "crossings", "diagnostics"]

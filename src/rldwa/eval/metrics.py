@@ -56,8 +56,9 @@ class RunMetrics:
     min_person_distance_m, mean_person_distance_m : float
         Robot-person centre distance, m.
     time_too_close_s, target_switches, time_on_wrong_person_s, lost_events, reacquire_time_s, \
-stuck_s, final_person_distance_m, final_mode, final_reason
-        Personal space, identity, losses, being stuck and how the run ended.
+stuck_s, final_person_distance_m, final_mode, final_reason, crossings
+        Personal space, identity, losses, being stuck, how the run ended, and how often
+        another walker crossed between robot and person.
     mean_abs_domega : float
         Mean absolute change of the executed yaw rate between steps, rad/s (smoothness).
     steps : int
@@ -96,6 +97,7 @@ stuck_s, final_person_distance_m, final_mode, final_reason
     final_person_distance_m: float = float("nan")
     final_mode: str = ""
     final_reason: str = ""
+    crossings: int = 0
 
     def to_dict(self) -> dict[str, float | int | str]:
         """A JSON-ready dict."""
@@ -220,6 +222,7 @@ def compute_metrics(
         final_person_distance_m=diag.final_person_distance_m,
         final_mode=diag.final_mode,
         final_reason=diag.final_reason,
+        crossings=diag.crossings,
     )
 
 
