@@ -125,9 +125,12 @@ class People:
                 return 4
         return 0
 
-    def occluded(self, pose: Pose2D, index: int) -> bool:
-        """Whether walker ``index`` is hidden from the camera at ``pose`` by another walker."""
+    def occluded(self, pose: Pose2D, index: int, state: PersonState | None = None) -> bool:
+        """Whether walker ``index`` (at ``state``, default its current one) is hidden from the
+        camera at ``pose`` by another walker (the others at their current states)."""
         p = self.positions()
+        if state is not None:
+            p[index] = (state[0], state[1])
         c = np.array([pose[0], pose[1]], dtype=float)
         d = p[index] - c
         length = float(np.hypot(*d))

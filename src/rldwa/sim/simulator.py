@@ -481,6 +481,8 @@ class Simulator:
                                                         twist[1], twist[2], a))
                 person_c = self._person_at(tc, t_prev)
                 vis_c = self.camera.sees(self.grid, pose_c, (person_c[0], person_c[1]))
+                if vis_c and self.people.others:  # hidden behind another walker (as `visible`)
+                    vis_c = not self.people.occluded(pose_c, 0, person_c)
             odom_c = pose_c
             if self.odometry.drift > 0 and prev is not None:
                 odom_c = self.odometry.at(prev, pose_c)
