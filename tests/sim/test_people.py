@@ -11,6 +11,7 @@ from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.camera import Camera
 from rldwa.sim.pedestrians import ScriptedWalker, SocialForceWalker
 from rldwa.sim.people import People, localizer_options
+from rldwa.types import Command
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
 
@@ -83,3 +84,30 @@ def test_yielding_walker_steers_around_a_standing_robot_and_the_walls() -> None:
     assert min(math.hypot(scripted.advance(t, 0.05, robot).x - 2.0,
                           scripted.advance(t, 0.05, robot).y)
                for t in np.arange(0, 15, 0.05)) < 0.1  # the scripted one walks right through
+
+
+def test_real_profile_frames_do_not_see_the_target_through_another_walker() -> None:
+    """Frames captured between control steps (real profile) hide the target behind a walker
+    crossing the line of sight, as the step's own view does: nothing measured on the walker."""
+    from rldwa.config import load_config
+    from rldwa.geometry import Pose2D
+    from rldwa.sim.simulator import Simulator
+    from rldwa.world.scenario import Scenario
+
+    target = PersonRoute(np.array([[4.0, 0.0], [4.0, 0.05]]), 0.01)
+    # crossing 0.6 m in front of the target: a measurement at its depth would pass the gates
+    crossing = PersonRoute(np.array([[3.4, -2.0], [3.4, 2.0]]), 0.6, start_delay=1.0)
+    sc = Scenario("crossing", _room(), Pose2D(0.0, 0.0, 0.0), target, 6.0, others=(crossing,))
+    on_walker = 0
+    for seed in range(3):
+        sim = Simulator(sc, load_config({}, profile="real"), rng=np.random.default_rng(seed))
+        hidden = 0
+        for _ in range(100):  # creeping forward: frames between steps see from new poses
+            obs = sim.step(Command(0.02, 0.0, 0.0))
+            hidden += not obs.person_visible
+            m = obs.person
+            if m is not None:  # robot frame ~ map frame here (heading 0, x < 0.1 m)
+                w = sim.people.positions()[1]
+                on_walker += math.hypot(m.x + obs.odom.x - w[0], m.y - w[1]) < 0.35
+        assert hidden > 5  # the walker did pass in front
+    assert on_walker == 0
