@@ -56,6 +56,11 @@ def test_switch_to_another_walker_lost_and_reacquired_and_stuck() -> None:
     log["person"] = np.tile([1.6, 0.0], (n, 1))
     log["others"] = np.tile([[2.3, 0.0]], (n, 1, 1))
     assert diagnostics(log, tr.to_arrays()).target_switches == 0
+    # looking for the person before the first sighting is not losing them
+    first = FollowTrace()
+    for k in range(1, n):
+        first.append("search" if k < 4 else "follow", "", (2.0, 0.0))
+    assert diagnostics(log, first.to_arrays()).lost_events == 0
 
 
 def test_crossings_count_walkers_entering_between_robot_and_person() -> None:

@@ -13,7 +13,8 @@ Computed from the simulator's ground-truth log and the follower's per-step :clas
   ``CROSS_WIDTH`` around the robot-target segment (between them, not behind either), the
   occasions for a switch (the issue's rate: switches per 100 crossings);
   ``time_on_wrong_person_s``: time spent so;
-- ``lost_events``: entries into the ``search`` mode; ``reacquire_time_s``: mean time from an
+- ``lost_events``: entries into the ``search`` mode after the first ``follow`` step (before the
+  first sighting the robot only looks for the person); ``reacquire_time_s``: mean time from an
   entry to the next ``follow`` step (a search that never ends counts up to the run's end; 0 when
   the person was never lost);
 - ``stuck_s``: time the robot stood (planar speed < ``STUCK_SPEED``) while following, neither
@@ -156,6 +157,8 @@ def diagnostics(
             switches = _rising(wrong)
             wrong_s = float(np.count_nonzero(wrong) * dt)
         search = mode == "search"
+        seen = np.flatnonzero(mode == "follow")
+        search &= np.arange(n) > (seen[0] if len(seen) else n)  # not before the first sighting
         lost = _rising(search)
         if lost:
             starts = np.flatnonzero(search & ~np.r_[False, search[:-1]])
