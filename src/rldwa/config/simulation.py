@@ -32,6 +32,11 @@ class PersonConfig:
         Rate of short unscripted stops while walking, 1/s (0: none).
     stop_s : float
         Mean length of such a stop (exponential), s.
+    behaviour : {"scripted", "yielding"}
+        How the person and the scenario's other walkers move (:mod:`rldwa.sim.pedestrians`):
+        ``scripted`` walks the route and never yields (the worst case); ``yielding`` is the
+        social force model (Helbing & Molnar 1995) steering around the robot, the others and
+        the walls.
     """
 
     radius: float = 0.25
@@ -41,11 +46,16 @@ class PersonConfig:
     speed_jitter: float = 0.0
     stop_rate_hz: float = 0.0
     stop_s: float = 1.0
+    behaviour: Literal["scripted", "yielding"] = "scripted"
 
     def __post_init__(self) -> None:
         _positive(self, "radius", "speed", "sway_freq_hz", "stop_s")
         _nonnegative(self, "sway_amplitude", "stop_rate_hz")
         _fraction(self, "speed_jitter")
+        if self.behaviour not in ("scripted", "yielding"):
+            raise ConfigError(
+                f"person.behaviour must be 'scripted' or 'yielding', got {self.behaviour!r}"
+            )
 
 
 @dataclass(frozen=True)
