@@ -22,7 +22,7 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput
-from rldwa.rl.env import NavigatorFactory, YawTask, yaw_reward
+from rldwa.rl.yaw_task import NavigatorFactory, YawTask, yaw_reward
 from rldwa.world.registry import load_scenario
 from rldwa.world.scenario import Scenario
 
