@@ -42,6 +42,14 @@ def _fraction(obj: Any, *names: str, closed: bool = False) -> None:
                 f"{_group(obj)}.{n} must lie in [0, 1{']' if closed else ')'}, got {short(v)}")
 
 
+def _one_of(obj: Any, name: str, options: tuple[str, ...]) -> None:
+    """``obj.name`` must be one of ``options`` (the names of a ``Literal`` field)."""
+    v = getattr(obj, name)
+    if v not in options:
+        shown = " or ".join(repr(o) for o in options)
+        raise ConfigError(f"{_group(obj)}.{name} must be {shown}, got {v!r}")
+
+
 def _group(obj: Any) -> str:
     return type(obj).__name__.removesuffix("Config").lower() or "config"
 

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from rldwa.dataclass_io import _fraction, _nonnegative, _positive
+from rldwa.dataclass_io import _fraction, _nonnegative, _one_of, _positive
 from rldwa.errors import ConfigError
 
 __all__ = ["CameraConfig", "LidarConfig", "PerceptionConfig", "TrackingConfig"]
@@ -150,10 +150,7 @@ class PerceptionConfig:
         _nonnegative(self, "rate_hz", "latency_s")
         _positive(self, "miss_burst_s")
         _fraction(self, "miss_prob", "false_prob")
-        if self.sync not in ("capture", "latest"):
-            raise ConfigError(
-                f"perception.sync must be 'capture' or 'latest', got {self.sync!r}"
-            )
+        _one_of(self, "sync", ("capture", "latest"))
 
 
 @dataclass(frozen=True)

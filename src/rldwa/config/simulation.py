@@ -5,8 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from rldwa.dataclass_io import _fraction, _nonnegative, _positive
-from rldwa.errors import ConfigError
+from rldwa.dataclass_io import _fraction, _nonnegative, _one_of, _positive
 
 __all__ = ["PersonConfig", "SimConfig"]
 
@@ -52,10 +51,7 @@ class PersonConfig:
         _positive(self, "radius", "speed", "sway_freq_hz", "stop_s")
         _nonnegative(self, "sway_amplitude", "stop_rate_hz")
         _fraction(self, "speed_jitter")
-        if self.behaviour not in ("scripted", "yielding"):
-            raise ConfigError(
-                f"person.behaviour must be 'scripted' or 'yielding', got {self.behaviour!r}"
-            )
+        _one_of(self, "behaviour", ("scripted", "yielding"))
 
 
 @dataclass(frozen=True)
@@ -91,7 +87,4 @@ class SimConfig:
     def __post_init__(self) -> None:
         _positive(self, "dt")
         _nonnegative(self, "ideal_noise")
-        if self.perception not in ("ideal", "keypoints"):
-            raise ConfigError(
-                f"sim.perception must be 'ideal' or 'keypoints', got {self.perception!r}"
-            )
+        _one_of(self, "perception", ("ideal", "keypoints"))
