@@ -5,8 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from rldwa.dataclass_io import _fraction, _nonnegative, _positive
-from rldwa.errors import ConfigError
+from rldwa.dataclass_io import _fraction, _nonnegative, _one_of, _positive
 
 __all__ = ["PersonConfig", "SimConfig"]
 
@@ -32,6 +31,11 @@ class PersonConfig:
         Rate of short unscripted stops while walking, 1/s (0: none).
     stop_s : float
         Mean length of such a stop (exponential), s.
+    behaviour : {"scripted", "yielding"}
+        How the person and the scenario's other walkers move (:mod:`rldwa.sim.pedestrians`):
+        ``scripted`` walks the route and never yields (the worst case); ``yielding`` is the
+        social force model (Helbing & Molnar 1995) steering around the robot, the others and
+        the walls.
     """
 
     radius: float = 0.25
@@ -41,11 +45,13 @@ class PersonConfig:
     speed_jitter: float = 0.0
     stop_rate_hz: float = 0.0
     stop_s: float = 1.0
+    behaviour: Literal["scripted", "yielding"] = "scripted"
 
     def __post_init__(self) -> None:
         _positive(self, "radius", "speed", "sway_freq_hz", "stop_s")
         _nonnegative(self, "sway_amplitude", "stop_rate_hz")
         _fraction(self, "speed_jitter")
+        _one_of(self, "behaviour", ("scripted", "yielding"))
 
 
 @dataclass(frozen=True)
@@ -81,7 +87,4 @@ class SimConfig:
     def __post_init__(self) -> None:
         _positive(self, "dt")
         _nonnegative(self, "ideal_noise")
-        if self.perception not in ("ideal", "keypoints"):
-            raise ConfigError(
-                f"sim.perception must be 'ideal' or 'keypoints', got {self.perception!r}"
-            )
+        _one_of(self, "perception", ("ideal", "keypoints"))
