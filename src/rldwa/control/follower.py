@@ -39,11 +39,13 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.control.heading import HeadingController, HeadingInput, ProportionalHeading
+from rldwa.control.lidar_people import LidarPeopleTracker
 from rldwa.control.others import OthersTracker
 from rldwa.control.search import Search
 from rldwa.control.target import PersonTracker, TargetEstimate, TargetEstimator, los_rate
 from rldwa.control.watchdog import input_problem
 from rldwa.geometry import bearing_error
+from rldwa.planning.dwa.proximity import threatened
 from rldwa.planning.navigator import Navigator, NavOutput
 from rldwa.types import STOP, Command, Drive, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.grid import OccupancyGrid
@@ -137,6 +139,7 @@ class PersonFollower:
         self.target = TargetEstimator(t.alpha, t.beta, f.predict_horizon, t.max_speed, t.gate)
         self.tracker = PersonTracker(self.config.perception.sync, estimator=self.target)
         self.others = OthersTracker()
+        self.lidar_people = LidarPeopleTracker(grid)
         self.search = Search(grid, self.navigator.planner, self.config.robot.radius,
                              f.search_omega, f.predict_horizon)
         self.reset()
@@ -148,6 +151,7 @@ class PersonFollower:
         self.navigator.reset()
         self.search.reset()
         self.others.reset()
+        self.lidar_people.reset()
         self._nav_status = ""
         self._last = STOP
         self._last_side = 1.0
@@ -170,9 +174,12 @@ class PersonFollower:
         odom: Odometry = inp.odom  # type: ignore[assignment]
         scan: LaserScan = inp.scan  # type: ignore[assignment]
         self.tracker.observe(odom, inp.person)
+        self.others.update(inp.time, inp.others or ())
+        self.lidar_people.update(scan, odom)
+        people = np.vstack((self.others.states(inp.time), self.lidar_people.states(inp.time)))
         est = self.tracker.estimate(inp.time)
         if est is None:
-            return self._rotate("person never seen", est)
+            return self._rotate("person never seen", est, inp, people)
         dth = bearing_error((odom.x, odom.y, odom.theta), (est.x, est.y))
         if inp.person is not None and abs(dth) > 1e-3:
             self._last_side = math.copysign(1.0, dth)
@@ -187,7 +194,7 @@ class PersonFollower:
                                       self._nav_status in UNREACHABLE)
             if search.goal is None:  # look around (also once given up: the reason says so)
                 self._nav_status = ""
-                return self._rotate(search.reason, est)
+                return self._rotate(search.reason, est, inp, people)
             goal = search.goal
             dth = bearing_error((odom.x, odom.y, odom.theta), (goal[0], goal[1]))
 
@@ -197,8 +204,6 @@ class PersonFollower:
             omega = float(self.heading(HeadingInput(
                 d, dth, self._last.omega, scan, los_rate(est, odom), est.age, odom.omega,
                 self.tracker.placement_yaw)))
-        self.others.update(inp.time, inp.others or ())
-        people = self.others.states(inp.time)
         if not lost:
             people = np.vstack((np.array([[est.x, est.y, est.vx, est.vy]]), people))
         person = people if len(people) else None
@@ -210,7 +215,7 @@ class PersonFollower:
             return FollowerOutput(STOP, "stop", "scan has no usable beam (NaN or out of range)")
         if search is not None and search.phase == "last_seen" and (
                 nav.status == "arrived" or nav.status in UNREACHABLE):
-            return self._rotate(search.reason, est, nav)  # at the place: look while it moves on
+            return self._rotate(search.reason, est, inp, people, nav)  # at the place: look
         limits = self.navigator.retreat_limits if nav.status == "retreat" else self.limits
         cmd = limits.clamp(nav.command)
         self._last = cmd
@@ -218,10 +223,22 @@ class PersonFollower:
             return FollowerOutput(cmd, "search", search.reason, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
 
-    def _rotate(self, why: str, est: TargetEstimate | None, nav: NavOutput | None = None
-                ) -> FollowerOutput:
-        """Stand and turn toward the side where the person was last seen."""
-        cmd = self.limits.clamp(
-            Command(0.0, 0.0, self._last_side * self.config.follow.search_omega))
+    def _rotate(self, why: str, est: TargetEstimate | None, inp: FollowerInput,
+                people: np.ndarray, nav: NavOutput | None = None) -> FollowerOutput:
+        """Stand and turn toward the side where the person was last seen; if someone (seen by
+        the camera or in the scan) would come closer than ``min_distance``, back away or step
+        aside while turning (the navigator's retreat)."""
+        omega = self._last_side * self.config.follow.search_omega
+        odom: Odometry = inp.odom  # type: ignore[assignment]
+        xy = np.array([odom.x, odom.y])
+        if len(people) and threatened(xy, people, self.config.follow.min_distance,
+                                      self.config.dwa.sim_time):
+            nav = self.navigator.compute(inp.time, odom, inp.scan, xy, omega=omega,  # type: ignore[arg-type]
+                                         person=people)
+            if nav.status == "retreat":
+                cmd = self.navigator.retreat_limits.clamp(nav.command)
+                self._last = cmd
+                return FollowerOutput(cmd, "search", f"{why} (giving way)", est, nav)
+        cmd = self.limits.clamp(Command(0.0, 0.0, omega))
         self._last = cmd
         return FollowerOutput(cmd, "search", why, est, nav)

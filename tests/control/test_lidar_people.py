@@ -1,0 +1,97 @@
+"""LidarPeopleTracker: moving people in the scan, and the follower giving way to them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rldwa.config import Config, LidarConfig
+from rldwa.control.follower import FollowerInput, PersonFollower
+from rldwa.control.lidar_people import LidarPeopleTracker, scan_segments
+from rldwa.sim.lidar import Lidar
+from rldwa.types import LaserScan, Odometry
+from rldwa.world.grid import OccupancyGrid
+
+LIDAR = Lidar(LidarConfig())
+PERSON_R = Config().person.radius
+
+
+def _room() -> OccupancyGrid:
+    g = OccupancyGrid.empty((8.0, 6.0), 0.05)
+    for a, b in [((0, 0), (8, 0)), ((8, 0), (8, 6)), ((8, 6), (0, 6)), ((0, 6), (0, 0))]:
+        g.add_wall(a, b, 0.1)
+    return g
+
+
+def _scan(grid, pose, t, discs=(), rng=None) -> LaserScan:
+    d = np.array([[x, y, PERSON_R] for x, y in discs]).reshape(-1, 3)
+    return LIDAR.scan(grid, pose, rng, d, stamp=t)
+
+
+def test_segments_split_at_gaps_and_close_the_ring() -> None:
+    pts = np.array([[0.0, 0.0], [0.1, 0.0], [1.0, 0.0], [1.1, 0.0], [0.05, 0.05]])
+    segs = scan_segments(pts, 0.2)
+    assert sorted(sorted(s.tolist()) for s in segs) == [[0, 1, 4], [2, 3]]
+
+
+def test_a_walker_is_tracked_with_its_velocity_and_walls_and_a_chair_are_not(rng) -> None:
+    grid = _room()
+    seen = grid.copy()
+    grid.add_circle(5.0, 4.5, 0.25)  # a chair that is not in the robot's map
+    tr = LidarPeopleTracker(seen)
+    pose = np.array([2.0, 3.0, 0.3])
+    for k in range(15):  # 1.5 s of 10 Hz scans, the robot driving, a person crossing at 1 m/s
+        t = 0.1 * k
+        pose[0] += 0.03
+        walker = (3.5, 1.5 + 1.0 * t)
+        tr.update(_scan(grid, tuple(pose), t, [walker], rng), Odometry(*pose, stamp=t))
+    rows = tr.states(1.4)
+    assert rows.shape == (1, 4)  # the walker only: the chair never moved, walls are in the map
+    np.testing.assert_allclose(rows[0, :2], [3.5, 2.9], atol=0.1)
+    np.testing.assert_allclose(rows[0, 2:], [0.0, 1.0], atol=0.15)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                          st.just(math.inf), st.just(-math.inf)), min_size=0, max_size=400))
+def test_any_ranges_from_the_sensor_are_handled(ranges: list[float]) -> None:
+    tr = LidarPeopleTracker(_room())
+    n = max(len(ranges), 1)
+    scan = LaserScan(np.array(ranges, dtype=float), -math.pi, 2 * math.pi / n, 0.15, 12.0, 1.0)
+    tr.update(scan, Odometry(2.0, 3.0, 0.0, stamp=1.0))
+    assert np.isfinite(tr.states(1.0)).all()
+
+
+def _walk_at_the_robot_from_behind(follower: PersonFollower) -> float:
+    """The robot searches (person never seen by the camera), turned away from a person who walks
+    at it from behind at 1 m/s and on through where it stands; returns the closest distance."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 4.0, 3.0, 0.0
+    v = (0.0, 0.0, 0.0)  # the base executes each command (body frame)
+    closest = math.inf
+    for k in range(80):
+        t = dt * k
+        p = (1.5 + 1.0 * t, 3.0)
+        closest = min(closest, math.hypot(p[0] - x, p[1] - y))
+        scan = _scan(grid, (x, y, th), t, [p])
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, *v, stamp=t), scan, None))
+        c = out.command
+        v = (c.vx, c.vy, c.omega)
+        x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
+        y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
+        th += c.omega * dt
+    return closest
+
+
+def test_the_robot_gives_way_to_a_person_walking_at_it_from_behind() -> None:
+    f = PersonFollower(_room(), Config(), "omni")
+    gave_way = _walk_at_the_robot_from_behind(f)
+    f = PersonFollower(_room(), Config(), "omni")
+    f.lidar_people.min_points = 10**6  # blind to people in the scan: it only turns in place
+    blind = _walk_at_the_robot_from_behind(f)
+    contact = Config().robot.radius + PERSON_R
+    assert blind < contact
+    assert gave_way > contact + 0.1
