@@ -199,3 +199,16 @@ def test_scenarios_are_checked_with_the_runs_radii() -> None:
     big = merge_config(Config(), {"robot": {"radius": 0.6}})
     with pytest.raises(RldwaError, match=r"robot radius 0\.60"):
         evaluate(["s3-clutter"], ["diff"], 1, config=big, progress=False)
+
+
+def test_a_slower_walk_keeps_the_scenarios_time_after_the_walk() -> None:
+    from rldwa.eval.runner import SPEED_JITTER, vary_scenario
+
+    base = load_scenario("random", seed=3)
+    margin = base.duration - base.person.walk_time
+    for seed in range(20):
+        v = vary_scenario(base, np.random.default_rng(seed))
+        slower = v.person.speed < base.person.speed
+        assert abs(v.person.speed / base.person.speed - 1.0) <= SPEED_JITTER
+        assert v.duration - v.person.walk_time >= margin - 1e-9
+        assert (v.duration > base.duration) == slower
