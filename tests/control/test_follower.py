@@ -137,3 +137,17 @@ def test_target_estimator_predicts_then_holds() -> None:
     assert far.age == pytest.approx(5.0)
     est.update(PersonMeasurement(float("nan"), 0.0, 8.0))  # ignored
     assert est.estimate(8.0).age == pytest.approx(6.1)
+
+
+def test_a_single_false_detection_after_a_loss_is_not_taken_for_the_person() -> None:
+    est = TargetEstimator(predict_horizon=1.0)
+    for k in range(10):
+        est.update(PersonMeasurement(0.1 * k, 0.0, 0.1 * k))
+    est.update(PersonMeasurement(4.0, 3.0, 6.0))  # a phantom 5 s after the last sighting
+    assert est.estimate(6.0).x < 2.0
+    est.update(PersonMeasurement(0.0, 3.0, 20.0))  # a stale phantom does not confirm another
+    est.update(PersonMeasurement(4.0, 3.0, 25.0))
+    assert est.estimate(25.0).x < 2.0
+    est.update(PersonMeasurement(4.1, 3.0, 25.1))  # the person, seen twice: found again
+    e = est.estimate(25.1)
+    assert e.x == pytest.approx(4.1) and e.age == 0.0

@@ -7,7 +7,10 @@ An alpha-beta filter (a steady-state constant-velocity Kalman filter) on the mea
 
 A measurement further than ``gate`` from the prediction is a jump: an isolated one (a false
 detection) is ignored; the track restarts there only when the next measurement confirms it
-(within ``gate`` of the first), or at once when the estimate is older than ``predict_horizon``.
+(within ``gate`` of the first and ``CONFIRM_WITHIN`` s after it), also once the estimate is
+older than ``predict_horizon`` (a person found again costs one more frame; before, a single
+false detection after a loss was taken at once and sent the robot to a phantom: ``real``
+random-10, omni-rl, followed phantoms inside walls for 60 s).
 
 While the person is unseen the estimate is extrapolated with the last velocity for at most
 ``predict_horizon`` seconds and then held, so a person who disappears behind a door is still
@@ -22,6 +25,9 @@ from typing import NamedTuple
 import numpy as np
 
 from rldwa.types import Odometry, PersonMeasurement
+
+#: A jump is confirmed only by a measurement this soon after it, s (a few frames).
+CONFIRM_WITHIN = 1.0
 
 
 class TargetEstimate(NamedTuple):
@@ -80,6 +86,7 @@ class TargetEstimator:
         self._v = np.zeros(2)
         self._t: float | None = None
         self._jump: np.ndarray | None = None
+        self._jump_t = -math.inf
         self.last_seen: float | None = None
 
     @property
@@ -101,9 +108,11 @@ class TargetEstimator:
             return
         pred = self._x + self._v * min(dt, self.predict_horizon)
         r = zx - pred
-        if float(np.hypot(*r)) > self.gate and dt <= self.predict_horizon:
-            jump, self._jump = self._jump, zx
-            if jump is None or float(np.hypot(*(zx - jump))) > self.gate:
+        if float(np.hypot(*r)) > self.gate:
+            jump, jump_t = self._jump, self._jump_t
+            self._jump, self._jump_t = zx, float(z.stamp)
+            if jump is None or float(np.hypot(*(zx - jump))) > self.gate or \
+                    float(z.stamp) - jump_t > CONFIRM_WITHIN:
                 return  # unconfirmed: a false detection until the next one agrees
         self._jump = None
         if float(np.hypot(*r)) > self.gate or dt > self.predict_horizon:
