@@ -63,6 +63,17 @@ def test_switch_to_another_walker_lost_and_reacquired_and_stuck() -> None:
     assert diagnostics(log, first.to_arrays()).lost_events == 0
 
 
+def test_a_held_estimate_a_walker_passes_is_no_switch() -> None:
+    n = 21
+    log = _log(n)
+    log["others"] = np.tile([[5.0, 5.0]], (n, 1, 1))
+    for age, switches in ((0.1, 1), (2.0, 0)):  # fed by measurements / held while unseen
+        tr = FollowTrace()
+        for k in range(1, n):
+            tr.append("follow", "", (5.1, 5.0) if 5 <= k < 9 else (2.0, 0.0), age)
+        assert diagnostics(log, tr.to_arrays()).target_switches == switches
+
+
 def test_crossings_count_walkers_entering_between_robot_and_person() -> None:
     t = np.linspace(0.0, 1.0, 41)
     robot = np.zeros((41, 3))

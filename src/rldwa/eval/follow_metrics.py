@@ -8,7 +8,10 @@ Computed from the simulator's ground-truth log and the follower's per-step :clas
 - ``time_too_close_s``: time with the target closer than ``follow.min_distance`` (centres);
 - ``target_switches``: times the follower's person estimate moved onto someone else (it is
   within ``WRONG_GATE`` of another walker and farther than ``WRONG_GATE`` from the target: a
-  walker brushing past the target, both near the estimate, is not a switch);
+  walker brushing past the target, both near the estimate, is not a switch) while the estimate
+  is fresh (a measurement accepted within ``FRESH_AGE``: an estimate held or extrapolated while
+  the target is unseen, that a walker happens to pass, was not taken over by anyone; of the 7
+  position-only switches in 32 ``real`` random apartments, omni-rl, 5 were held estimates);
   ``crossings``: times another walker's centre entered the corridor of half-width
   ``CROSS_WIDTH`` around the robot-target segment (between them, not behind either), the
   occasions for a switch (the issue's rate: switches per 100 crossings);
@@ -32,6 +35,8 @@ import numpy as np
 
 #: The estimate counts as on another walker within this distance of them, m.
 WRONG_GATE = 0.6
+#: The estimate counts as fed by measurements (not held) up to this age, s.
+FRESH_AGE = 0.5
 #: Half-width of the robot-target corridor a crossing walker enters, m (two body radii).
 CROSS_WIDTH = 0.5
 #: Below this planar speed the robot counts as standing, m/s.
@@ -50,21 +55,27 @@ class FollowTrace:
         self.mode: list[str] = []
         self.reason: list[str] = []
         self.goal: list[tuple[float, float]] = []
+        self.age: list[float] = []
 
     def __len__(self) -> int:
         return len(self.mode)
 
-    def append(self, mode: str, reason: str, goal: tuple[float, float] | None) -> None:
-        """Record one step: the mode, its reason and the person estimate used (m) or None."""
+    def append(self, mode: str, reason: str, goal: tuple[float, float] | None,
+               age: float = float("nan")) -> None:
+        """Record one step: the mode, its reason, the person estimate used (m) or None, and
+        the estimate's age (s; NaN: unknown, counts as fresh)."""
+        self.age.append(float(age))
         self.mode.append(str(mode))
         self.reason.append(str(reason))
         self.goal.append((float("nan"), float("nan")) if goal is None else
                          (float(goal[0]), float(goal[1])))
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """``mode`` (N,) str, ``reason`` (N,) str, ``goal`` (N, 2) m (NaN when none)."""
+        """``mode`` (N,) str, ``reason`` (N,) str, ``goal`` (N, 2) m (NaN when none), ``age``
+        (N,) s."""
         return {"mode": np.array(self.mode, dtype=object),
                 "reason": np.array(self.reason, dtype=object),
+                "age": np.array(self.age, dtype=float),
                 "goal": np.array(self.goal, dtype=float).reshape(-1, 2)}
 
 
@@ -154,6 +165,8 @@ def diagnostics(
             with np.errstate(invalid="ignore"):
                 near = np.nanmin(np.where(np.isfinite(d_oth), d_oth, np.inf), axis=1)
                 wrong = np.isfinite(goal).all(axis=1) & (near < WRONG_GATE) & (d_tgt > WRONG_GATE)
+                age = np.asarray(trace.get("age", np.full(n, np.nan)), float)
+                wrong &= ~(age > FRESH_AGE)  # NaN (unknown): fresh
             switches = _rising(wrong)
             wrong_s = float(np.count_nonzero(wrong) * dt)
         search = mode == "search"

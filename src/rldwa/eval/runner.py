@@ -112,7 +112,9 @@ def run_episode(
 
     def control(obs: Any) -> Any:
         out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person, obs.others))
-        trace.append(out.mode, out.reason, None if out.target is None else out.target[:2])
+        est = out.target
+        trace.append(out.mode, out.reason, None if est is None else est[:2],
+                     float("nan") if est is None else est.age)
         if on_step is not None:
             on_step(obs, out, sim)
         return out.command
