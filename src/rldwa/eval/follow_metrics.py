@@ -10,8 +10,7 @@ Computed from the simulator's ground-truth log and the follower's per-step :clas
   within ``WRONG_GATE`` of another walker and farther than ``WRONG_GATE`` from the target: a
   walker brushing past the target, both near the estimate, is not a switch) while the estimate
   is fresh (a measurement accepted within ``FRESH_AGE``: an estimate held or extrapolated while
-  the target is unseen, that a walker happens to pass, was not taken over by anyone; of the 7
-  position-only switches in 32 ``real`` random apartments, omni-rl, 5 were held estimates);
+  the target is unseen, that a walker happens to pass, was not taken over by anyone);
   ``crossings``: times another walker's centre entered the corridor of half-width
   ``CROSS_WIDTH`` around the robot-target segment (between them, not behind either), the
   occasions for a switch (the issue's rate: switches per 100 crossings);
