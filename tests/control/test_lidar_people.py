@@ -39,26 +39,41 @@ def test_segments_split_at_gaps_and_close_the_ring() -> None:
 
 def test_a_walker_is_tracked_with_its_velocity_and_walls_and_a_chair_are_not(rng) -> None:
     grid = _room()
-    seen = grid.copy()
-    grid.add_circle(5.0, 4.5, 0.25)  # a chair that is not in the robot's map
-    tr = LidarPeopleTracker(seen)
+    grid.add_circle(5.0, 4.5, 0.25)  # a chair
+    tr = LidarPeopleTracker()
     pose = np.array([2.0, 3.0, 0.3])
+    drift = np.array([0.3, -0.2, 0.08])  # the odometry's error: walls off the map by 0.2-0.6 m
     for k in range(15):  # 1.5 s of 10 Hz scans, the robot driving, a person crossing at 1 m/s
         t = 0.1 * k
         pose[0] += 0.03
+        drift[2] += 0.004  # and growing
         walker = (3.5, 1.5 + 1.0 * t)
-        tr.update(_scan(grid, tuple(pose), t, [walker], rng), Odometry(*pose, stamp=t))
+        tr.update(_scan(grid, tuple(pose), t, [walker], rng), Odometry(*(pose + drift), stamp=t))
     rows = tr.states(1.4)
-    assert rows.shape == (1, 4)  # the walker only: the chair never moved, walls are in the map
-    np.testing.assert_allclose(rows[0, :2], [3.5, 2.9], atol=0.1)
-    np.testing.assert_allclose(rows[0, 2:], [0.0, 1.0], atol=0.15)
+    assert rows.shape == (1, 4)  # the walker only: the chair and the walls never moved
+    # where the drifting odometry places them (the robot's own frame is what matters)
+    c, s_ = math.cos(drift[2]), math.sin(drift[2])
+    rel = np.array([3.5, 2.9]) - pose[:2]
+    want = pose[:2] + drift[:2] + np.array([c * rel[0] - s_ * rel[1], s_ * rel[0] + c * rel[1]])
+    np.testing.assert_allclose(rows[0, :2], want, atol=0.15)
+    assert abs(float(np.hypot(*rows[0, 2:])) - 1.0) < 0.2
+
+
+def test_someone_walking_straight_away_is_not_reported(rng) -> None:
+    grid = _room()
+    tr = LidarPeopleTracker()
+    for k in range(15):
+        t = 0.1 * k
+        tr.update(_scan(grid, (2.0, 3.0, 0.0), t, [(3.0 + 0.8 * t, 3.0)], rng),
+                  Odometry(2.0, 3.0, 0.0, stamp=t))
+    assert tr.states(1.4).shape == (0, 4)
 
 
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                           st.just(math.inf), st.just(-math.inf)), min_size=0, max_size=400))
 def test_any_ranges_from_the_sensor_are_handled(ranges: list[float]) -> None:
-    tr = LidarPeopleTracker(_room())
+    tr = LidarPeopleTracker()
     n = max(len(ranges), 1)
     scan = LaserScan(np.array(ranges, dtype=float), -math.pi, 2 * math.pi / n, 0.15, 12.0, 1.0)
     tr.update(scan, Odometry(2.0, 3.0, 0.0, stamp=1.0))

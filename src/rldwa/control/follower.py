@@ -139,7 +139,7 @@ class PersonFollower:
         self.target = TargetEstimator(t.alpha, t.beta, f.predict_horizon, t.max_speed, t.gate)
         self.tracker = PersonTracker(self.config.perception.sync, estimator=self.target)
         self.others = OthersTracker()
-        self.lidar_people = LidarPeopleTracker(grid)
+        self.lidar_people = LidarPeopleTracker()
         self.search = Search(grid, self.navigator.planner, self.config.robot.radius,
                              f.search_omega, f.predict_horizon)
         self.reset()

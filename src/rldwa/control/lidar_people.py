@@ -1,29 +1,36 @@
-"""People near the robot in the LiDAR scan: moving clusters the static map does not explain.
+"""People near the robot in the LiDAR scan: segments that move into space seen free before.
 
 The camera sees a person only inside its field of view; a person who walks at the robot from
 behind or from the side is unknown to the personal-space critic and to the retreat
 (:mod:`rldwa.planning.dwa.proximity`) unless the scan shows them. :class:`LidarPeopleTracker`
-does what a 2D leg/body tracker does (after Arras, Martinez Mozos and Burgard, *Using Boosted
-Features for the Detection of People in 2D Range Data*, ICRA 2007, in its simplest form:
-segments of consecutive returns, no learned classifier), once per new scan:
+does what a 2D person tracker does in its simplest form (segments of consecutive returns, as in
+Arras, Martinez Mozos and Burgard, *Using Boosted Features for the Detection of People in 2D
+Range Data*, ICRA 2007, without the learned classifier; motion by free-space violation, as in
+occupancy-based moving-object detection), once per new scan:
 
-1. every valid return within ``max_range`` of the robot is placed in the map frame with the
-   odometry pose; returns farther than ``map_margin`` from the static map's obstacles are
-   *unexplained* (a wall seen with the odometry's drift stays within a few centimetres);
-2. consecutive unexplained returns (beam order, the scan wraps around) closer than
-   ``cluster_gap`` to each other form a segment; segments of at least ``min_points`` returns
-   and at most ``max_width`` m end to end are person candidates. The centre of a body of
-   diameter ``w`` seen from the side of the sensor lies ``pi w / 8`` behind the mean of its
-   returns along the line of sight (the mean depth of a half circle sampled evenly across);
-3. candidates are associated with the tracks greedily, nearest first, within ``gate`` m of the
-   track's predicted position; a track's velocity is the least-squares slope of its positions
-   over the last ``window`` s (at least half of it spanned); tracks unseen for ``forget`` s are
-   dropped.
+1. the returns within ``max_range`` are placed in the map frame with the odometry pose and split
+   into segments where consecutive returns lie more than ``cluster_gap`` apart; segments of at
+   least ``min_points`` returns and at most ``max_width`` m end to end are candidates;
+2. a candidate is *moving* when at least ``min_moving`` of its returns lie where an earlier scan
+   (the newest at least ``lag`` s old, placed with its own odometry pose) saw free space: the
+   earlier beams nearest that direction (the nearest and its two neighbours) all reached more than
+   ``free_margin`` (plus 5 % of the range) beyond the point. A static wall or piece of furniture
+   never violates the earlier scan, also when the odometry has drifted off the map (the drift
+   within ``lag`` is millimetres), nor does a wall that a moving robot uncovers (the earlier ray
+   stopped short of it). Testing the returns against the static map instead mistook walls seen
+   with the ``real`` profile's odometry drift for walkers (s3-clutter, diff: 3138 of 4280
+   reported rows far from any person), and the retreats they caused doubled diff's error;
+3. the centre of a body of diameter ``w`` seen from the side of the sensor lies ``pi w / 8``
+   behind the mean of its returns along the line of sight (the mean depth of a half circle
+   sampled evenly across); moving candidates are associated with the tracks greedily, nearest
+   first, within ``gate`` m of the track's predicted position; a track's velocity is the
+   least-squares slope of its positions over the last ``window`` s (at least half of it
+   spanned); tracks unseen for ``forget`` s are dropped.
 
-Only tracks that have *moved* (speed above ``min_speed`` at some point while tracked) are
-reported (:meth:`LidarPeopleTracker.states`): a chair that is not in the map is an obstacle
-for the DWA's scan points, not a person to keep a personal space from, and a paper scenario
-with unmapped furniture behaves as before. Nothing here knows the simulator.
+A person walking straight away from the sensor does not violate the earlier scan (their surface
+moves into space that was behind them): they are no threat to the personal space. Only tracks
+faster than ``min_speed`` at some point are reported (:meth:`LidarPeopleTracker.states`).
+Nothing here knows the simulator.
 """
 
 from __future__ import annotations
@@ -35,7 +42,6 @@ import numpy as np
 
 from rldwa.planning.costmap import scan_points
 from rldwa.types import LaserScan, Odometry
-from rldwa.world.grid import OccupancyGrid
 
 
 class _Track:
@@ -75,18 +81,20 @@ class LidarPeopleTracker:
 
     Parameters
     ----------
-    grid : OccupancyGrid
-        The static map (map frame).
     max_range : float
         Returns beyond this range are ignored, m.
-    map_margin : float
-        Returns closer than this to a static obstacle are explained by the map, m.
     cluster_gap : float
         Largest distance between consecutive returns of one segment, m.
     min_points : int
         Fewest returns of a candidate.
     max_width : float
         Largest end-to-end size of a candidate, m.
+    lag : float
+        Age of the earlier scan the returns are tested against, s.
+    free_margin : float
+        How far beyond a return the earlier beams must have reached, m (plus 5 % of the range).
+    min_moving : int
+        Fewest returns in earlier free space that make a candidate moving.
     gate : float
         Association radius around a track's predicted position, m.
     window : float
@@ -99,16 +107,17 @@ class LidarPeopleTracker:
         Fitted velocities are clipped to this, m/s.
     """
 
-    def __init__(self, grid: OccupancyGrid, max_range: float = 5.0, map_margin: float = 0.15,
-                 cluster_gap: float = 0.2, min_points: int = 3, max_width: float = 0.8,
-                 gate: float = 0.6, window: float = 0.8, forget: float = 1.0,
-                 min_speed: float = 0.3, max_speed: float = 2.0) -> None:
-        self.grid = grid
+    def __init__(self, max_range: float = 5.0, cluster_gap: float = 0.2, min_points: int = 3,
+                 max_width: float = 0.8, lag: float = 0.3, free_margin: float = 0.15,
+                 min_moving: int = 2, gate: float = 0.6, window: float = 0.8,
+                 forget: float = 1.0, min_speed: float = 0.3, max_speed: float = 2.0) -> None:
         self.max_range = float(max_range)
-        self.map_margin = float(map_margin)
         self.cluster_gap = float(cluster_gap)
         self.min_points = int(min_points)
         self.max_width = float(max_width)
+        self.lag = float(lag)
+        self.free_margin = float(free_margin)
+        self.min_moving = int(min_moving)
         self.gate = float(gate)
         self.window = float(window)
         self.forget = float(forget)
@@ -120,19 +129,53 @@ class LidarPeopleTracker:
         """Forget every track."""
         self._tracks: list[_Track] = []
         self._stamp = math.nan
+        self._past: deque[tuple[float, tuple[float, float, float], LaserScan]] = deque()
+
+    def _free_before(self, pts: np.ndarray, t: float) -> np.ndarray:
+        """Whether each map point (M, 2) lay in space the earlier scan saw free (module docstring);
+        all False without an earlier scan at least ``lag`` s old."""
+        old = None
+        for rec in self._past:  # oldest first: keep the newest that is old enough
+            if t - rec[0] >= self.lag - 1e-9:
+                old = rec
+        if old is None or len(pts) == 0:
+            return np.zeros(len(pts), bool)
+        _, (x, y, th), sc = old
+        r_old = np.asarray(sc.ranges, float).reshape(-1)
+        n = r_old.size
+        if n == 0 or not (math.isfinite(sc.angle_increment) and sc.angle_increment != 0.0):
+            return np.zeros(len(pts), bool)
+        with np.errstate(invalid="ignore"):
+            reach = np.where(np.isnan(r_old) | (r_old < 0), 0.0, r_old)
+        reach = np.where(np.isneginf(r_old), 0.0, reach)  # closer than range_min: blocked
+        reach = np.where(np.isposinf(r_old), np.inf, reach)  # nothing in range: free
+        d = pts - np.array([x, y])
+        rng = np.hypot(d[:, 0], d[:, 1])
+        ang = np.arctan2(d[:, 1], d[:, 0]) - th - sc.angle_min
+        k = np.rint(np.mod(ang, 2.0 * math.pi) / sc.angle_increment).astype(int)
+        full = abs(n * sc.angle_increment - 2.0 * math.pi) < 1e-6
+        free = np.ones(len(pts), bool)
+        for off in (-1, 0, 1):
+            j = k + off
+            j = np.mod(j, n) if full else j
+            inside = (j >= 0) & (j < n)
+            jj = np.clip(j, 0, n - 1)
+            free &= inside & (reach[jj] > rng + self.free_margin + 0.05 * rng)
+        return free
 
     def detect(self, scan: LaserScan, odom: Odometry) -> np.ndarray:
-        """Person candidates ``[x, y]`` (K, 2) in the map frame, m, from one scan."""
+        """Moving person candidates ``[x, y]`` (K, 2) in the map frame, m, from one scan
+        (against the earlier scans :meth:`update` kept)."""
         pose = (float(odom.x), float(odom.y), float(odom.theta))
         pts = scan_points(scan, pose)
         if len(pts) == 0:
             return np.empty((0, 2))
         rng = np.hypot(pts[:, 0] - pose[0], pts[:, 1] - pose[1])
-        keep = (rng <= self.max_range) & (self.grid.clearance(pts) > self.map_margin)
-        pts = pts[keep]
+        pts = pts[rng <= self.max_range]
+        moving = self._free_before(pts, float(scan.stamp))
         out = []
         for seg in scan_segments(pts, self.cluster_gap):
-            if len(seg) < self.min_points:
+            if len(seg) < self.min_points or int(moving[seg].sum()) < self.min_moving:
                 continue
             p = pts[seg]
             width = float(np.hypot(*(p[-1] - p[0])))
@@ -155,6 +198,9 @@ class LidarPeopleTracker:
             return
         self._stamp = t
         cands = self.detect(scan, odom)
+        self._past.append((t, (float(odom.x), float(odom.y), float(odom.theta)), scan))
+        while len(self._past) > 1 and t - self._past[1][0] >= self.lag - 1e-9:
+            self._past.popleft()  # keep the newest scan old enough, and the newer ones
         free = list(range(len(self._tracks)))
         pairs = []
         for j, z in enumerate(cands):
