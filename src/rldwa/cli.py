@@ -18,8 +18,10 @@ from rldwa.cli_args import (
     MAX_RUNS,
     check_output_dir,
     check_output_file,
+    config_from_args,
     gain,
     jobs,
+    profile_args,
     repeats,
     runs,
     seed,
@@ -62,26 +64,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _config(args: argparse.Namespace):
-    """The run's Config: ``--profile`` and ``--params FILE``, then every ``--set KEY=VALUE``."""
-    from rldwa.config import file_profile, load_config, read_params
-    from rldwa.eval.sweep import parse_assignment, set_key
-
-    data = read_params(args.params) if args.params else {}
-    profile = args.profile or file_profile(data) or args.default_profile
-    cfg = load_config(data, profile=profile)
-    for item in getattr(args, "set", None) or []:
-        key, value = parse_assignment(item)
-        cfg = set_key(cfg, key, value)
-    return cfg
-
-
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rldwa.eval.metrics import summarise
     from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
-    config = _config(args)
+    config = config_from_args(args)
     check_output_file(args.json, "--json")  # fail before the runs, not after
     check_output_dir(args.plots, "--plots")
     check_output_file(args.figure, "--figure")
@@ -121,7 +109,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from rldwa.eval.report import format_table, write_report
     from rldwa.eval.runner import evaluate
 
-    config = _config(args)
+    config = config_from_args(args)
     check_output_dir(args.out, "--out")  # fail before the runs, not after
     results = evaluate(PAPER_SCENARIOS, ("omni-rl", "diff"), args.runs, args.seed, config=config,
                        policy=args.policy, jobs=args.jobs, progress=not args.quiet)
@@ -140,8 +128,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     result = train(args.preset, obs=args.obs, out=args.out, seed=args.seed, resume=args.resume,
                    device=args.device, steps=args.steps, threads=args.threads,
-                   evaluate=not args.no_eval, progress=not args.quiet, config=_config(args),
-                   randomize=not args.no_randomize)
+                   evaluate=not args.no_eval, progress=not args.quiet,
+                   config=config_from_args(args), randomize=not args.no_randomize)
     if result.interrupted:
         print(f"interrupted at step {result.steps}; checkpoint {result.checkpoint} "
               f"(continue with --resume)")
@@ -153,16 +141,6 @@ def _cmd_train(args: argparse.Namespace) -> int:
               f"mean |delta omega| {s['domega_abs_mean']:.4f} rad/s, "
               f"collisions {s['collisions']:.1f}")
     return 0
-
-
-def _profile_args(p: argparse.ArgumentParser, default: str) -> None:
-    p.add_argument("--profile", choices=("ideal", "real"), default=None,
-                   help=f"sensing and actuation profile (default: the --params file's "
-                   f"sim.profile, else {default})")
-    p.add_argument("--params", type=Path, help="rldwa parameter YAML (merged over the profile)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override one parameter, e.g. perception.sync=latest (repeatable)")
-    p.set_defaults(default_profile=default)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -187,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", type=Path, help="SAC policy .npz (default: the shipped one)")
     p.add_argument("--jobs", type=jobs, default=2, help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    _profile_args(p, "real")
+    profile_args(p, "real")
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("evaluate", help="run scenarios x controllers and report the metrics")
@@ -210,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "per value")
     p.add_argument("--figure", type=Path,
                    help="with --sweep: write its figure here (.png/.pdf/.svg)")
-    _profile_args(p, "real")
+    profile_args(p, "real")
     p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("train", help="train the SAC yaw policy (checkpoints, resume, export)")
@@ -231,7 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-randomize", action="store_true",
                    help="train on the profile's values only (no domain randomisation)")
-    _profile_args(p, "real")
+    profile_args(p, "real")
     p.set_defaults(func=_cmd_train)
 
     from rldwa.ros2.cli import add_ros2_parsers

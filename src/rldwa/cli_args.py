@@ -9,12 +9,14 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from rldwa.errors import RldwaError
 
 __all__ = [
-    "MAX_JOBS", "MAX_RUNS", "bounded_int", "check_output_dir", "check_output_file", "gain",
-    "jobs", "pose_arg", "repeats", "runs", "seed", "steps",
+    "MAX_JOBS", "MAX_RUNS", "bounded_int", "check_output_dir", "check_output_file",
+    "config_from_args", "gain", "jobs", "pose_arg", "profile_args", "repeats", "runs", "seed",
+    "steps",
 ]
 
 
@@ -91,3 +93,29 @@ def pose_arg(value: str) -> tuple[float, float, float]:
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"expected X,Y,THETA (m, m, rad), got {value!r}")
     return vals  # type: ignore[return-value]
+
+
+def profile_args(p: argparse.ArgumentParser, default: str) -> None:
+    """Add ``--profile``, ``--params FILE`` and ``--set KEY=VALUE`` (read by
+    :func:`config_from_args`); ``default`` is the profile when neither names one."""
+    p.add_argument("--profile", choices=("ideal", "real"), default=None,
+                   help=f"sensing and actuation profile (default: the --params file's "
+                   f"sim.profile, else {default})")
+    p.add_argument("--params", type=Path, help="rldwa parameter YAML (merged over the profile)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override one parameter, e.g. perception.sync=latest (repeatable)")
+    p.set_defaults(default_profile=default)
+
+
+def config_from_args(args: argparse.Namespace) -> Any:
+    """The run's Config: ``--profile`` and ``--params FILE``, then every ``--set KEY=VALUE``."""
+    from rldwa.config import file_profile, load_config, read_params
+    from rldwa.eval.sweep import parse_assignment, set_key
+
+    data = read_params(args.params) if args.params else {}
+    profile = args.profile or file_profile(data) or args.default_profile
+    cfg = load_config(data, profile=profile)
+    for item in getattr(args, "set", None) or []:
+        key, value = parse_assignment(item)
+        cfg = set_key(cfg, key, value)
+    return cfg

@@ -14,7 +14,14 @@ from pathlib import Path
 import pytest
 
 from rldwa.errors import RldwaError
-from rldwa.scale.sweep import mean_std_ci, parse_grid, parse_seeds, seed_table
+from rldwa.scale.sweep import (
+    best_row,
+    card_quality,
+    mean_std_ci,
+    parse_grid,
+    parse_seeds,
+    seed_table,
+)
 
 
 def test_parse_seeds_and_grid() -> None:
@@ -37,6 +44,43 @@ def test_mean_std_ci_student_t() -> None:
              "dtheta_mae_deg": float(k), "domega_abs_mean": 0.1, "val_reward": 0.5} for k in (0, 1)]
     table = seed_table(rows)
     assert "| **mean** | | | | 0.500 |" in table and table.count("\n") == 2 + 2 + 3
+
+
+def test_card_quality_reads_the_perceived_checks_and_ranks_by_them() -> None:
+    def summary(mae: float) -> dict:
+        return {"summary": {"sac": {"dtheta_mae_deg": mae, "domega_abs_mean": 0.05}}}
+
+    card = {"selection": {"reward": 0.6}, "evaluation": {
+        **summary(1.0), "perceived": {"checks": {"profile": summary(2.5),
+                                                 "latest@0.2s": summary(3.0)}}}}
+    q = card_quality(card)
+    assert q == {"dtheta_mae_deg": 1.0, "dtheta_mae_profile_deg": 2.5,
+                 "dtheta_mae_latest_deg": 3.0, "domega_abs_mean": 0.05, "val_reward": 0.6}
+    ideal_only = card_quality({"evaluation": summary(0.7)})
+    assert ideal_only["dtheta_mae_profile_deg"] is None and ideal_only["val_reward"] is None
+    # the profile's check decides when every seed has it, not the ground-truth one
+    rows = [{"seed": 0, "dtheta_mae_deg": 0.5, "dtheta_mae_profile_deg": 3.0},
+            {"seed": 1, "dtheta_mae_deg": 0.9, "dtheta_mae_profile_deg": 2.0}]
+    assert best_row(rows)["seed"] == 1
+    assert best_row([{**r, "dtheta_mae_profile_deg": None} for r in rows])["seed"] == 0
+
+
+def test_sweep_train_defaults_are_rldwa_train_s() -> None:
+    """The seeds of a sweep follow the shipped policy's recipe: latency obs, real, randomised."""
+    from rldwa.cli import build_parser
+    from rldwa.cli_args import config_from_args
+
+    args = build_parser().parse_args(["sweep", "train", "--seeds", "0-4"])
+    assert (args.obs, args.no_randomize, args.preset) == ("latency", False, "quick")
+    assert config_from_args(args).sim.profile == "real"
+    train_args = build_parser().parse_args(["train"])
+    assert config_from_args(train_args).sim.profile == "real"
+    for what in ("evaluate", "gains"):
+        extra = ["--grid", "dwa.path_dist_scale=1"] if what == "gains" else []
+        a = build_parser().parse_args(["sweep", what, "--scenario", "s1-u-path", "--profile",
+                                       "ideal", "--set", "perception.latency_s=0.1", *extra])
+        cfg = config_from_args(a)
+        assert cfg.sim.profile == "ideal" and cfg.perception.latency_s == 0.1
 
 
 def test_sweep_without_ray_exits_2(tmp_path: Path) -> None:

@@ -6,17 +6,22 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
+from rldwa.cli_args import profile_args
+
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from rldwa.scale.cluster import import_ray
 
     import_ray()  # fail first, in one line, without Ray
+    from rldwa.cli_args import config_from_args
     from rldwa.scale import sweep
 
+    config = config_from_args(args)
     if args.what == "train":
         rec = sweep.sweep_train(sweep.parse_seeds(args.seeds), args.out, preset=args.preset,
                                 obs=args.obs, steps=args.steps, evaluate=not args.no_eval,
-                                address=args.address, num_cpus=args.num_cpus)
+                                address=args.address, num_cpus=args.num_cpus, config=config,
+                                randomize=not args.no_randomize)
         print((args.out / "table.md").read_text(), end="")
         print(f"best: seed {rec['best']['seed']} -> {rec['best']['policy']}")
         return 0
@@ -29,13 +34,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             if folder is not None:
                 check_writable_dir(folder)
         results = sweep.sweep_evaluate(args.scenario, args.controller, args.runs, args.seed,
-                                       policy=args.policy, address=args.address,
+                                       policy=args.policy, config=config, address=args.address,
                                        num_cpus=args.num_cpus, progress=not args.quiet)
+        print(f"profile {config.sim.profile}; dtheta in degrees (MAE exact and as measured by UWB)")
         print(format_table(summarise([r.metrics for r in results])))
         write_report(results, json_path=args.json, plots=args.plots)
         return 0
     rows = sweep.sweep_gains(sweep.parse_grid(args.grid), args.scenario, args.controller,
-                             args.runs, args.seed, address=args.address, num_cpus=args.num_cpus)
+                             args.runs, args.seed, address=args.address, num_cpus=args.num_cpus,
+                             config=config)
+    print(f"profile {config.sim.profile}")
     print("| overrides | runs | MAE deg | in view | collisions |\n|---|---|---|---|---|")
     for r in rows:
         ov = ", ".join(f"{k}={v:g}" for k, v in r["overrides"].items())
@@ -66,10 +74,15 @@ def add_sweep_parser(sub: argparse._SubParsersAction, _jobs: Callable[[str], int
                        "(default: a local Ray on this machine's cores)")
         q.add_argument("--num-cpus", type=_jobs, help="CPUs of the local Ray (default: all)")
         q.set_defaults(func=cmd_sweep)
+        profile_args(q, "real")
         if name == "train":
             q.add_argument("--seeds", default="0-7", help="e.g. 0-7 or 0,3,5")
             q.add_argument("--preset", choices=("paper", "quick"), default="quick")
-            q.add_argument("--obs", choices=("paper", "lidar36"), default="paper")
+            q.add_argument("--obs", choices=("paper", "lidar36", "delay", "latency"),
+                           default="latency",
+                           help="observation, as rldwa train --obs")
+            q.add_argument("--no-randomize", action="store_true",
+                           help="train on the profile's values only (no domain randomisation)")
             q.add_argument("--out", type=Path, default=Path("runs/sweep"),
                            help="output folder (seed_<k>/, table.md, sweep.json, best/)")
             q.add_argument("--steps", type=_steps, help="override the preset's total steps")

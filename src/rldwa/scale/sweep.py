@@ -32,8 +32,31 @@ from rldwa.errors import RldwaError
 from rldwa.scale.cluster import connect, ray_map
 
 #: The per-seed quality columns of the training table (key in the row, label).
-QUALITY = (("dtheta_mae_deg", "mean |dtheta| deg"), ("domega_abs_mean", "mean |d omega| rad/s"),
-           ("val_reward", "validation reward"))
+QUALITY = (("dtheta_mae_deg", "mean |dtheta| deg, ground truth"),
+           ("dtheta_mae_profile_deg", "mean |dtheta| deg, profile"),
+           ("dtheta_mae_latest_deg", "mean |dtheta| deg, latest@0.2s"),
+           ("domega_abs_mean", "mean |d omega| rad/s"), ("val_reward", "validation reward"))
+
+
+def card_quality(card: Mapping[str, Any]) -> dict[str, float | None]:
+    """The quality columns of one policy card's closed-loop check.
+
+    ``dtheta_mae_deg`` and ``domega_abs_mean``: the check on the ground-truth bearing; with a
+    policy trained on the perceived estimate, ``dtheta_mae_profile_deg`` (the training profile's
+    own placement) and ``dtheta_mae_latest_deg`` (the latest pose at 0.2 s latency) from the
+    card's ``evaluation.perceived.checks`` (None where the card has no such check).
+    """
+    ev = card.get("evaluation", {}) or {}
+    sac = ev.get("summary", {}).get("sac", {})
+    checks = (ev.get("perceived") or {}).get("checks", {}) or {}
+
+    def mae(name: str) -> float | None:
+        return checks.get(name, {}).get("summary", {}).get("sac", {}).get("dtheta_mae_deg")
+
+    return {"dtheta_mae_deg": sac.get("dtheta_mae_deg"),
+            "dtheta_mae_profile_deg": mae("profile"), "dtheta_mae_latest_deg": mae("latest@0.2s"),
+            "domega_abs_mean": sac.get("domega_abs_mean"),
+            "val_reward": card.get("selection", {}).get("reward")}
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -103,33 +126,41 @@ def train_seed(spec: Mapping[str, Any]) -> dict[str, Any]:
     resumed_from = int(state["steps"]) if state else 0
     atomic_write_text(out / "worker.json", json.dumps(
         {"pid": os.getpid(), "host": socket.gethostname(), "resumed_from": resumed_from}) + "\n")
-    res = train(spec["preset"], obs=spec.get("obs", "paper"), out=out, seed=int(spec["seed"]),
+    res = train(spec["preset"], obs=spec.get("obs", "latency"), out=out, seed=int(spec["seed"]),
                 resume=state is not None, steps=spec.get("steps"), threads=1,
                 evaluate=bool(spec.get("evaluate", True)), progress=False, tensorboard=False,
+                config=spec.get("config"), randomize=bool(spec.get("randomize", False)),
                 **dict(spec.get("overrides") or {}))
     if res.policy is None:
         raise RldwaError(f"seed {spec['seed']}: training was interrupted")
     card = json.loads(Path(res.policy).with_suffix(".json").read_text())
-    sac = card.get("evaluation", {}).get("summary", {}).get("sac", {})
     return {"seed": int(spec["seed"]), "steps": int(res.steps),
             "wall_time_s": float(res.wall_time_s), "resumed_from": resumed_from,
-            "policy": str(res.policy), "val_reward": card.get("selection", {}).get("reward"),
-            "dtheta_mae_deg": sac.get("dtheta_mae_deg"),
-            "domega_abs_mean": sac.get("domega_abs_mean")}
+            "policy": str(res.policy), **card_quality(card)}
 
 
 def best_row(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
-    """Least mean |dtheta| of the closed-loop check, else the highest validation reward."""
-    if all(r.get("dtheta_mae_deg") is not None for r in rows):
-        return min(rows, key=lambda r: (r["dtheta_mae_deg"], r["seed"]))
+    """Least mean |dtheta| of the closed-loop check, else the highest validation reward.
+
+    The check is the training profile's (the perceived estimate) where every row has it, else
+    the ground-truth one.
+    """
+    for key in ("dtheta_mae_profile_deg", "dtheta_mae_deg"):
+        if all(r.get(key) is not None for r in rows):
+            return min(rows, key=lambda r: (r[key], r["seed"]))
     return max(rows, key=lambda r: (r.get("val_reward") or -math.inf, -r["seed"]))
 
 
 def sweep_train(seeds: Sequence[int], out: str | Path, preset: str = "quick",
-                obs: str = "paper", steps: int | None = None, evaluate: bool = True,
+                obs: str = "latency", steps: int | None = None, evaluate: bool = True,
                 address: str | None = None, num_cpus: int | None = None,
-                max_retries: int = 3, **overrides: Any) -> dict[str, Any]:
+                max_retries: int = 3, config: Any = None, randomize: bool = False,
+                **overrides: Any) -> dict[str, Any]:
     """Train one policy per seed on Ray; write ``OUT/sweep.json``, ``OUT/table.md``, ``OUT/best``.
+
+    ``obs``, ``config`` (the profile) and ``randomize`` are :func:`rldwa.rl.train.train`'s; the
+    CLI passes ``rldwa train``'s defaults (``latency``, ``real``, domain randomisation), so a
+    sweep's seeds are the shipped policy's recipe.
 
     Returns the sweep record (``rows`` per seed, ``stats`` per quality column, ``best``).
     """
@@ -143,17 +174,21 @@ def sweep_train(seeds: Sequence[int], out: str | Path, preset: str = "quick",
     out.mkdir(parents=True, exist_ok=True)
     connect(address, num_cpus)
     specs = [{"preset": preset, "obs": obs, "out": str(out / f"seed_{s}"), "seed": s,
-              "steps": steps, "evaluate": evaluate, "overrides": overrides} for s in seeds]
+              "steps": steps, "evaluate": evaluate, "overrides": overrides, "config": config,
+              "randomize": randomize} for s in seeds]
     rows = list(ray_map(train_seed, specs, max_retries=max_retries))
     best = best_row(rows)
     pol = NumpyPolicy.load(best["policy"])
-    record = {"preset": preset, "obs": obs, "seeds": list(seeds), "rows": rows,
+    profile = getattr(getattr(config, "sim", None), "profile", "ideal")
+    record = {"preset": preset, "obs": obs, "profile": profile, "randomize": randomize,
+              "seeds": list(seeds), "rows": rows,
               "stats": {k: mean_std_ci([r.get(k) for r in rows]) for k, _ in QUALITY},
               "best": {"seed": best["seed"], "policy": str(out / "best" / "omni_yaw_sac.npz")}}
     (out / "best").mkdir(exist_ok=True)
     pol.save(out / "best" / "omni_yaw_sac.npz", {**pol.card, "sweep": {
         "seeds": list(seeds), "chosen_seed": best["seed"], "rule": "least mean |dtheta| of the "
-        "card's closed-loop check (else the best validation reward)", "stats": record["stats"]}})
+        "card's closed-loop check under the training profile (else on the ground truth, else "
+        "the best validation reward)", "stats": record["stats"]}})
     atomic_write_text(out / "table.md", seed_table(rows))
     atomic_write_text(out / "sweep.json", json.dumps(record, indent=2, default=float) + "\n")
     return record
@@ -198,7 +233,7 @@ def _nest(point: Mapping[str, float]) -> dict[str, Any]:
 
 def sweep_gains(grid: Mapping[str, Sequence[float]], scenarios: Sequence[str],
                 controller: str, runs: int = 1, seed: int = 0, address: str | None = None,
-                num_cpus: int | None = None) -> list[dict[str, Any]]:
+                num_cpus: int | None = None, config: Any = None) -> list[dict[str, Any]]:
     """Evaluate ``controller`` at every point of ``grid`` (config keys), ranked by mean MAE.
 
     Returns one record per point: the overrides, the mean over its runs and scenarios of
@@ -214,7 +249,8 @@ def sweep_gains(grid: Mapping[str, Sequence[float]], scenarios: Sequence[str],
         load_scenario(s)
     keys = list(grid)
     points = [dict(zip(keys, vals, strict=True)) for vals in itertools.product(*grid.values())]
-    configs = [merge_config(Config(), _nest(p)) for p in points]  # bad keys fail here, at once
+    base = config if config is not None else Config()
+    configs = [merge_config(base, _nest(p)) for p in points]  # bad keys fail here, at once
     connect(address, num_cpus)
     tasks = [(s, controller, seed + k, cfg, None, None, None)
              for cfg in configs for s in scenarios for k in range(runs)]
