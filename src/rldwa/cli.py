@@ -129,7 +129,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     result = train(args.preset, obs=args.obs, out=args.out, seed=args.seed, resume=args.resume,
                    device=args.device, steps=args.steps, threads=args.threads,
                    evaluate=not args.no_eval, progress=not args.quiet,
-                   config=config_from_args(args), randomize=not args.no_randomize)
+                   config=config_from_args(args), randomize=not args.no_randomize,
+                   mirror=args.mirror)
     if result.interrupted:
         print(f"interrupted at step {result.steps}; checkpoint {result.checkpoint} "
               f"(continue with --resume)")
@@ -209,6 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-randomize", action="store_true",
                    help="train on the profile's values only (no domain randomisation)")
+    p.add_argument("--no-mirror", dest="mirror", action="store_false", default=None,
+                   help="validate and export the actor as trained, not made odd under the "
+                   "task's left-right reflection (card inference.mirror)")
     profile_args(p, "real")
     p.set_defaults(func=_cmd_train)
 

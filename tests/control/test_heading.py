@@ -65,3 +65,33 @@ def test_sac_heading_lidar36(rng: np.random.Generator) -> None:
     assert -1.5 <= w <= 1.5
     with pytest.raises(ValueError, match="LaserScan"):
         h(HeadingInput(2.0, 0.3))
+
+
+@pytest.mark.parametrize("kind", ["paper", "latency", "delay"])
+def test_mirrored_policy_is_odd_in_the_reflection(kind: str) -> None:
+    """With ``mirror`` the command of the reflected situation is exactly the opposite one,
+    whatever the network (a random, asymmetric one here); without it, it is not."""
+    rng = np.random.default_rng(3)
+    pol = _policy(obs_spec(kind).size, kind, rng)
+    odd, raw = SacHeading(pol, mirror=True), SacHeading(pol)
+    assert odd.mirror and not raw.mirror
+    gaps = []
+    for _ in range(20):
+        d, th, w = rng.uniform(0.5, 5), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5)
+        wo, py, age = rng.uniform(-1.5, 1.5), rng.uniform(-1, 1), rng.uniform(0, 0.4)
+        inp = HeadingInput(d, th, w, None, 0.0, age, wo, py)
+        mir = HeadingInput(d, -th, -w, None, 0.0, age, -wo, -py)
+        for c in (odd, raw):
+            c.reset()
+        a, b = odd(inp), (odd.reset(), odd(mir))[1]
+        assert a == pytest.approx(-b, abs=1e-6) and abs(a) <= 1.5
+        gaps.append(abs(raw(inp) + (raw.reset(), raw(mir))[1]))
+    assert max(gaps) > 1e-3  # the raw network is not odd: the test can tell
+
+
+def test_mirror_comes_from_the_card() -> None:
+    rng = np.random.default_rng(4)
+    pol = _policy(6, "latency", rng)
+    assert not SacHeading(pol).mirror
+    pol.card["inference"] = {"mirror": True}
+    assert SacHeading(pol).mirror and not SacHeading(pol, mirror=False).mirror

@@ -9,7 +9,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rldwa.control.observation import build_observation, lidar_sectors, obs_spec
+from rldwa.control.observation import (
+    build_observation,
+    lidar_sectors,
+    mirror_observation,
+    obs_spec,
+)
 from rldwa.types import LaserScan
 
 
@@ -91,3 +96,31 @@ def test_latency_observation_is_bounded_and_ordered(yaw: float, age: float, w: f
     assert o[1] == pytest.approx(0.3) and o[2] == pytest.approx(0.5)
     with pytest.raises(ValueError, match="ObservationBuilder"):
         build_observation("latency", 1.0, 0.0, 0.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_mirror_of_a_mirrored_scan_is_the_mirrored_observation(seed: int) -> None:
+    """The observation of the reflected world (a scan read backwards, a bearing and yaw rates of
+    the opposite sign) is ``mirror_observation`` of the original's; mirroring twice is the
+    identity."""
+    rng = np.random.default_rng(seed)
+    n = 360
+    ranges = rng.uniform(0.2, 14.0, n)
+    ranges[rng.random(n) < 0.1] = np.inf
+    half = math.pi / n  # beams at the sector centres' lattice: -pi + (i + 1/2) 2pi/n
+    scan = LaserScan(ranges, -math.pi + half, 2 * math.pi / n, 0.15, 12.0)
+    mirrored = LaserScan(ranges[::-1].copy(), -math.pi + half, 2 * math.pi / n, 0.15, 12.0)
+    d, th, w = rng.uniform(0, 10), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5)
+    o = build_observation("lidar36", d, th, w, scan)
+    m = build_observation("lidar36", d, -th, -w, mirrored)
+    np.testing.assert_array_equal(mirror_observation("lidar36", o), m)
+    for kind in ("paper", "delay", "latency"):
+        x = rng.uniform(obs_spec(kind).low, obs_spec(kind).high).astype(np.float32)
+        mx = mirror_observation(kind, x)
+        np.testing.assert_array_equal(mirror_observation(kind, mx), x)
+        names = obs_spec(kind).names
+        assert mx[names.index("d")] == x[names.index("d")]
+        assert mx[names.index("dtheta")] == -x[names.index("dtheta")]
+        if "age" in names:
+            assert mx[names.index("age")] == x[names.index("age")]

@@ -121,6 +121,14 @@ def test_card_problems(tmp_path: Path, rng: np.random.Generator) -> None:
     _rewrite_card(npz, format="something-else")
     with pytest.raises(PolicyError, match="format"):
         NumpyPolicy.load(npz)
+    for bad in ({"mirror": "yes"}, ["mirror"]):
+        npz = _small(tmp_path, rng)
+        _rewrite_card(npz, inference=bad)
+        with pytest.raises(PolicyError, match="inference"):
+            NumpyPolicy.load(npz)
+    npz = _small(tmp_path, rng)
+    _rewrite_card(npz, inference={"mirror": True})
+    assert NumpyPolicy.load(npz).card["inference"] == {"mirror": True}
     npz.with_suffix(".json").write_text("{not json")
     with pytest.raises(PolicyError, match="cannot read policy card"):
         NumpyPolicy.load(npz)

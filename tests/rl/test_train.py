@@ -81,6 +81,7 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     assert card["training"]["steps"] == 260 and card["training"]["seed"] == 0
     assert card["training"]["preset"]["name"] == "quick" and card["obs"]["kind"] == "paper"
     assert pol.net_arch == [16, 16]
+    assert card["inference"] == {"mirror": True} and state2["mirror"] is True  # the default
     sel = card["selection"]
     assert [h[0] for h in sel["history"]] == [100, 150, 200, 260]  # resumed history kept
     assert sel["reward"] == max(h[1] for h in sel["history"])

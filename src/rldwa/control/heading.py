@@ -18,8 +18,10 @@ import math
 from pathlib import Path
 from typing import NamedTuple, Protocol, runtime_checkable
 
+import numpy as np
+
 from rldwa.config import RobotConfig
-from rldwa.control.observation import ObservationBuilder
+from rldwa.control.observation import ObservationBuilder, mirror_observation
 from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.types import LaserScan
 
@@ -121,11 +123,23 @@ class SacHeading(_Stateful):
         Loaded policy; its card's ``obs.kind`` selects the observation.
     range_max : float
         LiDAR range used to clip the ``lidar36`` sectors, m (default: the card's bound).
+    mirror : bool, optional
+        Make the policy odd under the left-right reflection of the task,
+        ``omega = (pi(o) - pi(M o)) / 2`` with ``M`` :func:`~rldwa.control.observation.
+        mirror_observation` (default: the card's ``inference.mirror``, else False). The yaw task
+        is mirror-symmetric, so its ideal policy is odd; a trained actor is only approximately
+        so, most where training rarely went (at rest with the person far to one side a
+        network can turn the wrong way), and the projection removes that asymmetry at the cost
+        of a second forward pass in the same batch.
     """
 
-    def __init__(self, policy: NumpyPolicy, range_max: float | None = None) -> None:
+    def __init__(self, policy: NumpyPolicy, range_max: float | None = None,
+                 mirror: bool | None = None) -> None:
         super().__init__()
         self.policy = policy
+        if mirror is None:
+            mirror = bool((policy.card.get("inference") or {}).get("mirror", False))
+        self.mirror = bool(mirror)
         obs = policy.card.get("obs", {})
         self.kind = str(obs.get("kind", "paper"))
         high = obs.get("high")
@@ -150,7 +164,12 @@ class SacHeading(_Stateful):
                             inp.age, inp.omega_odom, inp.placement_yaw)
 
     def __call__(self, inp: HeadingInput) -> float:
-        omega = float(self.policy.act(self.observation(inp)))  # within +-action_scale (tanh)
+        o = self.observation(inp)
+        if self.mirror:
+            w = self.policy.act(np.stack((o, mirror_observation(self.kind, o))))
+            omega = 0.5 * float(w[0] - w[1])
+        else:
+            omega = float(self.policy.act(o))  # within +-action_scale (tanh)
         omega = omega if math.isfinite(omega) else 0.0
         self.last_omega = omega
         return omega

@@ -135,6 +135,41 @@ def obs_spec(kind: str, range_max: float = 12.0, omega_max: float | None = None)
     return ObsSpec(kind, names, np.array(low, np.float32), np.array(high, np.float32))
 
 
+#: Entries that change sign in the mirror image of a situation (the reflection y -> -y of the
+#: robot frame): bearings, yaw rates and rotations. Distances, ranges and ages do not.
+SIGNED_FEATURES = frozenset({"dtheta", "omega_prev", "omega_odom", "placement_yaw", "los_rate",
+                             *(f"omega_{k + 2}" for k in range(HISTORY))})
+
+
+def mirror_observation(kind: str, obs: np.ndarray) -> np.ndarray:
+    """The observation of the mirror image of the situation (reflection ``y -> -y``).
+
+    Mirroring the world left-right negates every bearing, yaw rate and rotation
+    (:data:`SIGNED_FEATURES`) and, for ``lidar36``, reverses the sectors (sector ``k``, angles
+    ``[-pi + k D, -pi + (k+1) D)``, becomes sector ``n - 1 - k``). The yaw task is symmetric
+    under this reflection (robot, person model, noise and reward are), so the mirrored
+    situation calls for the opposite yaw rate: an ideal policy is odd, ``pi(M o) = -pi(o)``.
+
+    Parameters
+    ----------
+    kind : str
+        Observation kind.
+    obs : ndarray, shape (..., n)
+        Observations of ``kind``.
+
+    Returns
+    -------
+    ndarray of float32, shape (..., n)
+    """
+    spec = obs_spec(kind)
+    x = np.array(obs, dtype=np.float32)  # a copy
+    signed = [i for i, name in enumerate(spec.names) if name in SIGNED_FEATURES]
+    x[..., signed] *= -1.0
+    if kind == "lidar36":
+        x[..., :N_SECTORS] = x[..., N_SECTORS - 1::-1]
+    return x
+
+
 def lidar_sectors(scan: LaserScan, n: int = N_SECTORS) -> np.ndarray:
     """Min-pool a scan into ``n`` equal angular sectors over the full turn.
 

@@ -299,6 +299,11 @@ def _check_card(card: dict[str, Any], js: Path) -> tuple[list[int], dict[str, An
         raise bad("action.scale", f"a number in (0, {MAX_ACTION_SCALE:g}] rad/s", scale)
     if not isinstance(card["weights_sha256"], str):
         raise bad("weights_sha256", "a hex string", card["weights_sha256"])
+    inference = card.get("inference", {})
+    if not isinstance(inference, dict):
+        raise bad("inference", "an object", inference)
+    if not isinstance(inference.get("mirror", False), bool):
+        raise bad("inference.mirror", "true or false", inference.get("mirror"))
     return list(arch), obs, size, float(scale)
 
 

@@ -159,6 +159,7 @@ def train(
     eval_scenarios: tuple[str, ...] | None = None,
     config: Any = None,
     randomize: bool = False,
+    mirror: bool | None = None,
     **preset_overrides: Any,
 ) -> TrainResult:
     """Train the SAC yaw policy, checkpointing as it goes, and export it with its card.
@@ -201,6 +202,11 @@ def train(
         Domain randomisation over :data:`rldwa.rl.env.DR_RANGES` per episode (implies
         ``perceive``); validation then alternates the profile's placement at the capture stamp
         and the latest pose at 0.25 s latency.
+    mirror : bool, optional
+        Use the actor made odd under the task's left-right reflection
+        (:class:`~rldwa.control.heading.SacHeading` ``mirror``) in the validations, the checks
+        and the exported card's ``inference.mirror`` (None: the checkpoint's when resuming,
+        else True). Training itself is unchanged.
     **preset_overrides
         Other preset fields to replace (``batch_size=...``, ``net_arch=(8,)``, ...).
 
@@ -280,7 +286,11 @@ def train(
     )
     if ckpt is not None:
         restore_checkpoint(model, raw_env, ckpt)
-    base_state = {"preset": p.to_dict(), "obs": obs, "seed": seed, "device": device}
+    if mirror is None:
+        mirror = state.get("mirror") is True if state else True
+    inference = {"mirror": bool(mirror)}
+    base_state = {"preset": p.to_dict(), "obs": obs, "seed": seed, "device": device,
+                  "mirror": bool(mirror)}
     t0 = time.perf_counter()
 
     def wall() -> float:
@@ -299,7 +309,7 @@ def train(
     def validate() -> None:
         from rldwa.rl.policy import from_sb3
 
-        pol = from_sb3(model, {"obs": _obs_card(obs, env)})
+        pol = from_sb3(model, {"obs": _obs_card(obs, env), "inference": inference})
         score = validation_reward(pol, val_worlds, p.val_steps, navigator_factory, val_configs)
         history.append([int(model.num_timesteps), round(score, 5)])
         if not best or score > best["reward"]:
@@ -334,6 +344,7 @@ def train(
         "name": POLICY_STEM,
         "description": "SAC yaw-rate policy of RL-DWA (omnidirectional person following)",
         "obs": _obs_card(obs, env),
+        "inference": inference,
         "reward": "(1 - 2 sqrt(|dtheta/pi|)) - |omega_prev - omega|, omega in rad/s",
         "training": {
             "preset": p.to_dict(), "seed": seed, "steps": int(model.num_timesteps),
@@ -351,7 +362,8 @@ def train(
     policy = from_sb3(model, card)
     if best and best_path.is_file():
         policy = NumpyPolicy.load(best_path)
-        policy.card = {"obs": card["obs"]}  # the checks below build its observation from it
+        # the checks below build its observation and inference from it
+        policy.card = {"obs": card["obs"], "inference": inference}
         card["selection"] = {
             "rule": f"best mean validation reward per step ({p.val_worlds} procedural apartments, "
                     f"{p.val_steps} steps each, every {p.val_every} steps)",
