@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rldwa.control.heading import ProportionalHeading, SacHeading, ZeroHeading
+from rldwa.control.heading import HeadingInput, ProportionalHeading, SacHeading, ZeroHeading
 from rldwa.control.observation import obs_spec
 from rldwa.control.policy import NumpyPolicy, default_policy_path
 from rldwa.rl.evaluate_heading import run_heading
@@ -80,3 +80,17 @@ def test_policy_is_bounded_and_odd_enough() -> None:
             if "age" in spec.names:
                 o[spec.names.index("age")] = 0.12
             assert side * pol.act(o) > 0.15, (side * err, pol.act(o))
+
+
+def test_from_rest_it_turns_toward_the_person_at_every_bearing() -> None:
+    """As shipped (its card's inference, mirror-symmetric): at rest, with the person anywhere
+    from 6 to 179 deg to either side and a measurement 0-0.25 s old, the first command turns
+    toward them (the raw actor turned the wrong way at 37-75 deg to the right)."""
+    heading = SacHeading.load()
+    assert heading.mirror
+    for age in (0.0, 0.12, 0.25):
+        for th in np.radians(np.arange(6.0, 180.0, 1.0)):
+            for side in (1.0, -1.0):
+                heading.reset()
+                w = heading(HeadingInput(2.0, side * th, 0.0, None, 0.0, age, 0.0, 0.0))
+                assert side * w > 0.0, (age, side * th, w)
