@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -212,3 +213,5 @@ def test_a_slower_walk_keeps_the_scenarios_time_after_the_walk() -> None:
         assert abs(v.person.speed / base.person.speed - 1.0) <= SPEED_JITTER
         assert v.duration - v.person.walk_time >= margin - 1e-9
         assert (v.duration > base.duration) == slower
+    cut = dataclasses.replace(base, duration=0.5 * base.person.walk_time)  # ends mid-walk
+    assert vary_scenario(cut, np.random.default_rng(0)).duration == cut.duration

@@ -65,13 +65,16 @@ def vary_scenario(scenario: Scenario, rng: np.random.Generator) -> Scenario:
     The run keeps the scenario's time after the walk (``duration - walk_time``, the time the
     robot has to close up once the person stands at the end of the route): a slower walk makes
     the run longer by the added walking time (as :func:`rldwa.world.home.add_home_life` does for
-    the added route), a faster one leaves the duration as it is. Without this, a random
+    the added route); a faster one, or a run cut before the end of the walk, leaves the duration
+    as it is. Without this, a random
     apartment (10 s margin over a ~100 s walk) walked 10 % slower ended while the person was still
     walking, and the robot, 1.5-2 m behind them, counted as not having caught up.
     """
     factor = float(rng.uniform(1.0 - SPEED_JITTER, 1.0 + SPEED_JITTER))
     person = dataclasses.replace(scenario.person, speed=scenario.person.speed * factor)
     longer = max(0.0, person.walk_time - scenario.person.walk_time)
+    if scenario.duration <= scenario.person.walk_time:  # cut before the end of the walk: as is
+        longer = 0.0
     return dataclasses.replace(scenario, person=person, duration=scenario.duration + longer)
 
 
