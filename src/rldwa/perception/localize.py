@@ -27,11 +27,13 @@ square window around it, robust to holes and to a few pixels on the background a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from rldwa.config import CameraConfig
+from rldwa.perception import _kernels
 
 #: A depth source queried at integer pixels: ``lookup(cols, rows)`` -> depths (m, 0 or NaN when
 #: invalid), all (N,) arrays.
@@ -70,7 +72,8 @@ def mount_transform(cam: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
     return rz @ ry @ _OPT_TO_BODY, np.array([cam.mount_x, cam.mount_y, cam.mount_height])
 
 
-def _default_mount(cam: CameraConfig) -> bool:
+def default_mount(cam: CameraConfig) -> bool:
+    """Whether the camera sits at the robot centre facing +x with no pitch (the fast path)."""
     return cam.mount_x == 0.0 and cam.mount_y == 0.0 and cam.mount_yaw == 0.0 \
         and cam.mount_pitch == 0.0
 
@@ -78,7 +81,7 @@ def _default_mount(cam: CameraConfig) -> bool:
 def optical_to_robot(points: np.ndarray, cam: CameraConfig) -> np.ndarray:
     """Optical-frame points (N, 3) -> robot-frame points (N, 3), m."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
-    if _default_mount(cam):
+    if default_mount(cam):
         return np.stack([p[:, 2], -p[:, 0], cam.mount_height - p[:, 1]], axis=1)
     rot, t = mount_transform(cam)
     return p @ rot.T + t
@@ -87,7 +90,7 @@ def optical_to_robot(points: np.ndarray, cam: CameraConfig) -> np.ndarray:
 def robot_to_optical(points: np.ndarray, cam: CameraConfig) -> np.ndarray:
     """Robot-frame points (N, 3) -> optical-frame points (N, 3), m."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
-    if _default_mount(cam):
+    if default_mount(cam):
         return np.stack([-p[:, 1], cam.mount_height - p[:, 2], p[:, 0]], axis=1)
     rot, t = mount_transform(cam)
     return (p - t) @ rot
@@ -185,19 +188,20 @@ def depth_at(
         Median of the finite, positive readings, m; NaN when there is none (or the pixel is
         outside the image).
     """
-    if not (np.isfinite(u) and np.isfinite(v)):
+    if not (math.isfinite(u) and math.isfinite(v)):
         return float("nan")
-    cols, rows = window_pixels(u, v, cam, half)
+    # the compiled twins of window_pixels and of the median of the valid readings
+    cols, rows = _kernels.window_pixels(float(u), float(v), int(cam.width), int(cam.height),
+                                        int(half))
     if len(cols) == 0:
         return float("nan")
     lookup = image_lookup(source) if isinstance(source, np.ndarray) else source
-    d = np.asarray(lookup(cols, rows), dtype=float)
-    d = d[np.isfinite(d) & (d > 0)]
-    return float(np.median(d)) if len(d) else float("nan")
+    d = np.asarray(lookup(cols, rows), dtype=float).ravel()
+    return float(_kernels.valid_median(d))
 
 
 __all__ = [
-    "DepthLookup", "back_project", "depth_at", "image_lookup", "map_to_pixel", "map_to_robot",
-    "mount_transform", "optical_to_robot", "pixel_to_map", "project", "robot_to_map",
-    "robot_to_optical", "window_pixels",
+    "DepthLookup", "back_project", "default_mount", "depth_at", "image_lookup", "map_to_pixel",
+    "map_to_robot", "mount_transform", "optical_to_robot", "pixel_to_map", "project",
+    "robot_to_map", "robot_to_optical", "window_pixels",
 ]

@@ -49,6 +49,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from rldwa.perception import _kernels
+
 #: Constant-velocity transition on [u, v, s, r, u', v', s'] (unit frame period).
 F = np.eye(7)
 F[0, 4] = F[1, 5] = F[2, 6] = 1.0
@@ -74,17 +76,40 @@ def valid_rows(dets: np.ndarray) -> np.ndarray:
     return np.isfinite(d).all(axis=1) & (w >= MIN_SIDE) & (h >= MIN_SIDE) & np.isfinite(area)
 
 
+def _rows(a: np.ndarray) -> np.ndarray:
+    """``a`` as a 2-D float array (rows of box or state values)."""
+    a = np.asarray(a, dtype=float)
+    return a if a.ndim == 2 else a.reshape(len(a), -1)
+
+
 def box_to_z(boxes: np.ndarray) -> np.ndarray:
-    """Corner boxes (N, >=4) ``[x1, y1, x2, y2]`` px -> (N, 4) ``[u, v, s, r]``."""
-    b = np.asarray(boxes, dtype=float)
-    w = b[:, 2] - b[:, 0]
-    h = b[:, 3] - b[:, 1]
-    return np.stack([b[:, 0] + 0.5 * w, b[:, 1] + 0.5 * h, w * h, w / h], axis=1)
+    """Corner boxes (N, >=4) ``[x1, y1, x2, y2]`` px -> (N, 4) ``[u, v, s, r]`` (compiled)."""
+    return _kernels.box_to_z(_rows(boxes))
 
 
 def x_to_box(x: np.ndarray) -> np.ndarray:
-    """States (N, >=4) -> (N, 4) corner boxes; NaN where ``s r < 0``."""
-    with np.errstate(invalid="ignore"):
+    """States (N, >=4) -> (N, 4) corner boxes; NaN where ``s r < 0`` (compiled)."""
+    return _kernels.x_to_box(_rows(x))
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Intersection over union of corner boxes ``a`` (N, >=4) and ``b`` (M, >=4) -> (N, M)
+    (compiled)."""
+    return _kernels.iou_matrix(_rows(a), _rows(b))
+
+
+def box_to_z_reference(boxes: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`box_to_z` (the compiled kernel equals it bit for bit)."""
+    b = np.asarray(boxes, dtype=float)
+    w = b[:, 2] - b[:, 0]
+    h = b[:, 3] - b[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.stack([b[:, 0] + 0.5 * w, b[:, 1] + 0.5 * h, w * h, w / h], axis=1)
+
+
+def x_to_box_reference(x: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`x_to_box`."""
+    with np.errstate(invalid="ignore", divide="ignore"):
         w = np.sqrt(x[:, 2] * x[:, 3])
         h = x[:, 2] / w
     return np.stack(
@@ -92,8 +117,8 @@ def x_to_box(x: np.ndarray) -> np.ndarray:
     )
 
 
-def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Intersection over union of corner boxes ``a`` (N, >=4) and ``b`` (M, >=4) -> (N, M)."""
+def iou_matrix_reference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`iou_matrix`."""
     a = np.asarray(a, dtype=float)[:, None, :4]
     b = np.asarray(b, dtype=float)[None, :, :4]
     iw = np.maximum(0.0, np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]))
@@ -101,7 +126,8 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     inter = iw * ih
     area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
     area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
-    return inter / (area_a + area_b - inter)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return inter / (area_a + area_b - inter)
 
 
 def associate(
@@ -359,5 +385,5 @@ class SortTracker:
         return out
 
 
-__all__ = ["MIN_SIDE", "SortTracker", "associate", "box_to_z", "iou_matrix", "valid_rows",
-           "x_to_box"]
+__all__ = ["MIN_SIDE", "SortTracker", "associate", "box_to_z", "box_to_z_reference",
+           "iou_matrix", "iou_matrix_reference", "valid_rows", "x_to_box", "x_to_box_reference"]

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from rldwa.planning import path_kernels
+
 
 def path_yaws(points: np.ndarray) -> np.ndarray:
     """Heading of each pose along a polyline (N,), rad: the direction to the next point.
@@ -25,7 +27,16 @@ def path_yaws(points: np.ndarray) -> np.ndarray:
 
 
 def arc_length(points: np.ndarray) -> np.ndarray:
-    """Cumulative arc length ``s_i`` (N,) of a polyline, m, ``s_0 = 0``."""
+    """Cumulative arc length ``s_i`` (N,) of a polyline, m, ``s_0 = 0`` (compiled:
+    :func:`rldwa.planning.path_kernels.arc_length`, equal to :func:`arc_length_reference`)."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim == 2 and pts.shape[1] >= 2:
+        return path_kernels.arc_length(pts)
+    return arc_length_reference(pts)
+
+
+def arc_length_reference(points: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`arc_length`."""
     pts = np.asarray(points, dtype=float)[:, :2]
     if len(pts) == 0:
         return np.zeros(0)
@@ -90,6 +101,17 @@ def project_onto_path(path: np.ndarray, xy: np.ndarray) -> tuple[int, float, np.
     distance : float
         Its distance to ``xy``, m.
     """
+    pts = np.asarray(path, dtype=float)
+    q = np.asarray(xy, dtype=float).reshape(2)
+    if pts.ndim == 2 and pts.shape[1] >= 2 and len(pts) >= 2:
+        i, t, px, py, d = path_kernels.project(pts, len(pts), float(q[0]), float(q[1]))
+        return int(i), float(t), np.array([px, py]), float(d)
+    return project_onto_path_reference(pts, q)
+
+
+def project_onto_path_reference(path: np.ndarray, xy: np.ndarray
+                                ) -> tuple[int, float, np.ndarray, float]:
+    """The NumPy :func:`project_onto_path`."""
     pts = np.asarray(path, dtype=float)[:, :2]
     q = np.asarray(xy, dtype=float).reshape(2)
     if len(pts) == 1:
@@ -120,10 +142,23 @@ def prune_path(path: np.ndarray, robot_xy: np.ndarray, search_distance: float = 
     pts = np.asarray(path, dtype=float)
     if len(pts) <= 1:
         return pts.copy()
-    s = arc_length(pts)
+    if pts.ndim == 2 and pts.shape[1] >= 2:
+        q = np.asarray(robot_xy, dtype=float).reshape(2)
+        return path_kernels.prune(pts, float(q[0]), float(q[1]), float(search_distance))
+    return prune_path_reference(pts, robot_xy, search_distance)
+
+
+def prune_path_reference(path: np.ndarray, robot_xy: np.ndarray,
+                         search_distance: float = 2.0) -> np.ndarray:
+    """The NumPy :func:`prune_path` (the compiled :func:`rldwa.planning.path_kernels.prune`
+    equals it bit for bit)."""
+    pts = np.asarray(path, dtype=float)
+    if len(pts) <= 1:
+        return pts.copy()
+    s = arc_length_reference(pts)
     n_search = int(np.searchsorted(s, search_distance, side="right")) + 1
     n_search = min(max(n_search, 2), len(pts))
-    i, t, proj, _ = project_onto_path(pts[:n_search], robot_xy)
+    i, t, proj, _ = project_onto_path_reference(pts[:n_search], robot_xy)
     if t >= 1.0 - 1e-12:
         i, t = i + 1, 0.0
         proj = pts[i, :2]

@@ -38,8 +38,9 @@ import numpy as np
 from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D, wrap_angle
 from rldwa.jit import njit_cached
+from rldwa.perception._kernels import body_depths, project_joints
 from rldwa.perception.keypoints import NUM_KEYPOINTS, Keypoints
-from rldwa.perception.localize import DepthLookup, map_to_pixel
+from rldwa.perception.localize import DepthLookup, default_mount, map_to_pixel
 from rldwa.sim.lidar import grid_arrays
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.raycast import cast_ray_cells
@@ -193,8 +194,15 @@ class Camera:
             (17, 2) pixels and (17,) scores.
         """
         cfg = self.config
-        joints = self.skeleton(person)
-        uv, z = map_to_pixel(joints, cfg, pose)
+        if default_mount(cfg):
+            joints, uv, z = project_joints(
+                SKELETON, float(person[0]), float(person[1]), math.cos(person[2]),
+                math.sin(person[2]), float(pose[0]), float(pose[1]), math.cos(pose[2]),
+                math.sin(pose[2]), float(cfg.mount_height), float(cfg.fx), float(cfg.fy),
+                float(cfg.cx), float(cfg.cy))
+        else:
+            joints = self.skeleton(person)
+            uv, z = map_to_pixel(joints, cfg, pose)
         noise = rng.standard_normal((NUM_KEYPOINTS, 2))
         keep = rng.random(NUM_KEYPOINTS) >= cfg.keypoint_dropout
         uv = uv + cfg.pixel_noise * noise
@@ -259,21 +267,7 @@ class Camera:
                 hor = np.sqrt(1.0 + xn * xn)
                 walls = grid.cast_rays(ox, oy, np.arctan2(dwy, dwx), MAX_DEPTH * hor)
                 t = np.minimum(t, walls / hor)
-            for px, py, ph in ppl:
-                c, s = math.cos(ph), math.sin(ph)
-                q0f, q0l = c * (ox - px) + s * (oy - py), -s * (ox - px) + c * (oy - py)
-                qdf, qdl = c * dwx + s * dwy, -s * dwx + c * dwy
-                a = seg[:, 2][:, None]
-                b = seg[:, 3][:, None]
-                qa = (qdf / a) ** 2 + (qdl / b) ** 2
-                qb = 2.0 * (q0f * qdf / a**2 + q0l * qdl / b**2)
-                qc = (q0f / a) ** 2 + (q0l / b) ** 2 - 1.0
-                disc = qb * qb - 4.0 * qa * qc
-                with np.errstate(invalid="ignore"):
-                    t1 = (-qb - np.sqrt(disc)) / (2.0 * qa)
-                z = h - t1 * yn
-                hit = (disc >= 0) & (t1 > 0) & (z >= seg[:, 0][:, None]) & (z <= seg[:, 1][:, None])
-                t = np.minimum(t, np.where(hit, t1, np.inf).min(axis=0))
+            body_depths(t, dwx, dwy, yn, ox, oy, ppl, seg, h)  # the people's bodies
             if rng is not None:
                 n = rng.standard_normal(u.shape)
                 if corr > 0:

@@ -1,0 +1,245 @@
+"""Compiled (numba) kernels of the per-frame perception path, each beside its NumPy reference.
+
+One frame of the synthetic ``keypoints`` perception (17 joints, one box, a 5 x 5 depth window,
+SORT on 1-3 boxes) is a few hundred tiny NumPy calls; per-call overhead, not arithmetic, bounds
+it. These kernels do the same arithmetic in one compiled loop and give **bit-identical**
+results to the references (the tests compare them with ``==``), under the rules of
+:mod:`rldwa.planning.dwa.kernels`: no ``fastmath``, the same operation order as the NumPy
+expressions, and only the functions numba and NumPy take from the same library here (``sin``,
+``cos``, ``sqrt``, ``floor``); ``arctan2`` stays in NumPy (its SIMD version differs from libm's
+in the last bit), and the random draws stay with the callers, in their order.
+
+Kernels
+-------
+:func:`project_joints`
+    Body-frame joints -> map -> robot -> optical frame -> pixels (default camera mount):
+    :meth:`rldwa.sim.camera.Camera.skeleton` then :func:`rldwa.perception.localize.map_to_pixel`.
+:func:`body_depths`
+    The optical depth of the people's elliptic-cylinder bodies along pixel rays
+    (:meth:`rldwa.sim.camera.Camera.depth_lookup`), minimised into the depths so far.
+:func:`window_pixels`
+    :func:`rldwa.perception.localize.window_pixels`.
+:func:`valid_median`
+    Median of the finite, positive readings (the end of
+    :func:`rldwa.perception.localize.depth_at`).
+:func:`x_to_box`, :func:`box_to_z`, :func:`iou_matrix`
+    SORT's box conversions and IoU (:mod:`rldwa.perception.sort`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rldwa.jit import njit_cached
+
+
+# ---------------------------------------------------------------------------- projection
+@njit_cached(error_model="numpy")
+def project_joints(body: np.ndarray, px: float, py: float, pc: float, ps: float,
+                   rx: float, ry: float, rc: float, rs: float, height: float,
+                   fx: float, fy: float, cx: float, cy: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joints ``body`` (J, 3) (forward, left, up) m of a person at ``(px, py)`` with heading
+    cosine/sine ``(pc, ps)``, seen from a robot at ``(rx, ry)`` with heading cosine/sine
+    ``(rc, rs)``: world joints (J, 3), pixels (J, 2) px (NaN behind the camera) and optical
+    depths (J,) m."""
+    n = body.shape[0]
+    world = np.empty((n, 3))
+    uv = np.empty((n, 2))
+    z = np.empty(n)
+    for k in range(n):
+        wx = px + pc * body[k, 0] - ps * body[k, 1]
+        wy = py + ps * body[k, 0] + pc * body[k, 1]
+        wz = body[k, 2]
+        world[k, 0] = wx
+        world[k, 1] = wy
+        world[k, 2] = wz
+        dx = wx - rx
+        dy = wy - ry
+        xr = rc * dx + rs * dy
+        yr = -rs * dx + rc * dy
+        ox = -yr
+        oy = height - wz
+        oz = xr
+        inv = 1.0 / oz if oz > 0 else np.nan
+        uv[k, 0] = fx * ox * inv + cx
+        uv[k, 1] = fy * oy * inv + cy
+        z[k] = oz
+    return world, uv, z
+
+
+def project_joints_reference(body: np.ndarray, person: tuple[float, ...],
+                             pose: tuple[float, float, float], cam) -> tuple[np.ndarray, ...]:
+    """The NumPy path :func:`project_joints` replaces (``cam``: a ``CameraConfig``)."""
+    from rldwa.perception.localize import map_to_pixel
+
+    c, s = math.cos(person[2]), math.sin(person[2])
+    j = body
+    world = np.stack([person[0] + c * j[:, 0] - s * j[:, 1],
+                      person[1] + s * j[:, 0] + c * j[:, 1], j[:, 2]], axis=1)
+    uv, z = map_to_pixel(world, cam, pose)
+    return world, uv, z
+
+
+# ---------------------------------------------------------------------------- depth
+@njit_cached(error_model="numpy")
+def body_depths(t: np.ndarray, dwx: np.ndarray, dwy: np.ndarray, yn: np.ndarray,
+                ox: float, oy: float, people: np.ndarray, seg: np.ndarray,
+                height: float) -> None:
+    """Minimise into ``t`` (N,) the optical depth at which each pixel ray meets a body.
+
+    ``dwx, dwy`` (N,): the ray's horizontal direction per unit optical depth (world); ``yn``
+    (N,): the normalised image row (height ``height - t yn``); ``people`` (K, 3)
+    ``(x, y, heading)``; ``seg`` (S, 4) ``(z_low, z_high, semi-axis forward, lateral)``.
+    NaN in ``t`` propagates as with ``np.minimum``.
+    """
+    n = t.shape[0]
+    for p in range(people.shape[0]):
+        ppx, ppy, ph = people[p, 0], people[p, 1], people[p, 2]
+        c, s = math.cos(ph), math.sin(ph)
+        q0f, q0l = c * (ox - ppx) + s * (oy - ppy), -s * (ox - ppx) + c * (oy - ppy)
+        for i in range(n):
+            qdf = c * dwx[i] + s * dwy[i]
+            qdl = -s * dwx[i] + c * dwy[i]
+            best = np.inf
+            for k in range(seg.shape[0]):
+                a = seg[k, 2]
+                b = seg[k, 3]
+                ra = qdf / a
+                rb = qdl / b
+                qa = ra * ra + rb * rb
+                qb = 2.0 * (q0f * qdf / (a * a) + q0l * qdl / (b * b))
+                sa = q0f / a
+                sb = q0l / b
+                qc = sa * sa + sb * sb - 1.0
+                disc = qb * qb - 4.0 * qa * qc
+                t1 = (-qb - math.sqrt(disc)) / (2.0 * qa) if disc >= 0 else np.nan
+                z = height - t1 * yn[i]
+                if disc >= 0 and t1 > 0 and z >= seg[k, 0] and z <= seg[k, 1]:
+                    if t1 < best:
+                        best = t1
+            ti = t[i]
+            if not (ti != ti) and best < ti:
+                t[i] = best
+
+
+def body_depths_reference(t: np.ndarray, dwx: np.ndarray, dwy: np.ndarray, yn: np.ndarray,
+                          ox: float, oy: float, people: np.ndarray, seg: np.ndarray,
+                          height: float) -> None:
+    """The NumPy loop :func:`body_depths` replaces (the same in-place contract)."""
+    h = height
+    for px, py, ph in people:
+        c, s = math.cos(ph), math.sin(ph)
+        q0f, q0l = c * (ox - px) + s * (oy - py), -s * (ox - px) + c * (oy - py)
+        qdf, qdl = c * dwx + s * dwy, -s * dwx + c * dwy
+        a = seg[:, 2][:, None]
+        b = seg[:, 3][:, None]
+        qa = (qdf / a) ** 2 + (qdl / b) ** 2
+        qb = 2.0 * (q0f * qdf / a**2 + q0l * qdl / b**2)
+        qc = (q0f / a) ** 2 + (q0l / b) ** 2 - 1.0
+        disc = qb * qb - 4.0 * qa * qc
+        with np.errstate(invalid="ignore"):
+            t1 = (-qb - np.sqrt(disc)) / (2.0 * qa)
+        z = h - t1 * yn
+        hit = (disc >= 0) & (t1 > 0) & (z >= seg[:, 0][:, None]) & (z <= seg[:, 1][:, None])
+        t[:] = np.minimum(t, np.where(hit, t1, np.inf).min(axis=0))
+
+
+@njit_cached(error_model="numpy")
+def window_pixels(u: float, v: float, width: int, height: int, half: int
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """In-image pixels (cols, rows) of the ``(2 half + 1)^2`` window around ``(u, v)``, row by
+    row (the order of ``np.meshgrid(...).ravel()``)."""
+    c0, r0 = math.floor(u), math.floor(v)
+    m = 2 * half + 1
+    cols = np.empty(m * m, dtype=np.int64)
+    rows = np.empty(m * m, dtype=np.int64)
+    n = 0
+    for i in range(m):
+        r = r0 - half + i
+        for j in range(m):
+            c = c0 - half + j
+            if c >= 0 and c < width and r >= 0 and r < height:
+                cols[n] = c
+                rows[n] = r
+                n += 1
+    return cols[:n], rows[:n]
+
+
+@njit_cached(error_model="numpy")
+def valid_median(d: np.ndarray) -> float:
+    """Median of the finite, positive values of ``d`` (NaN if none): ``np.median`` of them."""
+    buf = np.empty(d.shape[0])
+    n = 0
+    for i in range(d.shape[0]):
+        x = d[i]
+        if np.isfinite(x) and x > 0:
+            buf[n] = x
+            n += 1
+    if n == 0:
+        return np.nan
+    s = np.sort(buf[:n])
+    if n % 2 == 1:
+        return s[n // 2]
+    return (s[n // 2 - 1] + s[n // 2]) / 2.0
+
+
+def valid_median_reference(d: np.ndarray) -> float:
+    """The NumPy code :func:`valid_median` replaces."""
+    d = d[np.isfinite(d) & (d > 0)]
+    return float(np.median(d)) if len(d) else float("nan")
+
+
+# ---------------------------------------------------------------------------- SORT boxes
+@njit_cached(error_model="numpy")
+def x_to_box(x: np.ndarray) -> np.ndarray:
+    """SORT states (N, >=4) -> (N, 4) corner boxes; NaN where ``s r < 0``."""
+    n = x.shape[0]
+    out = np.empty((n, 4))
+    for i in range(n):
+        sr = x[i, 2] * x[i, 3]
+        w = math.sqrt(sr) if sr >= 0 else np.nan
+        h = x[i, 2] / w
+        out[i, 0] = x[i, 0] - 0.5 * w
+        out[i, 1] = x[i, 1] - 0.5 * h
+        out[i, 2] = x[i, 0] + 0.5 * w
+        out[i, 3] = x[i, 1] + 0.5 * h
+    return out
+
+
+@njit_cached(error_model="numpy")
+def box_to_z(b: np.ndarray) -> np.ndarray:
+    """Corner boxes (N, >=4) -> (N, 4) ``[u, v, s, r]``."""
+    n = b.shape[0]
+    out = np.empty((n, 4))
+    for i in range(n):
+        w = b[i, 2] - b[i, 0]
+        h = b[i, 3] - b[i, 1]
+        out[i, 0] = b[i, 0] + 0.5 * w
+        out[i, 1] = b[i, 1] + 0.5 * h
+        out[i, 2] = w * h
+        out[i, 3] = w / h
+    return out
+
+
+@njit_cached(error_model="numpy")
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of corner boxes ``a`` (N, >=4) and ``b`` (M, >=4) -> (N, M)."""
+    n, m = a.shape[0], b.shape[0]
+    out = np.empty((n, m))
+    for i in range(n):
+        area_a = (a[i, 2] - a[i, 0]) * (a[i, 3] - a[i, 1])
+        for j in range(m):
+            iw = max(0.0, min(a[i, 2], b[j, 2]) - max(a[i, 0], b[j, 0]))
+            ih = max(0.0, min(a[i, 3], b[j, 3]) - max(a[i, 1], b[j, 1]))
+            inter = iw * ih
+            area_b = (b[j, 2] - b[j, 0]) * (b[j, 3] - b[j, 1])
+            out[i, j] = inter / (area_a + area_b - inter)
+    return out
+
+
+__all__ = ["body_depths", "body_depths_reference", "box_to_z", "iou_matrix",
+           "project_joints", "project_joints_reference", "valid_median",
+           "valid_median_reference", "window_pixels", "x_to_box"]

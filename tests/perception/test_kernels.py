@@ -1,0 +1,94 @@
+"""The compiled perception kernels equal their NumPy references bit for bit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rldwa.config import CameraConfig
+from rldwa.perception import _kernels as K
+from rldwa.perception.localize import window_pixels
+from rldwa.perception.sort import (
+    box_to_z,
+    box_to_z_reference,
+    iou_matrix,
+    iou_matrix_reference,
+    x_to_box,
+    x_to_box_reference,
+)
+from rldwa.sim.camera import BODY_SEGMENTS, SKELETON
+
+CAM = CameraConfig()
+metres = st.floats(-30.0, 30.0, allow_nan=False)
+angle = st.floats(-7.0, 7.0, allow_nan=False)
+pixel = st.floats(-20.0, 700.0, allow_nan=False)
+
+
+@settings(max_examples=120, deadline=None)
+@given(metres, metres, angle, metres, metres, angle)
+def test_project_joints_bitwise(px, py, ph, rx, ry, rt) -> None:
+    got = K.project_joints(SKELETON, px, py, math.cos(ph), math.sin(ph), rx, ry, math.cos(rt),
+                           math.sin(rt), CAM.mount_height, CAM.fx, CAM.fy, CAM.cx, CAM.cy)
+    with np.errstate(all="ignore"):  # a joint at the camera centre: 1/z overflows alike
+        ref = K.project_joints_reference(SKELETON, (px, py, ph), (rx, ry, rt), CAM)
+    for a, b in zip(got, ref, strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.lists(st.tuples(pixel, pixel), min_size=1, max_size=25),
+       st.lists(st.tuples(metres, metres, angle), min_size=1, max_size=3),
+       metres, metres, angle, st.floats(0.0, 12.0))
+def test_body_depths_bitwise(px, people, ox, oy, th, far) -> None:
+    uv = np.array(px)
+    xn = (uv[:, 0] + 0.5 - CAM.cx) / CAM.fx
+    yn = (uv[:, 1] + 0.5 - CAM.cy) / CAM.fy
+    dwx, dwy = math.cos(th) + math.sin(th) * xn, math.sin(th) - math.cos(th) * xn
+    t = np.full(len(uv), far)
+    t[::3] = np.inf
+    ppl = np.array(people)
+    a, b = t.copy(), t.copy()
+    K.body_depths(a, dwx, dwy, yn, ox, oy, ppl, BODY_SEGMENTS, CAM.mount_height)
+    K.body_depths_reference(b, dwx, dwy, yn, ox, oy, ppl, BODY_SEGMENTS, CAM.mount_height)
+    assert np.array_equal(a, b)
+
+
+def test_body_depths_sees_a_person_in_front() -> None:
+    t = np.full(1, np.inf)  # the centre pixel's ray, a person 2 m ahead facing the robot
+    K.body_depths(t, np.array([1.0]), np.array([0.0]), np.array([0.0]), 0.0, 0.0,
+                  np.array([[2.0, 0.0, math.pi]]), BODY_SEGMENTS, 1.2)
+    assert abs(t[0] - (2.0 - BODY_SEGMENTS[1, 2])) < 1e-12  # the torso's front
+
+
+@settings(max_examples=120, deadline=None)
+@given(pixel, pixel, st.integers(0, 3),
+       st.lists(st.one_of(st.floats(-1.0, 9.0), st.just(math.nan), st.just(0.0),
+                          st.just(math.inf)), max_size=25))
+def test_window_and_median_bitwise(u, v, half, depths) -> None:
+    cols, rows = K.window_pixels(u, v, CAM.width, CAM.height, half)
+    rc, rr = window_pixels(u, v, CAM, half)
+    assert np.array_equal(cols, rc) and np.array_equal(rows, rr)
+    d = np.array(depths, dtype=float)
+    a, b = K.valid_median(d), K.valid_median_reference(d)
+    assert a == b or (math.isnan(a) and math.isnan(b))
+
+
+boxes = st.lists(st.tuples(pixel, pixel, st.floats(0.0, 300.0), st.floats(0.0, 300.0)),
+                 max_size=4)
+
+
+@settings(max_examples=120, deadline=None)
+@given(boxes, boxes, st.lists(st.tuples(*[st.floats(-1e3, 1e4)] * 7), min_size=1, max_size=4))
+def test_sort_box_kernels_bitwise(a, b, states) -> None:
+    a = np.array(a, dtype=float).reshape(-1, 4)
+    b = np.array(b, dtype=float).reshape(-1, 4)
+    a[:, 2:] += a[:, :2]  # corners from (x1, y1, w, h)
+    b[:, 2:] += b[:, :2]
+    with np.errstate(all="ignore"):
+        assert np.array_equal(iou_matrix(a, b), iou_matrix_reference(a, b), equal_nan=True)
+        assert np.array_equal(box_to_z(a), box_to_z_reference(a), equal_nan=True)
+        x = np.array(states)
+        assert np.array_equal(x_to_box(x), x_to_box_reference(x), equal_nan=True)
