@@ -10,7 +10,13 @@ from hypothesis import strategies as st
 
 from rldwa.config import CameraConfig
 from rldwa.perception import _kernels as K
-from rldwa.perception.localize import window_pixels
+from rldwa.perception.localize import (
+    back_project,
+    optical_to_robot,
+    pixel_to_map,
+    robot_to_map,
+    window_pixels,
+)
 from rldwa.perception.sort import (
     box_to_z,
     box_to_z_reference,
@@ -92,3 +98,11 @@ def test_sort_box_kernels_bitwise(a, b, states) -> None:
         assert np.array_equal(box_to_z(a), box_to_z_reference(a), equal_nan=True)
         x = np.array(states)
         assert np.array_equal(x_to_box(x), x_to_box_reference(x), equal_nan=True)
+
+
+@settings(max_examples=120, deadline=None)
+@given(pixel, pixel, st.floats(0.0, 12.0), metres, metres, angle)
+def test_scalar_pixel_to_map_bitwise(u, v, d, x, y, th) -> None:
+    got = pixel_to_map(u, v, d, CAM, (x, y, th))
+    ref = robot_to_map(optical_to_robot(back_project(u, v, d, CAM), CAM), (x, y, th))
+    assert got.shape == (1, 3) and np.array_equal(got, ref)

@@ -1,11 +1,14 @@
-"""The compiled path helpers equal their NumPy references bit for bit."""
+"""The compiled path and scan helpers equal their NumPy references bit for bit."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from rldwa.planning.costmap import scan_points, scan_points_reference
 from rldwa.planning.path import (
     arc_length,
     arc_length_reference,
@@ -14,6 +17,7 @@ from rldwa.planning.path import (
     prune_path,
     prune_path_reference,
 )
+from rldwa.types import LaserScan
 
 coord = st.floats(-50.0, 50.0, allow_nan=False, allow_infinity=False)
 
@@ -47,3 +51,16 @@ def test_prune_starts_at_the_robots_projection() -> None:
         a = prune_path(pts, np.array(q))
         assert np.array_equal(a, prune_path_reference(pts, np.array(q)))
         assert len(a) == n and abs(a[0, 0] - start) < 1e-12 and a[0, 1] == 0.0
+
+
+beam = st.one_of(st.floats(-1.0, 15.0), st.sampled_from([math.inf, -math.inf, math.nan, 0.0]))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(beam, max_size=60), st.sampled_from([0.0, 0.15, -1.0, math.inf, math.nan]),
+       st.sampled_from([12.0, math.inf, math.nan, 0.1]), st.floats(-4.0, 4.0),
+       st.floats(-1e3, 1e3), st.floats(-1e3, 1e3), st.floats(-7.0, 7.0))
+def test_scan_points_bitwise(ranges, rmin, rmax, a0, x, y, th) -> None:
+    scan = LaserScan(np.array(ranges, dtype=float), a0, 2 * math.pi / 360, rmin, rmax)
+    got, ref = scan_points(scan, (x, y, th)), scan_points_reference(scan, (x, y, th))
+    assert got.shape == ref.shape and np.array_equal(got, ref)

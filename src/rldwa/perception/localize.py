@@ -121,6 +121,13 @@ def pixel_to_map(
     pose: tuple[float, float, float],
 ) -> np.ndarray:
     """Pixels (px) with depths (m) -> (N, 3) map-frame points ``(x, y, height)``, m."""
+    if np.ndim(u) == 0 and np.ndim(v) == 0 and np.ndim(depth) == 0 and default_mount(cam):
+        # one pixel (the pipeline's C): the same arithmetic in scalars, no array calls
+        d = float(depth)
+        xc, yc = (float(u) - cam.cx) * d / cam.fx, (float(v) - cam.cy) * d / cam.fy
+        xr, yr, zr = d, -xc, cam.mount_height - yc
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        return np.array([[pose[0] + c * xr - s * yr, pose[1] + s * xr + c * yr, zr]])
     return robot_to_map(optical_to_robot(back_project(u, v, depth, cam), cam), pose)
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from rldwa.config import CostmapConfig, RobotConfig
+from rldwa.planning import path_kernels
 from rldwa.types import LaserScan
 from rldwa.world.grid import OccupancyGrid
 
@@ -158,6 +159,24 @@ def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray
     as is any non-finite point. An empty or malformed scan, or a non-finite pose, gives an empty
     (0, 2) array.
     """
+    x, y, th = (float(v) for v in pose)
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+        return np.empty((0, 2))
+    r = np.asarray(scan.ranges, dtype=float).reshape(-1)
+    if r.size == 0:
+        return np.empty((0, 2))
+    rmin, rmax = float(scan.range_min), float(scan.range_max)
+    if not math.isfinite(rmin):
+        rmin = 0.0
+    if math.isnan(rmax):
+        rmax = math.inf
+    rmin = max(rmin, 0.0)
+    return path_kernels.scan_points(r, rmin, rmax, float(scan.angle_min),
+                                    float(scan.angle_increment), x, y, th)
+
+
+def scan_points_reference(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray:
+    """The NumPy :func:`scan_points` (the compiled kernel equals it bit for bit)."""
     x, y, th = (float(v) for v in pose)
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
         return np.empty((0, 2))

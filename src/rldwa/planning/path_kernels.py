@@ -1,12 +1,13 @@
-"""Compiled (numba) twins of the path helpers the navigator calls every control period.
+"""Compiled (numba) twins of the path and scan helpers the navigator calls every period.
 
-:func:`arc_length`, :func:`project` and :func:`prune` do, operation for operation, what the
-NumPy functions of :mod:`rldwa.planning.path` (their references: ``arc_length``,
-``project_onto_path``, ``prune_path``) do on paths of tens to hundreds of points, without the
-~30 small array calls each: **bit-identical** results (the tests compare with ``==``), under the
+:func:`arc_length`, :func:`project`, :func:`prune` and :func:`scan_points` do, operation for
+operation, what their NumPy references do (:mod:`rldwa.planning.path`'s ``arc_length``,
+``project_onto_path``, ``prune_path`` on paths of tens to hundreds of points, and
+:func:`rldwa.planning.costmap.scan_points_reference` on a 360-beam scan) without their ~30
+small array calls each: **bit-identical** results (the tests compare with ``==``), under the
 rules of :mod:`rldwa.planning.dwa.kernels` (no ``fastmath``, the NumPy expressions' operation
-order, ``hypot`` and ``sqrt`` from the same library; NumPy's ``cumsum`` is a sequential sum,
-``argmin`` takes the first minimum or the first NaN, ``clip`` keeps NaN).
+order, ``hypot``, ``sqrt``, ``sin`` and ``cos`` from the same library; NumPy's ``cumsum`` is a
+sequential sum, ``argmin`` takes the first minimum or the first NaN, ``clip`` keeps NaN).
 """
 
 from __future__ import annotations
@@ -79,4 +80,32 @@ def prune(pts: np.ndarray, qx: float, qy: float, search_distance: float) -> np.n
     return out
 
 
-__all__ = ["arc_length", "project", "prune"]
+@njit_cached(error_model="numpy")
+def scan_points(r: np.ndarray, rmin: float, rmax: float, angle_min: float, inc: float,
+                x: float, y: float, th: float) -> np.ndarray:
+    """:func:`rldwa.planning.costmap.scan_points` after its argument checks: the valid returns
+    of the ranges ``r`` (N,) as map-frame points (M, 2) (REP 117; ``-inf`` kept at ``rmin`` when
+    ``rmin`` is positive and finite)."""
+    n = r.shape[0]
+    out = np.empty((n, 2))
+    m = 0
+    close_ok = rmin > 0.0 and math.isfinite(rmin)
+    for k in range(n):
+        rk = r[k]
+        keep = math.isfinite(rk) and rk >= rmin and rk <= rmax and rk > 0.0
+        if close_ok and rk == -np.inf:
+            keep = True
+            rk = rmin
+        if not keep:
+            continue
+        a = angle_min + inc * k + th
+        px = x + rk * math.cos(a)
+        py = y + rk * math.sin(a)
+        if math.isfinite(px) and math.isfinite(py):
+            out[m, 0] = px
+            out[m, 1] = py
+            m += 1
+    return out[:m].copy()
+
+
+__all__ = ["arc_length", "project", "prune", "scan_points"]
