@@ -18,10 +18,15 @@ from rldwa.perception.localize import (
     window_pixels,
 )
 from rldwa.perception.sort import (
+    associate,
+    associate_reference,
     box_to_z,
     box_to_z_reference,
     iou_matrix,
     iou_matrix_reference,
+    timed_states_reference,
+    valid_rows,
+    valid_rows_reference,
     x_to_box,
     x_to_box_reference,
 )
@@ -106,3 +111,36 @@ def test_scalar_pixel_to_map_bitwise(u, v, d, x, y, th) -> None:
     got = pixel_to_map(u, v, d, CAM, (x, y, th))
     ref = robot_to_map(optical_to_robot(back_project(u, v, d, CAM), CAM), (x, y, th))
     assert got.shape == (1, 3) and np.array_equal(got, ref)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.one_of(st.just(math.nan), st.floats(0.0, 2.0)),
+                          st.one_of(st.just(math.nan), st.floats(0.0, 2.0)), st.booleans()),
+                max_size=5),
+       st.floats(0.0, 2.5), st.floats(0.0, 2.5), st.sampled_from([0.0, 0.1, 0.3]),
+       st.booleans(), st.floats(0.0, 1.0))
+def test_sort_timed_states_bitwise(tracks, stamp, t_prev, confirm, keep, t0) -> None:
+    tsu = np.array([t[0] for t in tracks], dtype=int)
+    arrays = [np.array([t[1] for t in tracks]), np.array([t[2] for t in tracks]),
+              np.array([t[3] for t in tracks], dtype=bool)]
+    ref = [a.copy() for a in arrays]
+    got = K.timed_states(tsu, *arrays, stamp, t_prev, confirm, keep, t0, 1.0)
+    want = timed_states_reference(tsu, *ref, stamp, t_prev, confirm, keep, t0, 1.0)
+    for a, b in zip((*got, *arrays), (*want, *ref), strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+@settings(max_examples=100, deadline=None)
+@given(boxes, st.floats(0.05, 1.0))
+def test_sort_valid_rows_and_one_to_one_association(a, thr) -> None:
+    d = np.column_stack([np.array(a, dtype=float).reshape(-1, 4), np.ones(len(a))])
+    d[:, 2:4] += d[:, :2]
+    d[::3, 1] = math.nan
+    assert np.array_equal(valid_rows(d), valid_rows_reference(d))
+    d = d[valid_rows(d)]  # what SortTracker associates
+    for j in range(len(d) - 1):
+        pair, other = d[j:j + 1, :4], d[j + 1:j + 2, :4]
+        for b in (pair, other, pair + 1.0):
+            with np.errstate(all="ignore"):
+                got, ref = associate(pair, b, thr), associate_reference(pair, b, thr)
+            assert all(np.array_equal(x, y) for x, y in zip(got, ref, strict=True))

@@ -22,8 +22,10 @@ Kernels
 :func:`valid_median`
     Median of the finite, positive readings (the end of
     :func:`rldwa.perception.localize.depth_at`).
-:func:`x_to_box`, :func:`box_to_z`, :func:`iou_matrix`
-    SORT's box conversions and IoU (:mod:`rldwa.perception.sort`).
+:func:`x_to_box`, :func:`box_to_z`, :func:`iou_matrix`, :func:`valid_rows`
+    SORT's box conversions, IoU and input check (:mod:`rldwa.perception.sort`).
+:func:`timed_states`
+    SORT's duration bookkeeping (:func:`rldwa.perception.sort.timed_states_reference`).
 """
 
 from __future__ import annotations
@@ -240,6 +242,59 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-__all__ = ["body_depths", "body_depths_reference", "box_to_z", "iou_matrix",
-           "project_joints", "project_joints_reference", "valid_median",
-           "valid_median_reference", "window_pixels", "x_to_box"]
+@njit_cached(error_model="numpy")
+def valid_rows(d: np.ndarray, min_side: float) -> np.ndarray:
+    """(N,) bool: rows of ``d`` (N, >=4) all finite, both sides >= ``min_side``, finite area."""
+    n = d.shape[0]
+    out = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        ok = True
+        for j in range(d.shape[1]):
+            if not np.isfinite(d[i, j]):
+                ok = False
+        w = d[i, 2] - d[i, 0]
+        h = d[i, 3] - d[i, 1]
+        out[i] = ok and w >= min_side and h >= min_side and np.isfinite(w * h)
+    return out
+
+
+@njit_cached(error_model="numpy")
+def timed_states(tsu: np.ndarray, t_upd: np.ndarray, t_run: np.ndarray, conf: np.ndarray,
+                 stamp: float, t_prev: float, confirm_s: float, keep_confirmed: bool,
+                 t0: float, max_age_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rldwa.perception.sort.timed_states_reference`, one track at a time."""
+    eps = 1e-9
+    n = tsu.shape[0]
+    report = np.empty(n, dtype=np.bool_)
+    alive = np.empty(n, dtype=np.bool_)
+    warm = stamp - t0 < confirm_s - eps
+    for i in range(n):
+        hit = tsu[i] < 1
+        if hit:
+            born = np.isnan(t_upd[i])
+            t_upd[i] = stamp
+            if np.isnan(t_run[i]):
+                t_run[i] = stamp if born else t_prev
+        ran = hit and stamp - t_run[i] >= confirm_s - eps
+        if keep_confirmed:
+            conf[i] = conf[i] or ran
+            ran = hit and conf[i]
+        report[i] = ran or (hit and warm)
+        alive[i] = not (stamp - t_upd[i] > max_age_s + 1e-9)
+    return report, alive
+
+
+__all__ = [
+    "body_depths",
+    "body_depths_reference",
+    "box_to_z",
+    "iou_matrix",
+    "project_joints",
+    "project_joints_reference",
+    "timed_states",
+    "valid_median",
+    "valid_median_reference",
+    "valid_rows",
+    "window_pixels",
+    "x_to_box",
+]

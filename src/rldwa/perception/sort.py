@@ -67,7 +67,13 @@ MIN_SIDE = 1e-6
 
 
 def valid_rows(dets: np.ndarray) -> np.ndarray:
-    """(N,) bool: rows of (N, >=4) boxes that are finite with both sides >= :data:`MIN_SIDE`."""
+    """(N,) bool: rows of (N, >=4) boxes that are finite with both sides >= :data:`MIN_SIDE`
+    (compiled; :func:`valid_rows_reference`)."""
+    return _kernels.valid_rows(_rows(dets), MIN_SIDE)
+
+
+def valid_rows_reference(dets: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`valid_rows`."""
     d = np.asarray(dets, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
         w = d[:, 2] - d[:, 0]
@@ -155,6 +161,28 @@ def associate(
     if n == 0 or m == 0:
         return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
     iou = iou_matrix(dets, trks)
+    if n == 1 and m == 1 and np.isfinite(iou[0, 0]):
+        # one box, one track (the common frame): the general path below matches them exactly
+        # when IoU >= threshold (directly above it, through the assignment at it)
+        if iou[0, 0] >= iou_threshold:
+            return np.zeros((1, 2), dtype=int), np.empty(0, dtype=int), np.empty(0, dtype=int)
+        return np.empty((0, 2), dtype=int), np.zeros(1, dtype=int), np.zeros(1, dtype=int)
+    return _associate_iou(iou, iou_threshold)
+
+
+def associate_reference(
+    dets: np.ndarray, trks: np.ndarray, iou_threshold: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`associate` without its one-box-one-track shortcut (the tests compare the two)."""
+    n, m = len(dets), len(trks)
+    if n == 0 or m == 0:
+        return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
+    return _associate_iou(iou_matrix_reference(dets, trks), iou_threshold)
+
+
+def _associate_iou(iou: np.ndarray, iou_threshold: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n, m = iou.shape
     above = iou > iou_threshold
     if above.sum(1).max() == 1 and above.sum(0).max() == 1:
         pairs = np.argwhere(above)
@@ -168,6 +196,32 @@ def associate(
     trk_free = np.ones(m, dtype=bool)
     trk_free[matches[:, 1]] = False
     return matches, np.flatnonzero(det_free), np.flatnonzero(trk_free)
+
+
+def timed_states_reference(
+    tsu: np.ndarray, t_upd: np.ndarray, t_run: np.ndarray, conf: np.ndarray, stamp: float,
+    t_prev: float, confirm_s: float, keep_confirmed: bool, t0: float, max_age_s: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The NumPy duration bookkeeping of :meth:`SortTracker.update` (step 4 with ``max_age_s``):
+    updates ``t_upd``, ``t_run``, ``conf`` in place; returns ``(report, alive)`` (M,) bool.
+    The compiled :func:`rldwa.perception._kernels.timed_states` equals it bit for bit."""
+    eps = 1e-9
+    hit = tsu < 1
+    born = np.isnan(t_upd)
+    t_upd[hit] = stamp
+    # a run begins at the creating frame, or at the frame before a re-match
+    start = hit & np.isnan(t_run)
+    t_run[start & born] = stamp
+    t_run[start & ~born] = t_prev
+    with np.errstate(invalid="ignore"):
+        ran = hit & (stamp - t_run >= confirm_s - eps)
+    if keep_confirmed:
+        conf |= ran
+        ran = hit & conf
+    warm = stamp - t0 < confirm_s - eps
+    report = ran | (hit & warm)
+    alive = ~(stamp - t_upd > max_age_s + 1e-9)
+    return report, alive
 
 
 class SortTracker:
@@ -352,38 +406,25 @@ class SortTracker:
             det_of = np.concatenate([det_of, rows[new_dets]])
 
         if timed:
-            eps = 1e-9
-            hit = self._tsu < 1
-            born = np.isnan(self._t_upd)
-            self._t_upd[hit] = stamp
-            # a run begins at the creating frame, or at the frame before a re-match
-            start = hit & np.isnan(self._t_run)
-            self._t_run[start & born] = stamp
-            self._t_run[start & ~born] = self._t_frame if self._t_frame is not None else stamp
-            with np.errstate(invalid="ignore"):
-                ran = hit & (stamp - self._t_run >= self.confirm_s - eps)
-            if self.keep_confirmed:
-                self._conf |= ran
-                ran = hit & self._conf
-            warm = stamp - self._t0 < self.confirm_s - eps  # type: ignore[operator]
-            report = ran | (hit & warm)
+            t_prev = self._t_frame if self._t_frame is not None else stamp
+            report, alive = _kernels.timed_states(
+                self._tsu, self._t_upd, self._t_run, self._conf, stamp, t_prev,
+                self.confirm_s, self.keep_confirmed, self._t0, self.max_age_s)  # type: ignore[arg-type]
         else:
             report = (self._tsu < 1) & (
                 (self._streak >= self.min_hits) | (self.frame_count <= self.min_hits)
             )
+            alive = self._tsu <= self.max_age
         idx = np.flatnonzero(report)[::-1]
         out = np.empty((len(idx), 5))
         out[:, :4] = x_to_box(self._x[idx])
         out[:, 4] = self._ids[idx]
         self.last_detections = det_of[idx]
-        if timed:
-            alive = ~(stamp - self._t_upd > self.max_age_s + 1e-9)
-        else:
-            alive = self._tsu <= self.max_age
         if not alive.all():
             self._keep(alive)
         return out
 
 
-__all__ = ["MIN_SIDE", "SortTracker", "associate", "box_to_z", "box_to_z_reference",
-           "iou_matrix", "iou_matrix_reference", "valid_rows", "x_to_box", "x_to_box_reference"]
+__all__ = ["MIN_SIDE", "SortTracker", "associate", "associate_reference", "box_to_z",
+           "box_to_z_reference", "iou_matrix", "iou_matrix_reference", "timed_states_reference",
+           "valid_rows", "valid_rows_reference", "x_to_box", "x_to_box_reference"]
