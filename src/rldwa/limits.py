@@ -71,8 +71,8 @@ class KinematicLimits:
         ``velocity`` is the current body twist ``[vx, vy, omega]``; non-finite entries count as 0.
         For a differential base the vy window is ``[0, 0]``.
         """
-        v = np.nan_to_num(np.asarray(velocity, dtype=float).reshape(3), nan=0.0, posinf=0.0,
-                          neginf=0.0)
+        v = [x if math.isfinite(x) else 0.0
+             for x in np.asarray(velocity, dtype=float).reshape(3).tolist()]
         wx = self._window(v[0], self.acc_lin, dt, self.min_vx, self.max_vx)
         wy = (self._window(v[1], self.acc_lin, dt, -self.max_vy, self.max_vy)
               if self.holonomic else (0.0, 0.0))

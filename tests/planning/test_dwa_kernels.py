@@ -79,3 +79,17 @@ def test_sorted_clearance_kernel_equals_full_scan(box_world, rng) -> None:
                 fast = clearances_kernel(xs, ys, e, ox, oy, res, True,
                                          pts[o, 0].copy(), pts[o, 1].copy(), cap, True)
                 assert np.array_equal(full, fast)
+
+
+def test_person_distances_bitwise(rng) -> None:
+    for _ in range(40):
+        n, t, k = rng.integers(1, 30), rng.integers(1, 20), rng.integers(1, 4)
+        poses = rng.normal(0, 2, (n, t, 3))
+        times = np.sort(rng.uniform(0, 2, t))
+        people = rng.normal(0, 2, (k, 4))
+        assert np.array_equal(kernels.person_distances(poses, times, people),
+                              kernels.person_distances_reference(poses, times, people))
+    people[0, 0] = np.nan  # NaN propagates like np.min
+    got = kernels.person_distances(poses, times, people)
+    assert np.array_equal(got, kernels.person_distances_reference(poses, times, people),
+                          equal_nan=True) and np.isnan(got).all()

@@ -22,7 +22,7 @@ import numpy as np
 from rldwa.jit import njit_cached
 from rldwa.planning.costmap import Costmap
 
-__all__ = ["clearances_kernel", "clearances_reference", "pose_clearances"]
+__all__ = ["clearances_kernel", "clearances_reference", "pose_clearances", "sorted_points"]
 
 #: Above this many scan points the points are sorted by x and scanned in a window.
 SORT_ABOVE = 16
@@ -99,8 +99,18 @@ def clearances_reference(
     return out
 
 
+def sorted_points(points: np.ndarray) -> np.ndarray:
+    """Points (M, 2) in the order the clearance kernel scans them: by x (stable) when there
+    are more than :data:`SORT_ABOVE`, else as given."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) > SORT_ABOVE:
+        return pts[np.argsort(pts[:, 0], kind="stable")]
+    return pts
+
+
 def pose_clearances(
-    poses: np.ndarray, costmap: Costmap | None, points: np.ndarray, cap: float
+    poses: np.ndarray, costmap: Costmap | None, points: np.ndarray, cap: float,
+    presorted: bool = False,
 ) -> np.ndarray:
     """Clearance of each pose (N, T) to the map's obstacles and the scan points, m, at most ``cap``.
 
@@ -114,6 +124,9 @@ def pose_clearances(
         Scan points in the map frame, m.
     cap : float
         Largest clearance of interest, m.
+    presorted : bool
+        ``points`` are already :func:`sorted_points` (sorting is skipped; the result is the
+        same).
     """
     poses = np.asarray(poses, dtype=float)
     xs = np.ascontiguousarray(poses[..., 0])
@@ -125,8 +138,8 @@ def pose_clearances(
         edt, (ox, oy), res, ob = (costmap.distance_cells, costmap.origin, costmap.resolution,
                                   costmap.outside_blocks)
     sort = len(pts) > SORT_ABOVE
-    if sort:
-        pts = pts[np.argsort(pts[:, 0], kind="stable")]
+    if sort and not presorted:
+        pts = sorted_points(pts)
     return clearances_kernel(
         xs, ys, edt, float(ox), float(oy), float(res), bool(ob),
         np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), float(cap), sort,

@@ -17,7 +17,7 @@ import numpy as np
 
 from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
 from rldwa.planning.dwa import kernels
-from rldwa.planning.dwa.clearance import pose_clearances
+from rldwa.planning.dwa.clearance import pose_clearances, sorted_points
 from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.path import arc_length
 
@@ -174,9 +174,10 @@ class ObstacleCritic(Critic):
 
     def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """Inflation cost aggregated over the poses; inf where the footprint would touch."""
-        pts = self.relevant_points(traj, ctx.obstacles)
-        c0 = float(pose_clearances(traj.start[None, None, :], ctx.costmap, pts, self.cap)[0, 0])
-        c = pose_clearances(traj.poses, ctx.costmap, pts, self.cap)
+        pts = sorted_points(self.relevant_points(traj, ctx.obstacles))  # sorted once for both
+        c0 = float(pose_clearances(traj.start[None, None, :], ctx.costmap, pts, self.cap,
+                                   presorted=True)[0, 0])
+        c = pose_clearances(traj.poses, ctx.costmap, pts, self.cap, presorted=True)
         limit = min(self.robot_radius + self.margin, c0)
         bad = c.min(axis=1) < limit
         cost = self.cost_of(c)

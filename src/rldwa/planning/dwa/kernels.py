@@ -25,6 +25,8 @@ Kernels
     PathAlign's point ``d_f`` ahead of each rollout's end.
 :func:`relevant_points`
     Scan points that can be within the obstacle critic's cap of some pose.
+:func:`person_distances`
+    Each rollout pose's distance to the nearest predicted person (the person-proximity critic).
 """
 
 from __future__ import annotations
@@ -319,3 +321,36 @@ def relevant_points_reference(poses: np.ndarray, start: np.ndarray, points: np.n
     )) + cap
     d2 = (points[:, 0] - start[0]) ** 2 + (points[:, 1] - start[1]) ** 2
     return points[d2 <= reach * reach]
+
+
+# ---------------------------------------------------------------------------- people
+@njit_cached()
+def person_distances(poses: np.ndarray, times: np.ndarray, people: np.ndarray) -> np.ndarray:
+    """Distance (N, T) of each rollout pose ``poses`` (N, T, >=2) to the nearest person
+    predicted at constant velocity, ``people`` (K >= 1, 4) ``[x, y, vx, vy]`` at ``times`` (T,):
+    :func:`person_distances_reference` (NaN propagates as in ``min``)."""
+    n, t_n, k_n = poses.shape[0], poses.shape[1], people.shape[0]
+    out = np.empty((n, t_n))
+    for j in range(t_n):
+        for i in range(n):
+            best = np.inf
+            for k in range(k_n):
+                qx = people[k, 0] + people[k, 2] * times[j]
+                qy = people[k, 1] + people[k, 3] * times[j]
+                d = math.hypot(poses[i, j, 0] - qx, poses[i, j, 1] - qy)
+                if d != d or best != best:
+                    best = np.nan
+                elif d < best:
+                    best = d
+            out[i, j] = best
+    return out
+
+
+def person_distances_reference(poses: np.ndarray, times: np.ndarray,
+                               people: np.ndarray) -> np.ndarray:
+    """NumPy reference of :func:`person_distances`."""
+    p = np.asarray(people, dtype=float).reshape(-1, 4)
+    t = np.asarray(times, dtype=float).reshape(1, -1, 1)
+    q = p[:, None, :2] + p[:, None, 2:] * t
+    d = np.hypot(poses[None, ..., 0] - q[:, None, :, 0], poses[None, ..., 1] - q[:, None, :, 1])
+    return d.min(axis=0)

@@ -27,6 +27,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from rldwa.planning.dwa import kernels
 from rldwa.planning.dwa.critics import Critic, CriticContext
 from rldwa.planning.dwa.generator import Trajectories
 
@@ -41,10 +42,11 @@ def predicted_person(person: np.ndarray, times: np.ndarray) -> np.ndarray:
 
 def predicted_distances(traj: Trajectories, person: np.ndarray) -> np.ndarray:
     """Centre distances ``d_ik`` (N, T) of every rollout pose to the nearest predicted person, m."""
-    q = predicted_person(person, traj.times)  # (K, T, 2)
-    d = np.hypot(traj.poses[None, ..., 0] - q[:, None, :, 0],
-                 traj.poses[None, ..., 1] - q[:, None, :, 1])
-    return d.min(axis=0)
+    people = np.ascontiguousarray(person, dtype=float).reshape(-1, 4)
+    if len(people) == 0:
+        return kernels.person_distances_reference(traj.poses, traj.times, people)
+    return kernels.person_distances(np.ascontiguousarray(traj.poses, dtype=float),
+                                    np.ascontiguousarray(traj.times, dtype=float), people)
 
 
 def intrusion(d: np.ndarray, min_distance: float) -> np.ndarray:
