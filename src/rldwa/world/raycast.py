@@ -159,6 +159,27 @@ def _cast_fan(
     return out
 
 
+@njit_cached()
+def _cast_fan_ranges(
+    blocked: np.ndarray,
+    edt: np.ndarray,
+    gx: float,
+    gy: float,
+    angles: np.ndarray,
+    max_range: np.ndarray,
+    outside_blocks: bool,
+    resolution: float,
+) -> np.ndarray:
+    """Rays from one origin (cells) along ``angles``, each with its own ``max_range`` (m);
+    ranges in metres."""
+    n = angles.shape[0]
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = cast_ray_cells(blocked, edt, gx, gy, math.cos(angles[k]), math.sin(angles[k]),
+                                max_range[k] / resolution, outside_blocks) * resolution
+    return out
+
+
 def cast_rays(
     blocked: np.ndarray,
     edt_cells: np.ndarray,
@@ -198,6 +219,16 @@ def cast_rays(
         return _cast_fan(blocked, edt_cells, (float(x) - origin_xy[0]) / resolution,
                          (float(y) - origin_xy[1]) / resolution, a,
                          float(max_range) / resolution, bool(outside_blocks), float(resolution))
+    if (np.ndim(x) == 0 and np.ndim(y) == 0 and isinstance(angles, np.ndarray)
+            and isinstance(max_range, np.ndarray) and angles.ndim == 1
+            and max_range.shape == angles.shape):
+        # One origin, a range per ray (the camera's joints and depth pixels): the same
+        # arithmetic as the general path below, without broadcasting.
+        return _cast_fan_ranges(blocked, edt_cells, (float(x) - origin_xy[0]) / resolution,
+                                (float(y) - origin_xy[1]) / resolution,
+                                np.ascontiguousarray(angles, dtype=float),
+                                np.ascontiguousarray(max_range, dtype=float),
+                                bool(outside_blocks), float(resolution))
     x, y, angles, max_range = np.broadcast_arrays(
         np.asarray(x, float),
         np.asarray(y, float),
