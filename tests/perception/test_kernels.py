@@ -144,3 +144,23 @@ def test_sort_valid_rows_and_one_to_one_association(a, thr) -> None:
             with np.errstate(all="ignore"):
                 got, ref = associate(pair, b, thr), associate_reference(pair, b, thr)
             assert all(np.array_equal(x, y) for x, y in zip(got, ref, strict=True))
+
+
+def test_synthetic_keypoints_equal_the_numpy_path(box_world, rng) -> None:
+    from rldwa.sim.camera import Camera
+
+    cam = Camera(CAM)
+    seen = 0
+    for _ in range(200):
+        pose = (float(rng.uniform(0.2, 5.8)), float(rng.uniform(0.2, 3.8)),
+                float(rng.uniform(-4, 4)))
+        person = (pose[0] + float(rng.uniform(-4, 4)), pose[1] + float(rng.uniform(-3, 3)),
+                  float(rng.uniform(-4, 4)))
+        seed = int(rng.integers(1 << 31))
+        ga, gb = np.random.default_rng(seed), np.random.default_rng(seed)
+        a = cam.synthetic_keypoints(box_world, pose, person, ga)
+        b = cam.synthetic_keypoints_reference(box_world, pose, person, gb)
+        assert np.array_equal(a.xy, b.xy, equal_nan=True) and np.array_equal(a.score, b.score)
+        assert ga.random() == gb.random()  # the same draws
+        seen += bool((b.score > 0).any())
+    assert seen > 20  # the person was in view (and partly hidden) in many of the frames

@@ -14,6 +14,9 @@ Kernels
 :func:`project_joints`
     Body-frame joints -> map -> robot -> optical frame -> pixels (default camera mount):
     :meth:`rldwa.sim.camera.Camera.skeleton` then :func:`rldwa.perception.localize.map_to_pixel`.
+:func:`joint_visibility`
+    The synthetic joints' pixel noise, drop-outs, image and range checks
+    (:meth:`rldwa.sim.camera.Camera.synthetic_keypoints`).
 :func:`body_depths`
     The optical depth of the people's elliptic-cylinder bodies along pixel rays
     (:meth:`rldwa.sim.camera.Camera.depth_lookup`), minimised into the depths so far.
@@ -83,6 +86,43 @@ def project_joints_reference(body: np.ndarray, person: tuple[float, ...],
                       person[1] + s * j[:, 0] + c * j[:, 1], j[:, 2]], axis=1)
     uv, z = map_to_pixel(world, cam, pose)
     return world, uv, z
+
+
+@njit_cached(error_model="numpy")
+def joint_visibility(uv: np.ndarray, z: np.ndarray, noise: np.ndarray, u: np.ndarray,
+                     world: np.ndarray, dropout: float, pixel_noise: float, range_max: float,
+                     width: float, height: float, rx: float, ry: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The synthetic pose estimator's noise, drop-outs and image and range checks.
+
+    ``uv`` (J, 2) px and ``z`` (J,) m from :func:`project_joints`, ``noise`` (J, 2) standard
+    normals, ``u`` (J,) uniforms (a joint drops when ``u < dropout``), ``world`` (J, >=2) the
+    joints in the map, ``(rx, ry)`` the camera: the noisy pixels (J, 2), the joints kept so far
+    (J,) bool and, for those, the map offsets ``dx, dy`` and distances from the camera, m (the
+    occlusion rays' directions and lengths).
+    """
+    n = uv.shape[0]
+    out = np.empty((n, 2))
+    ok = np.empty(n, dtype=np.bool_)
+    m = 0
+    for k in range(n):
+        a = uv[k, 0] + pixel_noise * noise[k, 0]
+        b = uv[k, 1] + pixel_noise * noise[k, 1]
+        out[k, 0] = a
+        out[k, 1] = b
+        ok[k] = (u[k] >= dropout and z[k] > 0 and z[k] <= range_max and np.isfinite(a)
+                 and np.isfinite(b) and a >= 0 and a < width and b >= 0 and b < height)
+        if ok[k]:
+            m += 1
+    dx, dy, dist = np.empty(m), np.empty(m), np.empty(m)
+    j = 0
+    for k in range(n):
+        if ok[k]:
+            dx[j] = world[k, 0] - rx
+            dy[j] = world[k, 1] - ry
+            dist[j] = math.hypot(dx[j], dy[j])
+            j += 1
+    return out, ok, dx, dy, dist
 
 
 # ---------------------------------------------------------------------------- depth
@@ -289,6 +329,7 @@ __all__ = [
     "body_depths_reference",
     "box_to_z",
     "iou_matrix",
+    "joint_visibility",
     "project_joints",
     "project_joints_reference",
     "timed_states",

@@ -38,7 +38,7 @@ import numpy as np
 from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D, wrap_angle
 from rldwa.jit import njit_cached
-from rldwa.perception._kernels import body_depths, project_joints
+from rldwa.perception._kernels import body_depths, joint_visibility, project_joints
 from rldwa.perception.keypoints import NUM_KEYPOINTS, Keypoints
 from rldwa.perception.localize import DepthLookup, default_mount, map_to_pixel
 from rldwa.sim.lidar import grid_arrays
@@ -194,15 +194,37 @@ class Camera:
             (17, 2) pixels and (17,) scores.
         """
         cfg = self.config
-        if default_mount(cfg):
-            joints, uv, z = project_joints(
-                SKELETON, float(person[0]), float(person[1]), math.cos(person[2]),
-                math.sin(person[2]), float(pose[0]), float(pose[1]), math.cos(pose[2]),
-                math.sin(pose[2]), float(cfg.mount_height), float(cfg.fx), float(cfg.fy),
-                float(cfg.cx), float(cfg.cy))
-        else:
-            joints = self.skeleton(person)
-            uv, z = map_to_pixel(joints, cfg, pose)
+        if grid is None or not default_mount(cfg):
+            return self.synthetic_keypoints_reference(grid, pose, person, rng)
+        # compiled: the arithmetic of synthetic_keypoints_reference, the same draws
+        joints, uv, z = project_joints(
+            SKELETON, float(person[0]), float(person[1]), math.cos(person[2]),
+            math.sin(person[2]), float(pose[0]), float(pose[1]), math.cos(pose[2]),
+            math.sin(pose[2]), float(cfg.mount_height), float(cfg.fx), float(cfg.fy),
+            float(cfg.cx), float(cfg.cy))
+        noise = rng.standard_normal((NUM_KEYPOINTS, 2))
+        drops = rng.random(NUM_KEYPOINTS)
+        uv, ok, dx, dy, dist = joint_visibility(
+            uv, z, noise, drops, joints, float(cfg.keypoint_dropout), float(cfg.pixel_noise),
+            float(cfg.range_max), float(cfg.width), float(cfg.height), float(pose[0]),
+            float(pose[1]))
+        if len(dist):
+            free = grid.cast_rays(pose[0], pose[1], np.arctan2(dy, dx), dist)
+            ok[np.flatnonzero(ok)] = free >= dist - 1e-6
+        uv[~ok] = np.nan
+        return Keypoints(uv, np.where(ok, JOINT_SCORE, 0.0))
+
+    def synthetic_keypoints_reference(
+        self,
+        grid: OccupancyGrid | None,
+        pose: Pose2D,
+        person: tuple[float, ...],
+        rng: np.random.Generator,
+    ) -> Keypoints:
+        """The NumPy :meth:`synthetic_keypoints` (any camera mount; the same draws)."""
+        cfg = self.config
+        joints = self.skeleton(person)
+        uv, z = map_to_pixel(joints, cfg, pose)
         noise = rng.standard_normal((NUM_KEYPOINTS, 2))
         keep = rng.random(NUM_KEYPOINTS) >= cfg.keypoint_dropout
         uv = uv + cfg.pixel_noise * noise
