@@ -164,3 +164,23 @@ def test_synthetic_keypoints_equal_the_numpy_path(box_world, rng) -> None:
         assert ga.random() == gb.random()  # the same draws
         seen += bool((b.score > 0).any())
     assert seen > 20  # the person was in view (and partly hidden) in many of the frames
+
+
+def test_depth_lookup_equals_the_numpy_path(box_world, rng) -> None:
+    from rldwa.sim.camera import Camera
+
+    cam = Camera(CameraConfig(depth_frame_corr=0.3, depth_hole_prob=0.1))
+    for k in range(60):
+        pose = (float(rng.uniform(0.2, 5.8)), float(rng.uniform(0.2, 3.8)),
+                float(rng.uniform(-4, 4)))
+        people = np.column_stack([pose[0] + rng.uniform(-3, 3, 2),
+                                  pose[1] + rng.uniform(-3, 3, 2), rng.uniform(-4, 4, 2)])
+        cols = rng.integers(0, CAM.width, 25)
+        rows = rng.integers(0, CAM.height, 25)
+        seed = int(rng.integers(1 << 31))
+        g = [np.random.default_rng(seed + i % 2) for i in range(4)]  # pairs: 0 = 2, 1 = 3
+        grid = box_world if k % 5 else None
+        fx = (g[1], g[3]) if k % 2 else (None, None)
+        a = cam.depth_lookup(grid, pose, people, g[0], fx[0])(cols, rows)
+        b = cam.depth_lookup_reference(grid, pose, people, g[2], fx[1])(cols, rows)
+        assert np.array_equal(a, b) and g[0].random() == g[2].random()

@@ -17,6 +17,10 @@ Kernels
 :func:`joint_visibility`
     The synthetic joints' pixel noise, drop-outs, image and range checks
     (:meth:`rldwa.sim.camera.Camera.synthetic_keypoints`).
+:func:`pixel_rays`, :func:`min_walls`, :func:`depth_noise`, :func:`valid_depths`
+    The steps of :meth:`rldwa.sim.camera.Camera.depth_lookup` around its ray cast (whose
+    ``arctan2`` stays in NumPy) and its draws (NumPy's generator); its reference is
+    :meth:`rldwa.sim.camera.Camera.depth_lookup_reference`.
 :func:`body_depths`
     The optical depth of the people's elliptic-cylinder bodies along pixel rays
     (:meth:`rldwa.sim.camera.Camera.depth_lookup`), minimised into the depths so far.
@@ -126,6 +130,65 @@ def joint_visibility(uv: np.ndarray, z: np.ndarray, noise: np.ndarray, u: np.nda
 
 
 # ---------------------------------------------------------------------------- depth
+@njit_cached(error_model="numpy")
+def pixel_rays(cols: np.ndarray, rows: np.ndarray, cx: float, cy: float, fx: float, fy: float,
+               ct: float, st: float, height: float, max_depth: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                          np.ndarray]:
+    """The rays of pixels ``(cols, rows)`` (N,) of a camera with heading cosine/sine
+    ``(ct, st)`` at ``height`` m: normalised row ``yn``, horizontal direction per unit optical
+    depth ``(dwx, dwy)``, the floor's optical depth (inf above the horizon), the horizontal
+    length per unit depth ``hor`` and the wall ray's length ``max_depth hor``, all (N,)
+    (:meth:`rldwa.sim.camera.Camera.depth_lookup`)."""
+    n = cols.shape[0]
+    yn, dwx, dwy = np.empty(n), np.empty(n), np.empty(n)
+    t, hor, reach = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        u = float(cols[i]) + 0.5
+        v = float(rows[i]) + 0.5
+        xn = (u - cx) / fx
+        yn[i] = (v - cy) / fy
+        dwx[i] = ct + st * xn
+        dwy[i] = st - ct * xn
+        t[i] = height / yn[i] if yn[i] > 0 else np.inf
+        hor[i] = math.sqrt(1.0 + xn * xn)
+        reach[i] = max_depth * hor[i]
+    return yn, dwx, dwy, t, hor, reach
+
+
+@njit_cached(error_model="numpy")
+def min_walls(t: np.ndarray, walls: np.ndarray, hor: np.ndarray) -> None:
+    """``t = np.minimum(t, walls / hor)`` in place (NaN propagates)."""
+    for i in range(t.shape[0]):
+        w = walls[i] / hor[i]
+        ti = t[i]
+        if ti != ti or w != w:
+            t[i] = np.nan
+        elif w < ti:
+            t[i] = w
+
+
+@njit_cached(error_model="numpy")
+def depth_noise(t: np.ndarray, n: np.ndarray, corr: float, z0: float, sigma: float) -> None:
+    """Add ``sigma t^2 n'`` to every finite ``t`` in place, ``n' = n`` or, with ``corr > 0``,
+    ``sqrt(1 - corr) n + sqrt(corr) z0``."""
+    a, b = math.sqrt(1.0 - corr), math.sqrt(corr)
+    for i in range(t.shape[0]):
+        ni = a * n[i] + b * z0 if corr > 0 else n[i]
+        if np.isfinite(t[i]):
+            t[i] += sigma * (t[i] * t[i]) * ni
+
+
+@njit_cached(error_model="numpy")
+def valid_depths(t: np.ndarray, max_depth: float) -> np.ndarray:
+    """``t`` where finite and in ``(0, max_depth]``, else 0."""
+    out = np.empty(t.shape[0])
+    for i in range(t.shape[0]):
+        ti = t[i]
+        out[i] = ti if (np.isfinite(ti) and ti > 0 and ti <= max_depth) else 0.0
+    return out
+
+
 @njit_cached(error_model="numpy")
 def body_depths(t: np.ndarray, dwx: np.ndarray, dwy: np.ndarray, yn: np.ndarray,
                 ox: float, oy: float, people: np.ndarray, seg: np.ndarray,
@@ -328,11 +391,15 @@ __all__ = [
     "body_depths",
     "body_depths_reference",
     "box_to_z",
+    "depth_noise",
     "iou_matrix",
     "joint_visibility",
+    "min_walls",
+    "pixel_rays",
     "project_joints",
     "project_joints_reference",
     "timed_states",
+    "valid_depths",
     "valid_median",
     "valid_median_reference",
     "valid_rows",

@@ -38,7 +38,16 @@ import numpy as np
 from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D, wrap_angle
 from rldwa.jit import njit_cached
-from rldwa.perception._kernels import body_depths, joint_visibility, project_joints
+from rldwa.perception._kernels import (
+    body_depths,
+    body_depths_reference,
+    depth_noise,
+    joint_visibility,
+    min_walls,
+    pixel_rays,
+    project_joints,
+    valid_depths,
+)
 from rldwa.perception.keypoints import NUM_KEYPOINTS, Keypoints
 from rldwa.perception.localize import DepthLookup, default_mount, map_to_pixel
 from rldwa.sim.lidar import grid_arrays
@@ -275,6 +284,44 @@ class Camera:
         seg = BODY_SEGMENTS
 
         def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            # compiled steps around NumPy's arctan2 and draws (depth_lookup_reference's math)
+            c = np.ascontiguousarray(np.ravel(cols))
+            r = np.ascontiguousarray(np.ravel(rows))
+            yn, dwx, dwy, t, hor, reach = pixel_rays(
+                c, r, float(cfg.cx), float(cfg.cy), float(cfg.fx), float(cfg.fy), ct, st,
+                float(h), MAX_DEPTH)
+            if grid is not None:
+                min_walls(t, grid.cast_rays(ox, oy, np.arctan2(dwy, dwx), reach), hor)
+            body_depths(t, dwx, dwy, yn, ox, oy, ppl, seg, float(h))  # the people's bodies
+            if rng is not None:
+                depth_noise(t, rng.standard_normal(t.shape), float(corr), z0,
+                            float(cfg.depth_noise))
+            if holes > 0:
+                t[effects_rng.random(t.shape) < holes] = 0.0  # type: ignore[union-attr]
+            return valid_depths(t, MAX_DEPTH)
+
+        return lookup
+
+    def depth_lookup_reference(
+        self,
+        grid: OccupancyGrid | None,
+        pose: Pose2D,
+        people: np.ndarray,
+        rng: np.random.Generator | None,
+        effects_rng: np.random.Generator | None = None,
+    ) -> DepthLookup:
+        """The NumPy :meth:`depth_lookup` (the same arguments, draws and depths)."""
+        cfg = self.config
+        corr = cfg.depth_frame_corr if effects_rng is not None else 0.0
+        holes = cfg.depth_hole_prob if effects_rng is not None else 0.0
+        z0 = float(effects_rng.standard_normal()) if effects_rng is not None and corr > 0 else 0.0
+        ppl = np.asarray(people, dtype=float).reshape(-1, np.shape(people)[-1])[:, :3]
+        h = cfg.mount_height
+        ox, oy, th = float(pose[0]), float(pose[1]), float(pose[2])
+        ct, st = math.cos(th), math.sin(th)
+        seg = BODY_SEGMENTS
+
+        def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
             u = np.asarray(cols, dtype=float).ravel() + 0.5  # pixel centres
             v = np.asarray(rows, dtype=float).ravel() + 0.5
             xn = (u - cfg.cx) / cfg.fx
@@ -289,7 +336,7 @@ class Camera:
                 hor = np.sqrt(1.0 + xn * xn)
                 walls = grid.cast_rays(ox, oy, np.arctan2(dwy, dwx), MAX_DEPTH * hor)
                 t = np.minimum(t, walls / hor)
-            body_depths(t, dwx, dwy, yn, ox, oy, ppl, seg, h)  # the people's bodies
+            body_depths_reference(t, dwx, dwy, yn, ox, oy, ppl, seg, h)  # the people's bodies
             if rng is not None:
                 n = rng.standard_normal(u.shape)
                 if corr > 0:
