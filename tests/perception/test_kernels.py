@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from rldwa.config import CameraConfig
 from rldwa.perception import _kernels as K
+from rldwa.perception.keypoints import Keypoints, bbox_from_keypoints, bbox_reference
 from rldwa.perception.localize import (
     back_project,
     optical_to_robot,
@@ -184,3 +185,12 @@ def test_depth_lookup_equals_the_numpy_path(box_world, rng) -> None:
         a = cam.depth_lookup(grid, pose, people, g[0], fx[0])(cols, rows)
         b = cam.depth_lookup_reference(grid, pose, people, g[2], fx[1])(cols, rows)
         assert np.array_equal(a, b) and g[0].random() == g[2].random()
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.one_of(pixel, st.just(math.nan)), pixel, st.floats(0.0, 1.0)),
+                min_size=17, max_size=17),
+       st.sampled_from([0.0, 0.3, 0.95]), st.sampled_from([0.0, 0.1]))
+def test_keypoint_box_bitwise(joints, min_score, margin) -> None:
+    kp = Keypoints(np.array([j[:2] for j in joints]), np.array([j[2] for j in joints]))
+    assert bbox_from_keypoints(kp, min_score, margin) == bbox_reference(kp, min_score, margin)

@@ -14,6 +14,8 @@ Kernels
 :func:`project_joints`
     Body-frame joints -> map -> robot -> optical frame -> pixels (default camera mount):
     :meth:`rldwa.sim.camera.Camera.skeleton` then :func:`rldwa.perception.localize.map_to_pixel`.
+:func:`keypoint_box`
+    The person box of the detected joints (:func:`rldwa.perception.keypoints.bbox_from_keypoints`).
 :func:`joint_visibility`
     The synthetic joints' pixel noise, drop-outs, image and range checks
     (:meth:`rldwa.sim.camera.Camera.synthetic_keypoints`).
@@ -127,6 +129,25 @@ def joint_visibility(uv: np.ndarray, z: np.ndarray, noise: np.ndarray, u: np.nda
             dist[j] = math.hypot(dx[j], dy[j])
             j += 1
     return out, ok, dx, dy, dist
+
+
+@njit_cached(error_model="numpy")
+def keypoint_box(xy: np.ndarray, score: np.ndarray, min_score: float, margin: float,
+                 min_margin: float) -> tuple[bool, float, float, float, float]:
+    """:func:`rldwa.perception.keypoints.bbox_from_keypoints`: ``(found, x1, y1, x2, y2)``."""
+    n = 0
+    lox, loy, hix, hiy = np.inf, np.inf, -np.inf, -np.inf
+    for k in range(xy.shape[0]):
+        x, y = xy[k, 0], xy[k, 1]
+        if score[k] >= min_score and np.isfinite(x) and np.isfinite(y):
+            n += 1
+            lox, hix = min(lox, x), max(hix, x)
+            loy, hiy = min(loy, y), max(hiy, y)
+    if n < 2:
+        return False, 0.0, 0.0, 0.0, 0.0
+    gx = max(margin * (hix - lox), min_margin)
+    gy = max(margin * (hiy - loy), min_margin)
+    return True, lox - gx, loy - gy, hix + gx, hiy + gy
 
 
 # ---------------------------------------------------------------------------- depth
@@ -394,6 +415,7 @@ __all__ = [
     "depth_noise",
     "iou_matrix",
     "joint_visibility",
+    "keypoint_box",
     "min_walls",
     "pixel_rays",
     "project_joints",

@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rldwa.perception import _kernels
+
 NOSE = 0
 LEFT_EYE, RIGHT_EYE = 1, 2
 LEFT_EAR, RIGHT_EAR = 3, 4
@@ -84,6 +86,22 @@ def bbox_from_keypoints(
     tuple of float or None
         ``(x1, y1, x2, y2)`` px, or ``None`` with fewer than two detected joints.
     """
+    xy = np.asarray(kp.xy, dtype=float)
+    score = np.asarray(kp.score, dtype=float)
+    if xy.ndim == 2 and xy.shape[1] == 2 and score.shape == (len(xy),):  # compiled, identical
+        found, x1, y1, x2, y2 = _kernels.keypoint_box(xy, score, float(min_score),
+                                                      float(margin), float(min_margin))
+        return (float(x1), float(y1), float(x2), float(y2)) if found else None
+    return bbox_reference(kp, min_score, margin, min_margin)
+
+
+def bbox_reference(
+    kp: Keypoints,
+    min_score: float = MIN_SCORE,
+    margin: float = 0.1,
+    min_margin: float = 2.0,
+) -> tuple[float, float, float, float] | None:
+    """The NumPy :func:`bbox_from_keypoints`."""
     ok = kp.detected(min_score)
     if ok.sum() < 2:
         return None
@@ -124,5 +142,6 @@ __all__ = [
     "KEYPOINT_NAMES", "LEFT_ANKLE", "LEFT_EAR", "LEFT_ELBOW", "LEFT_EYE", "LEFT_HIP",
     "LEFT_KNEE", "LEFT_SHOULDER", "LEFT_WRIST", "MIN_SCORE", "NOSE", "NUM_KEYPOINTS",
     "RIGHT_ANKLE", "RIGHT_EAR", "RIGHT_ELBOW", "RIGHT_EYE", "RIGHT_HIP", "RIGHT_KNEE",
-    "RIGHT_SHOULDER", "RIGHT_WRIST", "Keypoints", "bbox_from_keypoints", "centre_point",
+    "RIGHT_SHOULDER", "RIGHT_WRIST", "Keypoints", "bbox_from_keypoints", "bbox_reference",
+    "centre_point",
 ]
