@@ -13,6 +13,7 @@ from rldwa.perception import _kernels as K
 from rldwa.perception.keypoints import Keypoints, bbox_from_keypoints, bbox_reference
 from rldwa.perception.localize import (
     back_project,
+    map_to_pixel,
     optical_to_robot,
     pixel_to_map,
     robot_to_map,
@@ -31,7 +32,7 @@ from rldwa.perception.sort import (
     x_to_box,
     x_to_box_reference,
 )
-from rldwa.sim.camera import BODY_SEGMENTS, SKELETON
+from rldwa.sim.camera import BODY_SEGMENTS, SKELETON, Camera
 
 CAM = CameraConfig()
 metres = st.floats(-30.0, 30.0, allow_nan=False)
@@ -45,7 +46,8 @@ def test_project_joints_bitwise(px, py, ph, rx, ry, rt) -> None:
     got = K.project_joints(SKELETON, px, py, math.cos(ph), math.sin(ph), rx, ry, math.cos(rt),
                            math.sin(rt), CAM.mount_height, CAM.fx, CAM.fy, CAM.cx, CAM.cy)
     with np.errstate(all="ignore"):  # a joint at the camera centre: 1/z overflows alike
-        ref = K.project_joints_reference(SKELETON, (px, py, ph), (rx, ry, rt), CAM)
+        world = Camera.skeleton((px, py, ph))
+        ref = (world, *map_to_pixel(world, CAM, (rx, ry, rt)))
     for a, b in zip(got, ref, strict=True):
         assert np.array_equal(a, b, equal_nan=True)
 
@@ -148,8 +150,6 @@ def test_sort_valid_rows_and_one_to_one_association(a, thr) -> None:
 
 
 def test_synthetic_keypoints_equal_the_numpy_path(box_world, rng) -> None:
-    from rldwa.sim.camera import Camera
-
     cam = Camera(CAM)
     seen = 0
     for _ in range(200):
@@ -168,8 +168,6 @@ def test_synthetic_keypoints_equal_the_numpy_path(box_world, rng) -> None:
 
 
 def test_depth_lookup_equals_the_numpy_path(box_world, rng) -> None:
-    from rldwa.sim.camera import Camera
-
     cam = Camera(CameraConfig(depth_frame_corr=0.3, depth_hole_prob=0.1))
     for k in range(60):
         pose = (float(rng.uniform(0.2, 5.8)), float(rng.uniform(0.2, 3.8)),

@@ -13,7 +13,8 @@ Kernels
 -------
 :func:`project_joints`
     Body-frame joints -> map -> robot -> optical frame -> pixels (default camera mount):
-    :meth:`rldwa.sim.camera.Camera.skeleton` then :func:`rldwa.perception.localize.map_to_pixel`.
+    :meth:`rldwa.sim.camera.Camera.skeleton` then :func:`rldwa.perception.localize.map_to_pixel`
+    (its reference).
 :func:`keypoint_box`
     The person box of the detected joints (:func:`rldwa.perception.keypoints.bbox_from_keypoints`).
 :func:`joint_visibility`
@@ -78,19 +79,6 @@ def project_joints(body: np.ndarray, px: float, py: float, pc: float, ps: float,
         uv[k, 0] = fx * ox * inv + cx
         uv[k, 1] = fy * oy * inv + cy
         z[k] = oz
-    return world, uv, z
-
-
-def project_joints_reference(body: np.ndarray, person: tuple[float, ...],
-                             pose: tuple[float, float, float], cam) -> tuple[np.ndarray, ...]:
-    """The NumPy path :func:`project_joints` replaces (``cam``: a ``CameraConfig``)."""
-    from rldwa.perception.localize import map_to_pixel
-
-    c, s = math.cos(person[2]), math.sin(person[2])
-    j = body
-    world = np.stack([person[0] + c * j[:, 0] - s * j[:, 1],
-                      person[1] + s * j[:, 0] + c * j[:, 1], j[:, 2]], axis=1)
-    uv, z = map_to_pixel(world, cam, pose)
     return world, uv, z
 
 
@@ -419,7 +407,6 @@ __all__ = [
     "min_walls",
     "pixel_rays",
     "project_joints",
-    "project_joints_reference",
     "timed_states",
     "valid_depths",
     "valid_median",
