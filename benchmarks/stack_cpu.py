@@ -1,0 +1,58 @@
+"""CPU time per closed-loop step of the bench's whole-stack loop, and an optional cProfile.
+
+``rldwa bench``'s ``sim_steps_per_s`` is wall time, which other jobs on a shared machine
+swing by 2x; ``time.process_time`` of the same loop (s1-u-path, the shipped SAC policy's
+``omni-rl`` follower, the keypoint perception) is steadier. Run it from each tree and
+interleave the runs for an A/B::
+
+    python benchmarks/stack_cpu.py --profile ideal --steps 400
+    python benchmarks/stack_cpu.py --profile ideal --steps 600 --cprofile stack.prof
+    python -c "import pstats; pstats.Stats('stack.prof').sort_stats('cumtime').print_stats(40)"
+
+Prints the best of ``--blocks`` blocks of ``--steps`` steps (after 100 warm-up steps), ms/step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import time
+
+import numpy as np
+
+from rldwa.config import load_config
+from rldwa.control.controllers import make_follower
+from rldwa.sim.episode import EpisodeRunner, follower_controller
+from rldwa.sim.simulator import Simulator
+from rldwa.world.registry import load_scenario
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--profile", choices=("ideal", "real"), default="ideal")
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--blocks", type=int, default=3)
+    ap.add_argument("--cprofile", help="write a cProfile of one block of --steps here instead")
+    args = ap.parse_args()
+    sc = load_scenario("s1-u-path")
+    cfg = load_config(profile=args.profile)
+    follower = make_follower("omni-rl", sc.grid, cfg)
+    sim = Simulator(sc, cfg, rng=np.random.default_rng(0))
+    runner = EpisodeRunner(sim, follower_controller(follower), on_reset=follower.reset)
+    runner.run_steps(100)  # warm-up: numba compilation or cache load, first global plan
+    if args.cprofile:
+        prof = cProfile.Profile()
+        prof.runcall(runner.run_steps, args.steps)
+        prof.dump_stats(args.cprofile)
+        print(f"wrote {args.cprofile}")
+        return
+    best = []
+    for _ in range(args.blocks):
+        t0 = time.process_time()
+        runner.run_steps(args.steps)
+        best.append((time.process_time() - t0) / args.steps)
+    print(f"{args.profile} cpu_ms_per_step {min(best) * 1e3:.3f}")
+
+
+if __name__ == "__main__":
+    main()
