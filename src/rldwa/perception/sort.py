@@ -49,6 +49,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from rldwa.perception import _kernels
+
 #: Constant-velocity transition on [u, v, s, r, u', v', s'] (unit frame period).
 F = np.eye(7)
 F[0, 4] = F[1, 5] = F[2, 6] = 1.0
@@ -65,7 +67,13 @@ MIN_SIDE = 1e-6
 
 
 def valid_rows(dets: np.ndarray) -> np.ndarray:
-    """(N,) bool: rows of (N, >=4) boxes that are finite with both sides >= :data:`MIN_SIDE`."""
+    """(N,) bool: rows of (N, >=4) boxes that are finite with both sides >= :data:`MIN_SIDE`
+    (compiled; :func:`valid_rows_reference`)."""
+    return _kernels.valid_rows(_rows(dets), MIN_SIDE)
+
+
+def valid_rows_reference(dets: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`valid_rows`."""
     d = np.asarray(dets, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
         w = d[:, 2] - d[:, 0]
@@ -74,17 +82,40 @@ def valid_rows(dets: np.ndarray) -> np.ndarray:
     return np.isfinite(d).all(axis=1) & (w >= MIN_SIDE) & (h >= MIN_SIDE) & np.isfinite(area)
 
 
+def _rows(a: np.ndarray) -> np.ndarray:
+    """``a`` as a 2-D float array (rows of box or state values)."""
+    a = np.asarray(a, dtype=float)
+    return a if a.ndim == 2 else a.reshape(len(a), -1)
+
+
 def box_to_z(boxes: np.ndarray) -> np.ndarray:
-    """Corner boxes (N, >=4) ``[x1, y1, x2, y2]`` px -> (N, 4) ``[u, v, s, r]``."""
-    b = np.asarray(boxes, dtype=float)
-    w = b[:, 2] - b[:, 0]
-    h = b[:, 3] - b[:, 1]
-    return np.stack([b[:, 0] + 0.5 * w, b[:, 1] + 0.5 * h, w * h, w / h], axis=1)
+    """Corner boxes (N, >=4) ``[x1, y1, x2, y2]`` px -> (N, 4) ``[u, v, s, r]`` (compiled)."""
+    return _kernels.box_to_z(_rows(boxes))
 
 
 def x_to_box(x: np.ndarray) -> np.ndarray:
-    """States (N, >=4) -> (N, 4) corner boxes; NaN where ``s r < 0``."""
-    with np.errstate(invalid="ignore"):
+    """States (N, >=4) -> (N, 4) corner boxes; NaN where ``s r < 0`` (compiled)."""
+    return _kernels.x_to_box(_rows(x))
+
+
+def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Intersection over union of corner boxes ``a`` (N, >=4) and ``b`` (M, >=4) -> (N, M)
+    (compiled)."""
+    return _kernels.iou_matrix(_rows(a), _rows(b))
+
+
+def box_to_z_reference(boxes: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`box_to_z` (the compiled kernel equals it bit for bit)."""
+    b = np.asarray(boxes, dtype=float)
+    w = b[:, 2] - b[:, 0]
+    h = b[:, 3] - b[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.stack([b[:, 0] + 0.5 * w, b[:, 1] + 0.5 * h, w * h, w / h], axis=1)
+
+
+def x_to_box_reference(x: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`x_to_box`."""
+    with np.errstate(invalid="ignore", divide="ignore"):
         w = np.sqrt(x[:, 2] * x[:, 3])
         h = x[:, 2] / w
     return np.stack(
@@ -92,8 +123,8 @@ def x_to_box(x: np.ndarray) -> np.ndarray:
     )
 
 
-def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Intersection over union of corner boxes ``a`` (N, >=4) and ``b`` (M, >=4) -> (N, M)."""
+def iou_matrix_reference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The NumPy :func:`iou_matrix`."""
     a = np.asarray(a, dtype=float)[:, None, :4]
     b = np.asarray(b, dtype=float)[None, :, :4]
     iw = np.maximum(0.0, np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]))
@@ -101,7 +132,8 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     inter = iw * ih
     area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
     area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
-    return inter / (area_a + area_b - inter)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return inter / (area_a + area_b - inter)
 
 
 def associate(
@@ -129,6 +161,28 @@ def associate(
     if n == 0 or m == 0:
         return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
     iou = iou_matrix(dets, trks)
+    if n == 1 and m == 1 and np.isfinite(iou[0, 0]):
+        # one box, one track (the common frame): the general path below matches them exactly
+        # when IoU >= threshold (directly above it, through the assignment at it)
+        if iou[0, 0] >= iou_threshold:
+            return np.zeros((1, 2), dtype=int), np.empty(0, dtype=int), np.empty(0, dtype=int)
+        return np.empty((0, 2), dtype=int), np.zeros(1, dtype=int), np.zeros(1, dtype=int)
+    return _associate_iou(iou, iou_threshold)
+
+
+def associate_reference(
+    dets: np.ndarray, trks: np.ndarray, iou_threshold: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`associate` without its one-box-one-track shortcut (the tests compare the two)."""
+    n, m = len(dets), len(trks)
+    if n == 0 or m == 0:
+        return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
+    return _associate_iou(iou_matrix_reference(dets, trks), iou_threshold)
+
+
+def _associate_iou(iou: np.ndarray, iou_threshold: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n, m = iou.shape
     above = iou > iou_threshold
     if above.sum(1).max() == 1 and above.sum(0).max() == 1:
         pairs = np.argwhere(above)
@@ -142,6 +196,32 @@ def associate(
     trk_free = np.ones(m, dtype=bool)
     trk_free[matches[:, 1]] = False
     return matches, np.flatnonzero(det_free), np.flatnonzero(trk_free)
+
+
+def timed_states_reference(
+    tsu: np.ndarray, t_upd: np.ndarray, t_run: np.ndarray, conf: np.ndarray, stamp: float,
+    t_prev: float, confirm_s: float, keep_confirmed: bool, t0: float, max_age_s: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The NumPy duration bookkeeping of :meth:`SortTracker.update` (step 4 with ``max_age_s``):
+    updates ``t_upd``, ``t_run``, ``conf`` in place; returns ``(report, alive)`` (M,) bool.
+    The compiled :func:`rldwa.perception._kernels.timed_states` equals it bit for bit."""
+    eps = 1e-9
+    hit = tsu < 1
+    born = np.isnan(t_upd)
+    t_upd[hit] = stamp
+    # a run begins at the creating frame, or at the frame before a re-match
+    start = hit & np.isnan(t_run)
+    t_run[start & born] = stamp
+    t_run[start & ~born] = t_prev
+    with np.errstate(invalid="ignore"):
+        ran = hit & (stamp - t_run >= confirm_s - eps)
+    if keep_confirmed:
+        conf |= ran
+        ran = hit & conf
+    warm = stamp - t0 < confirm_s - eps
+    report = ran | (hit & warm)
+    alive = ~(stamp - t_upd > max_age_s + 1e-9)
+    return report, alive
 
 
 class SortTracker:
@@ -326,38 +406,25 @@ class SortTracker:
             det_of = np.concatenate([det_of, rows[new_dets]])
 
         if timed:
-            eps = 1e-9
-            hit = self._tsu < 1
-            born = np.isnan(self._t_upd)
-            self._t_upd[hit] = stamp
-            # a run begins at the creating frame, or at the frame before a re-match
-            start = hit & np.isnan(self._t_run)
-            self._t_run[start & born] = stamp
-            self._t_run[start & ~born] = self._t_frame if self._t_frame is not None else stamp
-            with np.errstate(invalid="ignore"):
-                ran = hit & (stamp - self._t_run >= self.confirm_s - eps)
-            if self.keep_confirmed:
-                self._conf |= ran
-                ran = hit & self._conf
-            warm = stamp - self._t0 < self.confirm_s - eps  # type: ignore[operator]
-            report = ran | (hit & warm)
+            t_prev = self._t_frame if self._t_frame is not None else stamp
+            report, alive = _kernels.timed_states(
+                self._tsu, self._t_upd, self._t_run, self._conf, stamp, t_prev,
+                self.confirm_s, self.keep_confirmed, self._t0, self.max_age_s)  # type: ignore[arg-type]
         else:
             report = (self._tsu < 1) & (
                 (self._streak >= self.min_hits) | (self.frame_count <= self.min_hits)
             )
+            alive = self._tsu <= self.max_age
         idx = np.flatnonzero(report)[::-1]
         out = np.empty((len(idx), 5))
         out[:, :4] = x_to_box(self._x[idx])
         out[:, 4] = self._ids[idx]
         self.last_detections = det_of[idx]
-        if timed:
-            alive = ~(stamp - self._t_upd > self.max_age_s + 1e-9)
-        else:
-            alive = self._tsu <= self.max_age
         if not alive.all():
             self._keep(alive)
         return out
 
 
-__all__ = ["MIN_SIDE", "SortTracker", "associate", "box_to_z", "iou_matrix", "valid_rows",
-           "x_to_box"]
+__all__ = ["MIN_SIDE", "SortTracker", "associate", "associate_reference", "box_to_z",
+           "box_to_z_reference", "iou_matrix", "iou_matrix_reference", "timed_states_reference",
+           "valid_rows", "valid_rows_reference", "x_to_box", "x_to_box_reference"]

@@ -38,8 +38,18 @@ import numpy as np
 from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D, wrap_angle
 from rldwa.jit import njit_cached
+from rldwa.perception._kernels import (
+    body_depths,
+    body_depths_reference,
+    depth_noise,
+    joint_visibility,
+    min_walls,
+    pixel_rays,
+    project_joints,
+    valid_depths,
+)
 from rldwa.perception.keypoints import NUM_KEYPOINTS, Keypoints
-from rldwa.perception.localize import DepthLookup, map_to_pixel
+from rldwa.perception.localize import DepthLookup, default_mount, map_to_pixel
 from rldwa.sim.lidar import grid_arrays
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.raycast import cast_ray_cells
@@ -193,6 +203,35 @@ class Camera:
             (17, 2) pixels and (17,) scores.
         """
         cfg = self.config
+        if grid is None or not default_mount(cfg):
+            return self.synthetic_keypoints_reference(grid, pose, person, rng)
+        # compiled: the arithmetic of synthetic_keypoints_reference, the same draws
+        joints, uv, z = project_joints(
+            SKELETON, float(person[0]), float(person[1]), math.cos(person[2]),
+            math.sin(person[2]), float(pose[0]), float(pose[1]), math.cos(pose[2]),
+            math.sin(pose[2]), float(cfg.mount_height), float(cfg.fx), float(cfg.fy),
+            float(cfg.cx), float(cfg.cy))
+        noise = rng.standard_normal((NUM_KEYPOINTS, 2))
+        drops = rng.random(NUM_KEYPOINTS)
+        uv, ok, dx, dy, dist = joint_visibility(
+            uv, z, noise, drops, joints, float(cfg.keypoint_dropout), float(cfg.pixel_noise),
+            float(cfg.range_max), float(cfg.width), float(cfg.height), float(pose[0]),
+            float(pose[1]))
+        if len(dist):
+            free = grid.cast_rays(pose[0], pose[1], np.arctan2(dy, dx), dist)
+            ok[np.flatnonzero(ok)] = free >= dist - 1e-6
+        uv[~ok] = np.nan
+        return Keypoints(uv, np.where(ok, JOINT_SCORE, 0.0))
+
+    def synthetic_keypoints_reference(
+        self,
+        grid: OccupancyGrid | None,
+        pose: Pose2D,
+        person: tuple[float, ...],
+        rng: np.random.Generator,
+    ) -> Keypoints:
+        """The NumPy :meth:`synthetic_keypoints` (any camera mount; the same draws)."""
+        cfg = self.config
         joints = self.skeleton(person)
         uv, z = map_to_pixel(joints, cfg, pose)
         noise = rng.standard_normal((NUM_KEYPOINTS, 2))
@@ -245,6 +284,44 @@ class Camera:
         seg = BODY_SEGMENTS
 
         def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            # compiled steps around NumPy's arctan2 and draws (depth_lookup_reference's math)
+            c = np.ascontiguousarray(np.ravel(cols))
+            r = np.ascontiguousarray(np.ravel(rows))
+            yn, dwx, dwy, t, hor, reach = pixel_rays(
+                c, r, float(cfg.cx), float(cfg.cy), float(cfg.fx), float(cfg.fy), ct, st,
+                float(h), MAX_DEPTH)
+            if grid is not None:
+                min_walls(t, grid.cast_rays(ox, oy, np.arctan2(dwy, dwx), reach), hor)
+            body_depths(t, dwx, dwy, yn, ox, oy, ppl, seg, float(h))  # the people's bodies
+            if rng is not None:
+                depth_noise(t, rng.standard_normal(t.shape), float(corr), z0,
+                            float(cfg.depth_noise))
+            if holes > 0:
+                t[effects_rng.random(t.shape) < holes] = 0.0  # type: ignore[union-attr]
+            return valid_depths(t, MAX_DEPTH)
+
+        return lookup
+
+    def depth_lookup_reference(
+        self,
+        grid: OccupancyGrid | None,
+        pose: Pose2D,
+        people: np.ndarray,
+        rng: np.random.Generator | None,
+        effects_rng: np.random.Generator | None = None,
+    ) -> DepthLookup:
+        """The NumPy :meth:`depth_lookup` (the same arguments, draws and depths)."""
+        cfg = self.config
+        corr = cfg.depth_frame_corr if effects_rng is not None else 0.0
+        holes = cfg.depth_hole_prob if effects_rng is not None else 0.0
+        z0 = float(effects_rng.standard_normal()) if effects_rng is not None and corr > 0 else 0.0
+        ppl = np.asarray(people, dtype=float).reshape(-1, np.shape(people)[-1])[:, :3]
+        h = cfg.mount_height
+        ox, oy, th = float(pose[0]), float(pose[1]), float(pose[2])
+        ct, st = math.cos(th), math.sin(th)
+        seg = BODY_SEGMENTS
+
+        def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
             u = np.asarray(cols, dtype=float).ravel() + 0.5  # pixel centres
             v = np.asarray(rows, dtype=float).ravel() + 0.5
             xn = (u - cfg.cx) / cfg.fx
@@ -259,21 +336,7 @@ class Camera:
                 hor = np.sqrt(1.0 + xn * xn)
                 walls = grid.cast_rays(ox, oy, np.arctan2(dwy, dwx), MAX_DEPTH * hor)
                 t = np.minimum(t, walls / hor)
-            for px, py, ph in ppl:
-                c, s = math.cos(ph), math.sin(ph)
-                q0f, q0l = c * (ox - px) + s * (oy - py), -s * (ox - px) + c * (oy - py)
-                qdf, qdl = c * dwx + s * dwy, -s * dwx + c * dwy
-                a = seg[:, 2][:, None]
-                b = seg[:, 3][:, None]
-                qa = (qdf / a) ** 2 + (qdl / b) ** 2
-                qb = 2.0 * (q0f * qdf / a**2 + q0l * qdl / b**2)
-                qc = (q0f / a) ** 2 + (q0l / b) ** 2 - 1.0
-                disc = qb * qb - 4.0 * qa * qc
-                with np.errstate(invalid="ignore"):
-                    t1 = (-qb - np.sqrt(disc)) / (2.0 * qa)
-                z = h - t1 * yn
-                hit = (disc >= 0) & (t1 > 0) & (z >= seg[:, 0][:, None]) & (z <= seg[:, 1][:, None])
-                t = np.minimum(t, np.where(hit, t1, np.inf).min(axis=0))
+            body_depths_reference(t, dwx, dwy, yn, ox, oy, ppl, seg, h)  # the people's bodies
             if rng is not None:
                 n = rng.standard_normal(u.shape)
                 if corr > 0:

@@ -1,0 +1,194 @@
+"""The compiled perception kernels equal their NumPy references bit for bit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rldwa.config import CameraConfig
+from rldwa.perception import _kernels as K
+from rldwa.perception.keypoints import Keypoints, bbox_from_keypoints, bbox_reference
+from rldwa.perception.localize import (
+    back_project,
+    map_to_pixel,
+    optical_to_robot,
+    pixel_to_map,
+    robot_to_map,
+    window_pixels,
+)
+from rldwa.perception.sort import (
+    associate,
+    associate_reference,
+    box_to_z,
+    box_to_z_reference,
+    iou_matrix,
+    iou_matrix_reference,
+    timed_states_reference,
+    valid_rows,
+    valid_rows_reference,
+    x_to_box,
+    x_to_box_reference,
+)
+from rldwa.sim.camera import BODY_SEGMENTS, SKELETON, Camera
+
+CAM = CameraConfig()
+metres = st.floats(-30.0, 30.0, allow_nan=False)
+angle = st.floats(-7.0, 7.0, allow_nan=False)
+pixel = st.floats(-20.0, 700.0, allow_nan=False)
+
+
+@settings(max_examples=120, deadline=None)
+@given(metres, metres, angle, metres, metres, angle)
+def test_project_joints_bitwise(px, py, ph, rx, ry, rt) -> None:
+    got = K.project_joints(SKELETON, px, py, math.cos(ph), math.sin(ph), rx, ry, math.cos(rt),
+                           math.sin(rt), CAM.mount_height, CAM.fx, CAM.fy, CAM.cx, CAM.cy)
+    with np.errstate(all="ignore"):  # a joint at the camera centre: 1/z overflows alike
+        world = Camera.skeleton((px, py, ph))
+        ref = (world, *map_to_pixel(world, CAM, (rx, ry, rt)))
+    for a, b in zip(got, ref, strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.lists(st.tuples(pixel, pixel), min_size=1, max_size=25),
+       st.lists(st.tuples(metres, metres, angle), min_size=1, max_size=3),
+       metres, metres, angle, st.floats(0.0, 12.0))
+def test_body_depths_bitwise(px, people, ox, oy, th, far) -> None:
+    uv = np.array(px)
+    xn = (uv[:, 0] + 0.5 - CAM.cx) / CAM.fx
+    yn = (uv[:, 1] + 0.5 - CAM.cy) / CAM.fy
+    dwx, dwy = math.cos(th) + math.sin(th) * xn, math.sin(th) - math.cos(th) * xn
+    t = np.full(len(uv), far)
+    t[::3] = np.inf
+    ppl = np.array(people)
+    a, b = t.copy(), t.copy()
+    K.body_depths(a, dwx, dwy, yn, ox, oy, ppl, BODY_SEGMENTS, CAM.mount_height)
+    K.body_depths_reference(b, dwx, dwy, yn, ox, oy, ppl, BODY_SEGMENTS, CAM.mount_height)
+    assert np.array_equal(a, b)
+
+
+def test_body_depths_sees_a_person_in_front() -> None:
+    t = np.full(1, np.inf)  # the centre pixel's ray, a person 2 m ahead facing the robot
+    K.body_depths(t, np.array([1.0]), np.array([0.0]), np.array([0.0]), 0.0, 0.0,
+                  np.array([[2.0, 0.0, math.pi]]), BODY_SEGMENTS, 1.2)
+    assert abs(t[0] - (2.0 - BODY_SEGMENTS[1, 2])) < 1e-12  # the torso's front
+
+
+@settings(max_examples=120, deadline=None)
+@given(pixel, pixel, st.integers(0, 3),
+       st.lists(st.one_of(st.floats(-1.0, 9.0), st.just(math.nan), st.just(0.0),
+                          st.just(math.inf)), max_size=25))
+def test_window_and_median_bitwise(u, v, half, depths) -> None:
+    cols, rows = K.window_pixels(u, v, CAM.width, CAM.height, half)
+    rc, rr = window_pixels(u, v, CAM, half)
+    assert np.array_equal(cols, rc) and np.array_equal(rows, rr)
+    d = np.array(depths, dtype=float)
+    a, b = K.valid_median(d), K.valid_median_reference(d)
+    assert a == b or (math.isnan(a) and math.isnan(b))
+
+
+boxes = st.lists(st.tuples(pixel, pixel, st.floats(0.0, 300.0), st.floats(0.0, 300.0)),
+                 max_size=4)
+
+
+@settings(max_examples=120, deadline=None)
+@given(boxes, boxes, st.lists(st.tuples(*[st.floats(-1e3, 1e4)] * 7), min_size=1, max_size=4))
+def test_sort_box_kernels_bitwise(a, b, states) -> None:
+    a = np.array(a, dtype=float).reshape(-1, 4)
+    b = np.array(b, dtype=float).reshape(-1, 4)
+    a[:, 2:] += a[:, :2]  # corners from (x1, y1, w, h)
+    b[:, 2:] += b[:, :2]
+    with np.errstate(all="ignore"):
+        assert np.array_equal(iou_matrix(a, b), iou_matrix_reference(a, b), equal_nan=True)
+        assert np.array_equal(box_to_z(a), box_to_z_reference(a), equal_nan=True)
+        x = np.array(states)
+        assert np.array_equal(x_to_box(x), x_to_box_reference(x), equal_nan=True)
+
+
+@settings(max_examples=120, deadline=None)
+@given(pixel, pixel, st.floats(0.0, 12.0), metres, metres, angle)
+def test_scalar_pixel_to_map_bitwise(u, v, d, x, y, th) -> None:
+    got = pixel_to_map(u, v, d, CAM, (x, y, th))
+    ref = robot_to_map(optical_to_robot(back_project(u, v, d, CAM), CAM), (x, y, th))
+    assert got.shape == (1, 3) and np.array_equal(got, ref)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.one_of(st.just(math.nan), st.floats(0.0, 2.0)),
+                          st.one_of(st.just(math.nan), st.floats(0.0, 2.0)), st.booleans()),
+                max_size=5),
+       st.floats(0.0, 2.5), st.floats(0.0, 2.5), st.sampled_from([0.0, 0.1, 0.3]),
+       st.booleans(), st.floats(0.0, 1.0))
+def test_sort_timed_states_bitwise(tracks, stamp, t_prev, confirm, keep, t0) -> None:
+    tsu = np.array([t[0] for t in tracks], dtype=int)
+    arrays = [np.array([t[1] for t in tracks]), np.array([t[2] for t in tracks]),
+              np.array([t[3] for t in tracks], dtype=bool)]
+    ref = [a.copy() for a in arrays]
+    got = K.timed_states(tsu, *arrays, stamp, t_prev, confirm, keep, t0, 1.0)
+    want = timed_states_reference(tsu, *ref, stamp, t_prev, confirm, keep, t0, 1.0)
+    for a, b in zip((*got, *arrays), (*want, *ref), strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+@settings(max_examples=100, deadline=None)
+@given(boxes, st.floats(0.05, 1.0))
+def test_sort_valid_rows_and_one_to_one_association(a, thr) -> None:
+    d = np.column_stack([np.array(a, dtype=float).reshape(-1, 4), np.ones(len(a))])
+    d[:, 2:4] += d[:, :2]
+    d[::3, 1] = math.nan
+    assert np.array_equal(valid_rows(d), valid_rows_reference(d))
+    d = d[valid_rows(d)]  # what SortTracker associates
+    for j in range(len(d) - 1):
+        pair, other = d[j:j + 1, :4], d[j + 1:j + 2, :4]
+        for b in (pair, other, pair + 1.0):
+            with np.errstate(all="ignore"):
+                got, ref = associate(pair, b, thr), associate_reference(pair, b, thr)
+            assert all(np.array_equal(x, y) for x, y in zip(got, ref, strict=True))
+
+
+def test_synthetic_keypoints_equal_the_numpy_path(box_world, rng) -> None:
+    cam = Camera(CAM)
+    seen = 0
+    for _ in range(200):
+        pose = (float(rng.uniform(0.2, 5.8)), float(rng.uniform(0.2, 3.8)),
+                float(rng.uniform(-4, 4)))
+        person = (pose[0] + float(rng.uniform(-4, 4)), pose[1] + float(rng.uniform(-3, 3)),
+                  float(rng.uniform(-4, 4)))
+        seed = int(rng.integers(1 << 31))
+        ga, gb = np.random.default_rng(seed), np.random.default_rng(seed)
+        a = cam.synthetic_keypoints(box_world, pose, person, ga)
+        b = cam.synthetic_keypoints_reference(box_world, pose, person, gb)
+        assert np.array_equal(a.xy, b.xy, equal_nan=True) and np.array_equal(a.score, b.score)
+        assert ga.random() == gb.random()  # the same draws
+        seen += bool((b.score > 0).any())
+    assert seen > 20  # the person was in view (and partly hidden) in many of the frames
+
+
+def test_depth_lookup_equals_the_numpy_path(box_world, rng) -> None:
+    cam = Camera(CameraConfig(depth_frame_corr=0.3, depth_hole_prob=0.1))
+    for k in range(60):
+        pose = (float(rng.uniform(0.2, 5.8)), float(rng.uniform(0.2, 3.8)),
+                float(rng.uniform(-4, 4)))
+        people = np.column_stack([pose[0] + rng.uniform(-3, 3, 2),
+                                  pose[1] + rng.uniform(-3, 3, 2), rng.uniform(-4, 4, 2)])
+        cols = rng.integers(0, CAM.width, 25)
+        rows = rng.integers(0, CAM.height, 25)
+        seed = int(rng.integers(1 << 31))
+        g = [np.random.default_rng(seed + i % 2) for i in range(4)]  # pairs: 0 = 2, 1 = 3
+        grid = box_world if k % 5 else None
+        fx = (g[1], g[3]) if k % 2 else (None, None)
+        a = cam.depth_lookup(grid, pose, people, g[0], fx[0])(cols, rows)
+        b = cam.depth_lookup_reference(grid, pose, people, g[2], fx[1])(cols, rows)
+        assert np.array_equal(a, b) and g[0].random() == g[2].random()
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.one_of(pixel, st.just(math.nan)), pixel, st.floats(0.0, 1.0)),
+                min_size=17, max_size=17),
+       st.sampled_from([0.0, 0.3, 0.95]), st.sampled_from([0.0, 0.1]))
+def test_keypoint_box_bitwise(joints, min_score, margin) -> None:
+    kp = Keypoints(np.array([j[:2] for j in joints]), np.array([j[2] for j in joints]))
+    assert bbox_from_keypoints(kp, min_score, margin) == bbox_reference(kp, min_score, margin)
