@@ -150,6 +150,25 @@ class Costmap:
         return int(self._escape[0][row, col]), int(self._escape[1][row, col])
 
 
+def _scan_inputs(scan: LaserScan, pose: tuple[float, float, float]
+                 ) -> tuple[np.ndarray, float, float, float, float, float] | None:
+    """``(ranges, range_min, range_max, x, y, theta)`` of :func:`scan_points`, the bounds made
+    usable (a non-finite ``range_min`` reads 0, a NaN ``range_max`` infinity), or None for a
+    non-finite pose or an empty scan (no points)."""
+    x, y, th = (float(v) for v in pose)
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+        return None
+    r = np.asarray(scan.ranges, dtype=float).reshape(-1)
+    if r.size == 0:
+        return None
+    rmin, rmax = float(scan.range_min), float(scan.range_max)
+    if not math.isfinite(rmin):
+        rmin = 0.0
+    if math.isnan(rmax):
+        rmax = math.inf
+    return r, max(rmin, 0.0), rmax, x, y, th
+
+
 def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray:
     """Valid returns of ``scan`` as map-frame points (M, 2), the sensor at ``pose``.
 
@@ -159,36 +178,20 @@ def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray
     as is any non-finite point. An empty or malformed scan, or a non-finite pose, gives an empty
     (0, 2) array.
     """
-    x, y, th = (float(v) for v in pose)
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+    inputs = _scan_inputs(scan, pose)
+    if inputs is None:
         return np.empty((0, 2))
-    r = np.asarray(scan.ranges, dtype=float).reshape(-1)
-    if r.size == 0:
-        return np.empty((0, 2))
-    rmin, rmax = float(scan.range_min), float(scan.range_max)
-    if not math.isfinite(rmin):
-        rmin = 0.0
-    if math.isnan(rmax):
-        rmax = math.inf
-    rmin = max(rmin, 0.0)
+    r, rmin, rmax, x, y, th = inputs
     return path_kernels.scan_points(r, rmin, rmax, float(scan.angle_min),
                                     float(scan.angle_increment), x, y, th)
 
 
 def scan_points_reference(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray:
     """The NumPy :func:`scan_points` (the compiled kernel equals it bit for bit)."""
-    x, y, th = (float(v) for v in pose)
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+    inputs = _scan_inputs(scan, pose)
+    if inputs is None:
         return np.empty((0, 2))
-    r = np.asarray(scan.ranges, dtype=float).reshape(-1)
-    if r.size == 0:
-        return np.empty((0, 2))
-    rmin, rmax = float(scan.range_min), float(scan.range_max)
-    if not math.isfinite(rmin):
-        rmin = 0.0
-    if math.isnan(rmax):
-        rmax = math.inf
-    rmin = max(rmin, 0.0)
+    r, rmin, rmax, x, y, th = inputs
     with np.errstate(invalid="ignore"):
         mask = np.isfinite(r) & (r >= rmin) & (r <= rmax) & (r > 0.0)
     if rmin > 0.0 and math.isfinite(rmin):

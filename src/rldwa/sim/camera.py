@@ -274,13 +274,8 @@ class Camera:
             pixel, per call, below which the pixel reads 0.
         """
         cfg = self.config
-        corr = cfg.depth_frame_corr if effects_rng is not None else 0.0
-        holes = cfg.depth_hole_prob if effects_rng is not None else 0.0
-        z0 = float(effects_rng.standard_normal()) if effects_rng is not None and corr > 0 else 0.0
-        ppl = np.asarray(people, dtype=float).reshape(-1, np.shape(people)[-1])[:, :3]
+        corr, holes, z0, ppl, ox, oy, ct, st = self._depth_frame(pose, people, effects_rng)
         h = cfg.mount_height
-        ox, oy, th = float(pose[0]), float(pose[1]), float(pose[2])
-        ct, st = math.cos(th), math.sin(th)
         seg = BODY_SEGMENTS
 
         def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -302,6 +297,21 @@ class Camera:
 
         return lookup
 
+    def _depth_frame(self, pose: Pose2D, people: np.ndarray,
+                     effects_rng: np.random.Generator | None
+                     ) -> tuple[float, float, float, np.ndarray, float, float, float, float]:
+        """One frame's constants of a depth lookup: the frame correlation, the hole probability,
+        the frame's shared normal ``z0`` (drawn here, the frame's first draw of
+        ``effects_rng``), the people (K, 3), the camera position and ``cos``/``sin`` of its
+        heading."""
+        cfg = self.config
+        corr = cfg.depth_frame_corr if effects_rng is not None else 0.0
+        holes = cfg.depth_hole_prob if effects_rng is not None else 0.0
+        z0 = float(effects_rng.standard_normal()) if effects_rng is not None and corr > 0 else 0.0
+        ppl = np.asarray(people, dtype=float).reshape(-1, np.shape(people)[-1])[:, :3]
+        ox, oy, th = float(pose[0]), float(pose[1]), float(pose[2])
+        return corr, holes, z0, ppl, ox, oy, math.cos(th), math.sin(th)
+
     def depth_lookup_reference(
         self,
         grid: OccupancyGrid | None,
@@ -312,13 +322,8 @@ class Camera:
     ) -> DepthLookup:
         """The NumPy :meth:`depth_lookup` (the same arguments, draws and depths)."""
         cfg = self.config
-        corr = cfg.depth_frame_corr if effects_rng is not None else 0.0
-        holes = cfg.depth_hole_prob if effects_rng is not None else 0.0
-        z0 = float(effects_rng.standard_normal()) if effects_rng is not None and corr > 0 else 0.0
-        ppl = np.asarray(people, dtype=float).reshape(-1, np.shape(people)[-1])[:, :3]
+        corr, holes, z0, ppl, ox, oy, ct, st = self._depth_frame(pose, people, effects_rng)
         h = cfg.mount_height
-        ox, oy, th = float(pose[0]), float(pose[1]), float(pose[2])
-        ct, st = math.cos(th), math.sin(th)
         seg = BODY_SEGMENTS
 
         def lookup(cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
