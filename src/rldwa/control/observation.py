@@ -46,6 +46,7 @@ in training by :class:`rldwa.rl.env.PersonFollowYawEnv`.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Literal, NamedTuple
 
@@ -141,6 +142,12 @@ SIGNED_FEATURES = frozenset({"dtheta", "omega_prev", "omega_odom", "placement_ya
                              *(f"omega_{k + 2}" for k in range(HISTORY))})
 
 
+@functools.cache
+def _signed_entries(kind: str) -> tuple[int, ...]:
+    """Indices of the :data:`SIGNED_FEATURES` in the layout of ``kind`` (once per kind)."""
+    return tuple(i for i, name in enumerate(obs_spec(kind).names) if name in SIGNED_FEATURES)
+
+
 def mirror_observation(kind: str, obs: np.ndarray) -> np.ndarray:
     """The observation of the mirror image of the situation (reflection ``y -> -y``).
 
@@ -161,10 +168,8 @@ def mirror_observation(kind: str, obs: np.ndarray) -> np.ndarray:
     -------
     ndarray of float32, shape (..., n)
     """
-    spec = obs_spec(kind)
     x = np.array(obs, dtype=np.float32)  # a copy
-    signed = [i for i, name in enumerate(spec.names) if name in SIGNED_FEATURES]
-    x[..., signed] *= -1.0
+    x[..., list(_signed_entries(kind))] *= -1.0
     if kind == "lidar36":
         x[..., :N_SECTORS] = x[..., N_SECTORS - 1::-1]
     return x
