@@ -95,6 +95,22 @@ def test_sweep_without_ray_exits_2(tmp_path: Path) -> None:
 ray = pytest.importorskip("ray")
 
 
+@pytest.mark.parametrize("what, bad, names", [
+    ("evaluate", ["--params", "missing.yaml"], "missing.yaml"),
+    ("gains", ["--set", "bogus.key=1"], "bogus"),
+    ("train", ["--profile", "noisy"], "--profile"),
+])
+def test_sweep_profile_arguments_fail_in_one_line(capsys, tmp_path: Path, what: str,
+                                                  bad: list[str], names: str) -> None:
+    """A bad --params / --set / --profile on a sweep is one line naming it, before Ray starts."""
+    from cli_errors import one_line_error
+
+    extra = {"evaluate": ["--scenario", "s1-u-path"], "train": ["--out", str(tmp_path / "o")],
+             "gains": ["--scenario", "s1-u-path", "--grid", "dwa.path_dist_scale=1"]}[what]
+    assert names in one_line_error(capsys, ["sweep", what, *extra, *bad])
+    assert not (tmp_path / "o").exists()
+
+
 @pytest.fixture(scope="module")
 def local_ray():
     from rldwa.scale.cluster import connect
