@@ -217,11 +217,7 @@ class Camera:
             uv, z, noise, drops, joints, float(cfg.keypoint_dropout), float(cfg.pixel_noise),
             float(cfg.range_max), float(cfg.width), float(cfg.height), float(pose[0]),
             float(pose[1]))
-        if len(dist):
-            free = grid.cast_rays(pose[0], pose[1], np.arctan2(dy, dx), dist)
-            ok[np.flatnonzero(ok)] = free >= dist - 1e-6
-        uv[~ok] = np.nan
-        return Keypoints(uv, np.where(ok, JOINT_SCORE, 0.0))
+        return _seen_keypoints(grid, pose, uv, ok, dx, dy, dist)
 
     def synthetic_keypoints_reference(
         self,
@@ -239,13 +235,10 @@ class Camera:
         uv = uv + cfg.pixel_noise * noise
         ok = keep & (z > 0) & (z <= cfg.range_max) & np.isfinite(uv).all(axis=1)
         ok &= (uv[:, 0] >= 0) & (uv[:, 0] < cfg.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cfg.height)
-        if grid is not None and ok.any():
-            d = joints[ok, :2] - np.array([pose[0], pose[1]])
-            dist = np.hypot(d[:, 0], d[:, 1])
-            free = grid.cast_rays(pose[0], pose[1], np.arctan2(d[:, 1], d[:, 0]), dist)
-            ok[np.flatnonzero(ok)] = free >= dist - 1e-6
-        uv[~ok] = np.nan
-        return Keypoints(uv, np.where(ok, JOINT_SCORE, 0.0))
+        if grid is None or not ok.any():
+            return _seen_keypoints(None, pose, uv, ok, None, None, None)
+        d = joints[ok, :2] - np.array([pose[0], pose[1]])
+        return _seen_keypoints(grid, pose, uv, ok, d[:, 0], d[:, 1], np.hypot(d[:, 0], d[:, 1]))
 
     def depth_lookup(
         self,
@@ -366,3 +359,17 @@ class Camera:
         rows, cols = np.mgrid[0:cfg.height, 0:cfg.width]
         lookup = self.depth_lookup(grid, pose, people, rng)
         return lookup(cols.ravel(), rows.ravel()).reshape(cfg.height, cfg.width)
+
+
+def _seen_keypoints(grid: OccupancyGrid | None, pose: Pose2D, uv: np.ndarray, ok: np.ndarray,
+                    dx: np.ndarray | None, dy: np.ndarray | None,
+                    dist: np.ndarray | None) -> Keypoints:
+    """The keypoints the camera sees: the candidate joints ``ok`` (17,) whose line of sight
+    from ``pose`` (offsets ``dx``, ``dy`` and length ``dist``, m, one per candidate) the walls
+    of ``grid`` do not block (none checked with ``grid`` None); the others read NaN, score 0.
+    Writes into ``uv`` (17, 2) and ``ok``."""
+    if grid is not None and dist is not None and len(dist):
+        free = grid.cast_rays(pose[0], pose[1], np.arctan2(dy, dx), dist)
+        ok[np.flatnonzero(ok)] = free >= dist - 1e-6
+    uv[~ok] = np.nan
+    return Keypoints(uv, np.where(ok, JOINT_SCORE, 0.0))
