@@ -22,6 +22,7 @@ from rldwa.cli_args import (
     gain,
     jobs,
     profile_args,
+    recipe_args,
     repeats,
     runs,
     seed,
@@ -195,11 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="train the SAC yaw policy (checkpoints, resume, export)")
     p.add_argument("--preset", choices=("paper", "quick"), default="quick",
                    help="paper: 3300 episodes x 300 steps; quick: minutes on a CPU")
-    p.add_argument("--obs", choices=("paper", "lidar36", "delay", "latency"), default=None,
-                   help="observation: [d, dtheta, omega_prev], 36 LiDAR sectors + those 3, "
-                   "those 3 + five earlier commands + the line-of-sight rate + age (delay), or "
-                   "those 3 + odometry yaw rate + placement yaw + age (latency, the default; "
-                   "with --resume: the checkpoint's)")
+    recipe_args(p, None)
     p.add_argument("--out", type=Path, default=Path("runs/yaw"), help="output folder")
     p.add_argument("--seed", type=seed, default=0, help="seed of torch, env and exploration")
     p.add_argument("--resume", action="store_true", help="continue from OUT's latest checkpoint")
@@ -208,11 +205,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=jobs, help="override the preset's torch threads")
     p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--no-randomize", action="store_true",
-                   help="train on the profile's values only (no domain randomisation)")
-    p.add_argument("--no-mirror", dest="mirror", action="store_false", default=None,
-                   help="validate and export the actor as trained, not made odd under the "
-                   "task's left-right reflection (card inference.mirror)")
     profile_args(p, "real")
     p.set_defaults(func=_cmd_train)
 

@@ -14,9 +14,9 @@ from typing import Any
 from rldwa.errors import RldwaError
 
 __all__ = [
-    "MAX_JOBS", "MAX_RUNS", "bounded_int", "check_output_dir", "check_output_file",
-    "config_from_args", "gain", "jobs", "pose_arg", "profile_args", "repeats", "runs", "seed",
-    "steps",
+    "MAX_JOBS", "MAX_RUNS", "OBS_CHOICES", "bounded_int", "check_output_dir",
+    "check_output_file", "config_from_args", "gain", "jobs", "pose_arg", "profile_args",
+    "recipe_args", "repeats", "runs", "seed", "steps",
 ]
 
 
@@ -93,6 +93,27 @@ def pose_arg(value: str) -> tuple[float, float, float]:
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"expected X,Y,THETA (m, m, rad), got {value!r}")
     return vals  # type: ignore[return-value]
+
+
+#: The yaw policy's observation layouts (``rldwa.control.observation.OBS_KINDS``, kept here
+#: so that building the parser imports nothing heavy; a test keeps the two equal).
+OBS_CHOICES = ("paper", "lidar36", "delay", "latency")
+
+
+def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
+    """Add the training recipe's ``--obs``, ``--no-randomize`` and ``--no-mirror`` (``rldwa
+    train`` and ``rldwa sweep train``); ``obs_default`` None: ``latency``, or a resumed
+    checkpoint's."""
+    p.add_argument("--obs", choices=OBS_CHOICES, default=obs_default,
+                   help="observation: [d, dtheta, omega_prev], 36 LiDAR sectors + those 3, "
+                   "those 3 + five earlier commands + the line-of-sight rate + age (delay), or "
+                   "those 3 + odometry yaw rate + placement yaw + age (latency, the default; "
+                   "with --resume: the checkpoint's)")
+    p.add_argument("--no-randomize", action="store_true",
+                   help="train on the profile's values only (no domain randomisation)")
+    p.add_argument("--no-mirror", dest="mirror", action="store_false", default=None,
+                   help="validate and export the actor as trained, not made odd under the "
+                   "task's left-right reflection (card inference.mirror)")
 
 
 def profile_args(p: argparse.ArgumentParser, default: str) -> None:

@@ -72,6 +72,12 @@ def test_sweep_train_defaults_are_rldwa_train_s() -> None:
 
     args = build_parser().parse_args(["sweep", "train", "--seeds", "0-4"])
     assert (args.obs, args.no_randomize, args.preset) == ("latency", False, "quick")
+    assert args.mirror is None  # train's default: mirrored
+    assert build_parser().parse_args(["sweep", "train", "--no-mirror"]).mirror is False
+    from rldwa.cli_args import OBS_CHOICES
+    from rldwa.control.observation import OBS_KINDS
+
+    assert OBS_CHOICES == OBS_KINDS
     assert config_from_args(args).sim.profile == "real"
     train_args = build_parser().parse_args(["train"])
     assert config_from_args(train_args).sim.profile == "real"

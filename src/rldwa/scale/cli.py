@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
-from rldwa.cli_args import profile_args
+from rldwa.cli_args import profile_args, recipe_args
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -21,7 +21,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         rec = sweep.sweep_train(sweep.parse_seeds(args.seeds), args.out, preset=args.preset,
                                 obs=args.obs, steps=args.steps, evaluate=not args.no_eval,
                                 address=args.address, num_cpus=args.num_cpus, config=config,
-                                randomize=not args.no_randomize)
+                                randomize=not args.no_randomize, mirror=args.mirror)
         print((args.out / "table.md").read_text(), end="")
         print(f"best: seed {rec['best']['seed']} -> {rec['best']['policy']}")
         return 0
@@ -78,11 +78,7 @@ def add_sweep_parser(sub: argparse._SubParsersAction, _jobs: Callable[[str], int
         if name == "train":
             q.add_argument("--seeds", default="0-7", help="e.g. 0-7 or 0,3,5")
             q.add_argument("--preset", choices=("paper", "quick"), default="quick")
-            q.add_argument("--obs", choices=("paper", "lidar36", "delay", "latency"),
-                           default="latency",
-                           help="observation, as rldwa train --obs")
-            q.add_argument("--no-randomize", action="store_true",
-                           help="train on the profile's values only (no domain randomisation)")
+            recipe_args(q, "latency")
             q.add_argument("--out", type=Path, default=Path("runs/sweep"),
                            help="output folder (seed_<k>/, table.md, sweep.json, best/)")
             q.add_argument("--steps", type=_steps, help="override the preset's total steps")
