@@ -20,10 +20,10 @@ from rldwa.world.grid import OccupancyGrid
 CFG = Config()
 
 
-def _scan(grid: OccupancyGrid, x: float, y: float, th: float) -> LaserScan:
+def _scan(grid: OccupancyGrid, x: float, y: float, th: float, stamp: float = 0.0) -> LaserScan:
     angles = -math.pi + 2 * math.pi / 360 * np.arange(360)
     r = grid.cast_rays(x, y, angles + th, 12.0)
-    return LaserScan(np.asarray(r), -math.pi, 2 * math.pi / 360, 0.15, 12.0)
+    return LaserScan(np.asarray(r), -math.pi, 2 * math.pi / 360, 0.15, 12.0, stamp)
 
 
 def test_intrusion_is_worst_plus_mean_gap() -> None:
@@ -74,3 +74,59 @@ def test_retreat_never_goes_into_the_wall_behind() -> None:
         traj = out.dwa.trajectories[out.dwa.best_index]
         assert float(grid.clearance(traj[:, :2]).min()) >= CFG.robot.radius
     assert abs(out.command.vy) > 0.05 or out.command.vx >= 0
+
+
+
+def _doorway() -> OccupancyGrid:
+    """An 8 m x 6 m room split at x = 4 by a wall with a 0.8 m doorway (y 2.6..3.4)."""
+    g = OccupancyGrid.empty((8.0, 6.0), 0.05)
+    for a, b in [((0, 0), (8, 0)), ((8, 0), (8, 6)), ((8, 6), (0, 6)), ((0, 6), (0, 0)),
+                 ((4, 0), (4, 2.55)), ((4, 3.45), (4, 6))]:
+        g.add_wall(a, b, 0.1)
+    return g
+
+
+def _walked_at_in_a_doorway(follower) -> tuple[float, float]:
+    """The robot drives at 0.6 m/s into the doorway, 0.35 m from the wall, while the person walks
+    back through it at 1 m/s and on past where the robot stands. The base executes commands with
+    the ``real`` profile's first-order lag (0.1 s) and the acceleration limit. Returns the closest
+    centre distance to the person and the least clearance to the walls, m."""
+    from rldwa.control.follower import FollowerInput
+    from rldwa.types import PersonMeasurement
+
+    grid, dt, tau = follower.navigator.costmap.grid, 0.05, 0.1
+    lim = follower.navigator.retreat_limits
+    acc = np.array([lim.acc_lin, lim.acc_lin, lim.acc_ang]) * dt
+    x, y, th = 3.6, 3.1, 0.0
+    v = np.array([0.6, 0.0, 0.0])
+    closest, wall = math.inf, math.inf
+    for k in range(100):
+        t = dt * k
+        p = (5.4 - 1.0 * t, 3.0)
+        closest = min(closest, math.hypot(p[0] - x, p[1] - y))
+        wall = min(wall, float(grid.clearance(np.array([[x, y]]))[0]))
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, *v, stamp=t),
+                                          _scan(grid, x, y, th, t), PersonMeasurement(*p, t)))
+        u = np.array([out.command.vx, out.command.vy, out.command.omega])
+        u = v + (u - v) * (1.0 - math.exp(-dt / tau))
+        v = v + np.clip(u - v, -acc, acc)
+        x += (v[0] * math.cos(th) - v[1] * math.sin(th)) * dt
+        y += (v[0] * math.sin(th) + v[1] * math.cos(th)) * dt
+        th += v[2] * dt
+    return closest, wall
+
+
+def test_in_a_doorway_the_robot_brakes_and_backs_off_from_a_person_walking_at_it() -> None:
+    from rldwa.control.follower import PersonFollower
+    from rldwa.planning.dwa.generator import TrajectoryGenerator
+
+    contact = CFG.robot.radius + CFG.person.radius
+    closest, wall = _walked_at_in_a_doorway(PersonFollower(_doorway(), CFG, "omni"))
+    assert closest > contact + 0.1
+    assert wall >= CFG.robot.radius
+    # the same robot whose retreat sees only the one-period window with constant rollouts keeps
+    # driving, swerves at the door frame and is walked into
+    f = PersonFollower(_doorway(), CFG, "omni")
+    d = f.navigator.retreat_dwa
+    d.generator = TrajectoryGenerator(d.limits, CFG.dwa, CFG.sim.dt)
+    assert _walked_at_in_a_doorway(f)[0] < contact

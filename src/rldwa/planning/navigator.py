@@ -23,14 +23,18 @@ Personal space (``follow.min_distance``): the DWA scores the person's predicted 
 have the person (or another person) closer than ``min_distance`` within the DWA horizon
 (they turn back, or pass it), a *retreat* DWA runs instead of stopping: no path, critics obstacle
 (admissibility: never into a wall), person proximity and speed (the least motion that keeps the
-distance); status ``retreat``. A differential base may reverse in a retreat (its kinematics
-allow it; Nav2's ``min_vel_x: 0`` holds for forward driving only): the follower clamps a
-retreat command to :attr:`Navigator.retreat_limits`.
+distance); status ``retreat``. The retreat's candidates span the velocities reachable within the
+DWA horizon, each rolled out with the acceleration ramp from the current velocity
+(:mod:`rldwa.planning.dwa.ramp`), so "brake, then back away" is one of them. A differential
+base may reverse in a retreat (its kinematics allow it; Nav2's ``min_vel_x: 0`` holds for
+forward driving only): the follower clamps a retreat command to
+:attr:`Navigator.retreat_limits`.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -50,6 +54,9 @@ from rldwa.world.grid import OccupancyGrid
 DRIVES = {Drive.OMNI: HolonomicDWA, Drive.OMNI_DWA: OmniDWA, Drive.DIFF: DifferentialDWA}
 #: Weight of the retreat planner's speed critic, per m/s (it only breaks ties in favour of rest).
 RETREAT_SPEED_SCALE = 1.0
+#: Retreat samples per linear axis over the whole reachable window (odd: 0 is one of them; 0.086
+#: m/s apart at 0.6 m/s); its yaw samples: the DWA's for ``diff``, 5 for ``omni-dwa``.
+RETREAT_SAMPLES = 15
 
 
 class NavOutput(NamedTuple):
@@ -106,8 +113,11 @@ class Navigator:
         m = c.follow.min_distance
         self.dwa = DRIVES[drive](c.robot, c.dwa, c.costmap, dt=c.sim.dt, min_person_distance=m)
         self.limits = self.dwa.limits
+        retreat_samples = replace(
+            c.dwa, vx_samples=RETREAT_SAMPLES, vy_samples=RETREAT_SAMPLES,
+            vtheta_samples=c.dwa.vtheta_samples if self.drive == Drive.DIFF else 5)
         self.retreat_dwa = DRIVES[drive](
-            c.robot, c.dwa, c.costmap, dt=c.sim.dt, min_vx=-c.robot.max_vx,
+            c.robot, retreat_samples, c.costmap, dt=c.sim.dt, min_vx=-c.robot.max_vx, ramp=True,
             critics=(
                 ObstacleCritic(c.dwa.obstacle_scale, c.robot.radius, c.costmap.inflation_radius,
                                c.costmap.cost_scaling_factor),

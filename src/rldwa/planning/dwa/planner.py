@@ -37,6 +37,7 @@ from rldwa.planning.dwa.critics import (
 )
 from rldwa.planning.dwa.generator import Trajectories, TrajectoryGenerator
 from rldwa.planning.dwa.proximity import PersonProximityCritic
+from rldwa.planning.dwa.ramp import RampTrajectoryGenerator
 from rldwa.planning.path import arc_length, prune_path
 from rldwa.types import Command
 from rldwa.world.grid import OccupancyGrid
@@ -97,7 +98,9 @@ def _finite_rows(a: np.ndarray | None, cols: int) -> np.ndarray:
 
 class _DwaPlanner:
     """Shared implementation; use :class:`HolonomicDWA`, :class:`OmniDWA` or
-    :class:`DifferentialDWA`."""
+    :class:`DifferentialDWA`. ``ramp=True`` samples the window reachable within ``sim_time``
+    and rolls the samples out with the acceleration ramp
+    (:class:`~rldwa.planning.dwa.ramp.RampTrajectoryGenerator`, the retreat planner's)."""
 
     holonomic: bool = True
     #: The DWA chooses the yaw rate itself (always true for a differential base).
@@ -114,13 +117,14 @@ class _DwaPlanner:
         obstacle_margin: float = 0.02,
         min_vx: float | None = None,
         min_person_distance: float = 0.0,
+        ramp: bool = False,
     ) -> None:
         self.robot = robot or RobotConfig()
         self.dwa = dwa or DwaConfig()
         self.costmap_config = costmap or CostmapConfig()
         self.limits = KinematicLimits.from_robot(self.robot, self.holonomic, min_vx)
-        self.generator = TrajectoryGenerator(self.limits, self.dwa, dt,
-                                             sample_omega=self.sample_omega)
+        gen = RampTrajectoryGenerator if ramp else TrajectoryGenerator
+        self.generator = gen(self.limits, self.dwa, dt, sample_omega=self.sample_omega)
         if critics is None:
             d, c = self.dwa, self.costmap_config
             critics = (
