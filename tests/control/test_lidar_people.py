@@ -12,7 +12,7 @@ from rldwa.config import Config, LidarConfig
 from rldwa.control.follower import FollowerInput, PersonFollower
 from rldwa.control.lidar_people import LidarPeopleTracker, scan_segments
 from rldwa.sim.lidar import Lidar
-from rldwa.types import LaserScan, Odometry
+from rldwa.types import LaserScan, Odometry, PersonMeasurement
 from rldwa.world.grid import OccupancyGrid
 
 LIDAR = Lidar(LidarConfig())
@@ -110,3 +110,69 @@ def test_the_robot_gives_way_to_a_person_walking_at_it_from_behind() -> None:
     contact = Config().robot.radius + PERSON_R
     assert blind < contact
     assert gave_way > contact + 0.1
+
+
+def _turns_out_of_view(follower: PersonFollower) -> tuple[float, float]:
+    """The camera measures a person walking ahead of the robot at 0.8 m/s, 1.2 m away; they turn
+    to the robot's right and the camera gives nothing more. Returns the distance of the
+    follower's estimate from the person 2 s after the turn, and the closest approach, m."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 3.0, 3.0, 0.0
+    err, closest = math.nan, math.inf
+    for k in range(int(3.5 / dt) + 1):
+        t = dt * k
+        turn = max(0.0, t - 1.5)
+        p = (4.2 + 0.8 * min(t, 1.5), 3.0 - 0.8 * turn)
+        closest = min(closest, math.hypot(p[0] - x, p[1] - y))
+        seen = PersonMeasurement(*p, stamp=t) if t < 1.5 else None
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, [p]), seen))
+        if out.target is not None:
+            err = math.hypot(out.target.x - p[0], out.target.y - p[1])
+        c = out.command
+        x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
+        y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
+        th += c.omega * dt
+    return err, closest
+
+
+def test_the_target_is_handed_over_to_its_lidar_track_when_the_camera_loses_them() -> None:
+    f = PersonFollower(_room(), Config(), "omni")
+    err, closest = _turns_out_of_view(f)
+    assert err < 0.4  # the estimate followed the scan around the turn
+    assert closest > Config().robot.radius + PERSON_R
+    blind = PersonFollower(_room(), Config(), "omni")
+    blind.lidar_people.min_points = 10**6  # no scan tracks: the estimate extrapolates
+    assert _turns_out_of_view(blind)[0] > 1.0
+
+
+def _crossed_while_unseen(follower: PersonFollower) -> tuple[float, float]:
+    """The camera measures a person walking away ahead of the robot, then loses them; a walker
+    the camera sees (another person) crosses where the person was last measured. Returns the
+    estimate's distance from the person and from the walker at the end, m."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 3.0, 3.0, 0.0
+    for k in range(int(3.0 / dt) + 1):
+        t = dt * k
+        p = (4.2 + 0.6 * t, 3.0)
+        w = (5.4, 4.8 - 1.0 * t)
+        seen = PersonMeasurement(*p, stamp=t) if t < 1.2 else None
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, [p, w]), seen,
+                                          (PersonMeasurement(*w, stamp=t),)))
+        c = out.command
+        x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
+        y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
+        th += c.omega * dt
+    e = out.target
+    return math.hypot(e.x - p[0], e.y - p[1]), math.hypot(e.x - w[0], e.y - w[1])
+
+
+def test_a_walker_the_camera_sees_is_not_taken_for_the_lost_target(monkeypatch) -> None:
+    import rldwa.control.follower as follower
+
+    to_target, to_walker = _crossed_while_unseen(PersonFollower(_room(), Config(), "omni"))
+    assert to_target < to_walker
+    monkeypatch.setattr(follower, "OTHER_SEEN", -1.0)  # the camera's other people ignored
+    to_target, to_walker = _crossed_while_unseen(PersonFollower(_room(), Config(), "omni"))
+    assert to_walker < to_target

@@ -51,6 +51,18 @@ from rldwa.types import STOP, Command, Drive, LaserScan, Odometry, PersonMeasure
 from rldwa.world.grid import OccupancyGrid
 
 Mode = Literal["follow", "search", "stop"]
+#: The camera without a measurement of the target this long (s: beyond its latency, 0.12 s, and
+#: a burst of misses, 0.2 s, of the ``real`` profile) hands the target over to its LiDAR track.
+HANDOVER_AFTER = 0.4
+#: A LiDAR track within this distance of the estimate when the camera measures the target is
+#: the target's, m.
+LINK_GATE = 0.5
+#: Without a linked track, the only moving LiDAR track within ``LINK_GATE + max_speed * s`` of
+#: where the camera last measured the target ``s`` s ago is adopted, up to this many s after.
+ADOPT_WITHIN = 1.5
+#: A LiDAR track within ``LINK_GATE`` of another person the camera saw this recently (s) is that
+#: person, not the target.
+OTHER_SEEN = 0.5
 #: Navigator statuses after which a search goal counts as unreachable.
 UNREACHABLE = ("no_path", "start_blocked", "invalid_input", "invalid_goal")
 
@@ -155,6 +167,9 @@ class PersonFollower:
         self._nav_status = ""
         self._last = STOP
         self._last_side = 1.0
+        self._camera_t = -math.inf
+        self._camera_xy = np.zeros(2)
+        self.target_track: int | None = None
 
     # ------------------------------------------------------------------ safety
     def _check_inputs(self, inp: FollowerInput) -> str:
@@ -176,6 +191,7 @@ class PersonFollower:
         self.tracker.observe(odom, inp.person)
         self.others.update(inp.time, inp.others or ())
         self.lidar_people.update(scan, odom)
+        self._hand_over(inp)
         people = np.vstack((self.others.states(inp.time), self.lidar_people.states(inp.time)))
         est = self.tracker.estimate(inp.time)
         if est is None:
@@ -222,6 +238,53 @@ class PersonFollower:
         if search is not None:
             return FollowerOutput(cmd, "search", search.reason, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
+
+    def _hand_over(self, inp: FollowerInput) -> None:
+        """Keep the target's LiDAR track: linked (the track nearest the estimate within
+        ``LINK_GATE``) whenever a camera measurement updates the estimate; once the camera has
+        not measured the target for ``HANDOVER_AFTER`` s (they stepped out of its field of view
+        at close range, or the detector misses them), each new scan position of that track is a
+        measurement of the target, so the estimate follows the scan instead of extrapolating
+        (``real`` h2-walk-past seed 0: the person turned away 1.8 m from the robot, the camera
+        gave no measurement for 1 s and the estimate ran off the wrong way at 1.4 m/s). A
+        person walking straight away is not in the scan's moving tracks, so the link may end;
+        then the only moving track that the person could have reached from where the camera
+        last measured them (``ADOPT_WITHIN``) is adopted: none if two are in reach. A track where
+        the camera sees another person (``OTHER_SEEN``) is that person: never adopted nor fed
+        (h3-crossing: a walker crossing in front of the target was adopted otherwise). The
+        estimator's jump rule still applies to these measurements."""
+        f = self.target
+        if inp.person is not None and f.last_seen is not None \
+                and abs(f.last_seen - float(inp.person.stamp)) < 1e-9:
+            self._camera_t = f.last_seen
+            at, now = f.estimate(f.last_seen), f.estimate(inp.time)
+            if at is not None and now is not None:
+                self._camera_xy = np.array([at.x, at.y])
+                self.target_track = self.lidar_people.nearest(np.array([now.x, now.y]),
+                                                              inp.time, LINK_GATE)
+            return
+        since = inp.time - self._camera_t
+        if since <= HANDOVER_AFTER or f.last_seen is None:
+            return
+        if self.target_track is not None and self.lidar_people.last(self.target_track) is None:
+            self.target_track = None  # the track ended (a person walking straight away)
+        others = self.others.states(inp.time, OTHER_SEEN)[:, :2]
+
+        def someone_else(track_id: int) -> bool:
+            row = self.lidar_people.last(track_id)
+            return row is not None and len(others) > 0 and bool(
+                (np.hypot(others[:, 0] - row[0], others[:, 1] - row[1]) <= LINK_GATE).any())
+
+        if self.target_track is None and since <= ADOPT_WITHIN:
+            near = [i for i in self.lidar_people.moving_within(
+                self._camera_xy, LINK_GATE + self.config.target.max_speed * since)
+                if not someone_else(i)]
+            self.target_track = near[0] if len(near) == 1 else None
+        if self.target_track is not None and someone_else(self.target_track):
+            self.target_track = None  # the camera sees someone else there: not the target
+        row = None if self.target_track is None else self.lidar_people.last(self.target_track)
+        if row is not None and row[2] > f.last_seen:
+            f.update(PersonMeasurement(row[0], row[1], row[2]))
 
     def _rotate(self, why: str, est: TargetEstimate | None, inp: FollowerInput,
                 people: np.ndarray, nav: NavOutput | None = None) -> FollowerOutput:

@@ -45,9 +45,10 @@ from rldwa.types import LaserScan, Odometry
 
 
 class _Track:
-    __slots__ = ("hist", "moved", "v")
+    __slots__ = ("hist", "id", "moved", "v")
 
-    def __init__(self, t: float, z: np.ndarray) -> None:
+    def __init__(self, t: float, z: np.ndarray, track_id: int = 0) -> None:
+        self.id = track_id
         self.hist: deque[tuple[float, np.ndarray]] = deque([(t, z)])
         self.v = np.zeros(2)
         self.moved = False
@@ -128,6 +129,7 @@ class LidarPeopleTracker:
     def reset(self) -> None:
         """Forget every track."""
         self._tracks: list[_Track] = []
+        self._next_id = 0
         self._stamp = math.nan
         self._past: deque[tuple[float, tuple[float, float, float], LaserScan]] = deque()
 
@@ -220,7 +222,8 @@ class LidarPeopleTracker:
             self._observe(self._tracks[i], t, cands[j])
         for j, z in enumerate(cands):
             if j not in used_c:
-                self._tracks.append(_Track(t, z))
+                self._tracks.append(_Track(t, z, self._next_id))
+                self._next_id += 1
         self._tracks = [tr for tr in self._tracks if t - tr.t <= self.forget]
 
     def _observe(self, tr: _Track, t: float, z: np.ndarray) -> None:
@@ -245,6 +248,31 @@ class LidarPeopleTracker:
         rows = [np.r_[tr.x + tr.v * max(0.0, time - tr.t), tr.v]
                 for tr in self._tracks if tr.moved]
         return np.array(rows, dtype=float).reshape(-1, 4)
+
+    def nearest(self, xy: np.ndarray, time: float, within: float) -> int | None:
+        """Id of the track (moved or not) whose position predicted to ``time`` lies nearest to
+        ``xy`` (m, map frame) and within ``within`` m, if any."""
+        best, best_d = None, float(within)
+        for tr in self._tracks:
+            q = tr.x + tr.v * max(0.0, time - tr.t)
+            d = float(np.hypot(q[0] - xy[0], q[1] - xy[1]))
+            if d <= best_d:
+                best, best_d = tr.id, d
+        return best
+
+    def moving_within(self, xy: np.ndarray, radius: float) -> list[int]:
+        """Ids of the tracks that have moved whose latest position lies within ``radius`` m of
+        ``xy`` (m, map frame)."""
+        return [tr.id for tr in self._tracks
+                if tr.moved and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
+
+    def last(self, track_id: int) -> tuple[float, float, float] | None:
+        """The latest position ``(x, y, stamp)`` of track ``track_id`` (m, m, s: the stamp of the
+        scan that saw it), or None once the track is dropped."""
+        for tr in self._tracks:
+            if tr.id == track_id:
+                return float(tr.x[0]), float(tr.x[1]), tr.t
+        return None
 
 
 __all__ = ["LidarPeopleTracker", "scan_segments"]

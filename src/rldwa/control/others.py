@@ -74,10 +74,12 @@ class OthersTracker:
         self._v = [self._v[i] for i in keep]
         self._t = [self._t[i] for i in keep]
 
-    def states(self, time: float) -> np.ndarray:
-        """``[x, y, vx, vy]`` rows (K, 4) predicted to ``time`` (s), m and m/s."""
+    def states(self, time: float, max_age: float = math.inf) -> np.ndarray:
+        """``[x, y, vx, vy]`` rows (K, 4) predicted to ``time`` (s), m and m/s, of the entries
+        seen within ``max_age`` s."""
         rows = [np.r_[x + v * max(0.0, time - t), v]
-                for x, v, t in zip(self._x, self._v, self._t, strict=True)]
+                for x, v, t in zip(self._x, self._v, self._t, strict=True)
+                if time - t <= max_age]
         return np.array(rows, dtype=float).reshape(-1, 4)
 
 
