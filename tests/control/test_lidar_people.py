@@ -148,14 +148,15 @@ def test_the_target_is_handed_over_to_its_lidar_track_when_the_camera_loses_them
 
 def _crossed_while_unseen(follower: PersonFollower) -> tuple[float, float]:
     """The camera measures a person walking away ahead of the robot, then loses them; a walker
-    the camera sees (another person) crosses where the person was last measured. Returns the
-    estimate's distance from the person and from the walker at the end, m."""
+    the camera sees (another person), standing until then, walks across where the person was
+    last measured. Returns the estimate's distance from the person and from the walker at the
+    end, m."""
     grid, dt = follower.navigator.costmap.grid, 0.05
     x, y, th = 3.0, 3.0, 0.0
-    for k in range(int(3.0 / dt) + 1):
+    for k in range(int(3.4 / dt) + 1):
         t = dt * k
         p = (4.2 + 0.6 * t, 3.0)
-        w = (5.4, 4.8 - 1.0 * t)
+        w = (5.4, 4.8 - 1.0 * max(0.0, t - 1.2))
         seen = PersonMeasurement(*p, stamp=t) if t < 1.2 else None
         out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
                                           _scan(grid, (x, y, th), t, [p, w]), seen,

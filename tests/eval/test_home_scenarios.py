@@ -6,6 +6,8 @@ The default run keeps a small sample; the ``slow`` tests are the issue's accepta
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -42,6 +44,8 @@ def test_random_sample_omni_rl() -> None:
 
 
 REAL = load_config({}, profile="real")
+#: Apartments per drive of the slow acceptance test (``RLDWA_APARTMENTS=4`` tries it on a few).
+APARTMENTS = int(os.environ.get("RLDWA_APARTMENTS", "500"))
 
 
 @pytest.mark.slow
@@ -59,7 +63,7 @@ def test_every_scenario_file(controller: str) -> None:
 @pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
 def test_500_random_apartments(controller: str) -> None:
     ms = [run_episode(load_scenario("random", seed=s), controller, s, REAL).metrics
-          for s in range(500)]
+          for s in range(APARTMENTS)]
     near = np.mean([m.final_person_distance_m < 1.5 for m in ms])
     switches, cross = sum(m.target_switches for m in ms), sum(m.crossings for m in ms)
     print(f"\n{controller}: walls {sum(m.wall_collisions > 0 for m in ms)}, contacts "

@@ -57,8 +57,9 @@ HANDOVER_AFTER = 0.4
 #: A LiDAR track within this distance of the estimate when the camera measures the target is
 #: the target's, m.
 LINK_GATE = 0.5
-#: Without a linked track, the only moving LiDAR track within ``LINK_GATE + max_speed * s`` of
-#: where the camera last measured the target ``s`` s ago is adopted, up to this many s after.
+#: Without a linked track, the only moving LiDAR track started since the camera last measured
+#: the target ``s`` s ago, within ``LINK_GATE + max_speed * s`` of where it did, is adopted, up
+#: to this many s after.
 ADOPT_WITHIN = 1.5
 #: A LiDAR track within ``LINK_GATE`` of another person the camera saw this recently (s) is that
 #: person, not the target.
@@ -248,8 +249,10 @@ class PersonFollower:
         (``real`` h2-walk-past seed 0: the person turned away 1.8 m from the robot, the camera
         gave no measurement for 1 s and the estimate ran off the wrong way at 1.4 m/s). A
         person walking straight away is not in the scan's moving tracks, so the link may end;
-        then the only moving track that the person could have reached from where the camera
-        last measured them (``ADOPT_WITHIN``) is adopted: none if two are in reach. A track where
+        then the only moving track started since that the person could have reached from where
+        the camera last measured them (``ADOPT_WITHIN``) is adopted: none if two are in reach
+        (a track already there while the camera saw the target is someone else: random-24, a
+        walker 2 m away was adopted otherwise). A track where
         the camera sees another person (``OTHER_SEEN``) is that person: never adopted nor fed
         (h3-crossing: a walker crossing in front of the target was adopted otherwise). The
         estimator's jump rule still applies to these measurements."""
@@ -277,8 +280,8 @@ class PersonFollower:
 
         if self.target_track is None and since <= ADOPT_WITHIN:
             near = [i for i in self.lidar_people.moving_within(
-                self._camera_xy, LINK_GATE + self.config.target.max_speed * since)
-                if not someone_else(i)]
+                self._camera_xy, LINK_GATE + self.config.target.max_speed * since,
+                born_after=self._camera_t) if not someone_else(i)]
             self.target_track = near[0] if len(near) == 1 else None
         if self.target_track is not None and someone_else(self.target_track):
             self.target_track = None  # the camera sees someone else there: not the target

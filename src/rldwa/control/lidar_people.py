@@ -45,10 +45,11 @@ from rldwa.types import LaserScan, Odometry
 
 
 class _Track:
-    __slots__ = ("hist", "id", "moved", "v")
+    __slots__ = ("born", "hist", "id", "moved", "v")
 
     def __init__(self, t: float, z: np.ndarray, track_id: int = 0) -> None:
         self.id = track_id
+        self.born = t
         self.hist: deque[tuple[float, np.ndarray]] = deque([(t, z)])
         self.v = np.zeros(2)
         self.moved = False
@@ -260,11 +261,13 @@ class LidarPeopleTracker:
                 best, best_d = tr.id, d
         return best
 
-    def moving_within(self, xy: np.ndarray, radius: float) -> list[int]:
-        """Ids of the tracks that have moved whose latest position lies within ``radius`` m of
-        ``xy`` (m, map frame)."""
+    def moving_within(self, xy: np.ndarray, radius: float,
+                      born_after: float = -math.inf) -> list[int]:
+        """Ids of the tracks that have moved, started after ``born_after`` (s), whose latest
+        position lies within ``radius`` m of ``xy`` (m, map frame)."""
         return [tr.id for tr in self._tracks
-                if tr.moved and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
+                if tr.moved and tr.born > born_after
+                and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
 
     def last(self, track_id: int) -> tuple[float, float, float] | None:
         """The latest position ``(x, y, stamp)`` of track ``track_id`` (m, m, s: the stamp of the
