@@ -177,3 +177,35 @@ def test_a_walker_the_camera_sees_is_not_taken_for_the_lost_target(monkeypatch) 
     monkeypatch.setattr(follower, "OTHER_SEEN", -1.0)  # the camera's other people ignored
     to_target, to_walker = _crossed_while_unseen(PersonFollower(_room(), Config(), "omni"))
     assert to_walker < to_target
+
+
+def _one_wrong_depth_frame(follower: PersonFollower, bad_from: float, bad_to: float) -> float:
+    """A person walks across in front of the robot, seen by camera and scan; the camera frames
+    stamped in [bad_from, bad_to) have the depth of someone 1.4 m behind them. Returns the
+    largest distance of the estimate from the person after the first bad frame, m."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 2.0, 3.0, 0.0
+    worst = 0.0
+    for k in range(int(3.0 / dt)):
+        t = dt * k
+        p = (4.0, 2.2 + 0.6 * t)
+        z = p
+        if bad_from <= t < bad_to:
+            u = np.array(p) - (x, y)
+            z = tuple(np.array(p) + 1.4 * u / np.hypot(*u))
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, [p]),
+                                          PersonMeasurement(*z, stamp=t)))
+        if t >= bad_from and out.target is not None:
+            worst = max(worst, math.hypot(out.target.x - p[0], out.target.y - p[1]))
+    return worst
+
+
+def test_a_wrong_depth_frame_that_disagrees_with_the_scan_track_is_not_fused(monkeypatch) -> None:
+    import rldwa.control.follower as follower
+
+    assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 1.55) < 0.3
+    # a camera that insists (1 s of it) wins over the track: its measurements are fused again
+    assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 2.5) > 0.5
+    monkeypatch.setattr(follower, "DISAGREE", math.inf)  # no cross-check with the scan
+    assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 1.55) > 0.5

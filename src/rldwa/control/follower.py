@@ -64,6 +64,13 @@ ADOPT_WITHIN = 1.5
 #: A LiDAR track within ``LINK_GATE`` of another person the camera saw this recently (s) is that
 #: person, not the target.
 OTHER_SEEN = 0.5
+#: A camera measurement farther than this from the target's LiDAR track (seen within
+#: ``TRACK_FRESH`` s) is not fused (m): a frame with the depth of someone behind the target
+#: (random-2: 1.4 m off along the line of sight, a target switch); for at most ``VETO_FOR`` s,
+#: then the camera wins and the link is dropped.
+DISAGREE = 1.0
+TRACK_FRESH = 0.3
+VETO_FOR = 0.3
 #: Navigator statuses after which a search goal counts as unreachable.
 UNREACHABLE = ("no_path", "start_blocked", "invalid_input", "invalid_goal")
 
@@ -170,6 +177,7 @@ class PersonFollower:
         self._last_side = 1.0
         self._camera_t = -math.inf
         self._camera_xy = np.zeros(2)
+        self._veto_t = math.inf
         self.target_track: int | None = None
 
     # ------------------------------------------------------------------ safety
@@ -189,9 +197,9 @@ class PersonFollower:
             return FollowerOutput(STOP, "stop", problem)
         odom: Odometry = inp.odom  # type: ignore[assignment]
         scan: LaserScan = inp.scan  # type: ignore[assignment]
-        self.tracker.observe(odom, inp.person)
-        self.others.update(inp.time, inp.others or ())
         self.lidar_people.update(scan, odom)
+        self.tracker.observe(odom, inp.person, self._disagrees)
+        self.others.update(inp.time, inp.others or ())
         self._hand_over(inp)
         people = np.vstack((self.others.states(inp.time), self.lidar_people.states(inp.time)))
         est = self.tracker.estimate(inp.time)
@@ -239,6 +247,24 @@ class PersonFollower:
         if search is not None:
             return FollowerOutput(cmd, "search", search.reason, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
+
+    def _disagrees(self, z: PersonMeasurement) -> bool:
+        """Whether the camera measurement ``z`` (map frame) is farther than ``DISAGREE`` from the
+        target's fresh LiDAR track (and has been for less than ``VETO_FOR`` s)."""
+        row = None if self.target_track is None else self.lidar_people.last(self.target_track)
+        if row is None or not (math.isfinite(z.x) and math.isfinite(z.y)) \
+                or abs(z.stamp - row[2]) > TRACK_FRESH:
+            self._veto_t = math.inf
+            return False
+        q = self.lidar_people.predicted(self.target_track, z.stamp)  # type: ignore[arg-type]
+        if q is None or math.hypot(z.x - q[0], z.y - q[1]) <= DISAGREE:
+            self._veto_t = math.inf
+            return False
+        self._veto_t = min(self._veto_t, z.stamp)
+        if z.stamp - self._veto_t > VETO_FOR:  # the camera insists: it is the track that is off
+            self.target_track, self._veto_t = None, math.inf
+            return False
+        return True
 
     def _hand_over(self, inp: FollowerInput) -> None:
         """Keep the target's LiDAR track: linked (the track nearest the estimate within

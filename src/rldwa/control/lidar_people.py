@@ -269,6 +269,14 @@ class LidarPeopleTracker:
                 if tr.moved and tr.born > born_after
                 and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
 
+    def predicted(self, track_id: int, time: float) -> np.ndarray | None:
+        """Position (2,) of track ``track_id`` predicted to ``time`` (s) with its velocity, m;
+        None once the track is dropped."""
+        for tr in self._tracks:
+            if tr.id == track_id:
+                return tr.x + tr.v * (time - tr.t)
+        return None
+
     def last(self, track_id: int) -> tuple[float, float, float] | None:
         """The latest position ``(x, y, stamp)`` of track ``track_id`` (m, m, s: the stamp of the
         scan that saw it), or None once the track is dropped."""

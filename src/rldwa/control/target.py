@@ -20,6 +20,7 @@ approached; after the follower's ``detection_timeout`` the estimate is considere
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -175,8 +176,10 @@ class PersonTracker:
         self._latest = None
         self.placement_yaw = 0.0
 
-    def observe(self, odom: Odometry, person: PersonMeasurement | None) -> None:
-        """Add one odometry pose and, when given, place and fuse one measurement."""
+    def observe(self, odom: Odometry, person: PersonMeasurement | None,
+                veto: Callable[[PersonMeasurement], bool] | None = None) -> None:
+        """Add one odometry pose and, when given, place and fuse one measurement (not fused when
+        ``veto``, called with the placed measurement, says so)."""
         from rldwa.control.pose_history import place
 
         self.history.add(odom)
@@ -191,6 +194,8 @@ class PersonTracker:
             if math.isfinite(person.x) and math.isfinite(person.y):
                 self.placement_yaw = math.remainder(pose[2] - at_capture[2], 2.0 * math.pi)
             person = place(person, pose)
+        if veto is not None and veto(person):
+            return
         self.filter.update(person)
 
     def estimate(self, time: float) -> TargetEstimate | None:
