@@ -81,8 +81,7 @@ MAX_DEPTH = 10.0
 
 @njit_cached()
 def _clear_segment(
-    blocked: np.ndarray,
-    edt: np.ndarray,
+    squares: np.ndarray,
     origin_x: float,
     origin_y: float,
     resolution: float,
@@ -95,20 +94,20 @@ def _clear_segment(
     """Whether the segment (x0, y0) -> (x1, y1) (m) crosses no obstacle cell."""
     gx = (x0 - origin_x) / resolution
     gy = (y0 - origin_y) / resolution
-    h, w = blocked.shape
+    _, h, w = squares.shape
     i = math.floor(gx)
     j = math.floor(gy)
     if i < 0 or j < 0 or i >= w or j >= h:
         if outside_blocks:
             return False
-    elif blocked[j, i]:
+    elif squares[0, j, i] == 0:
         return False
     dx = (x1 - x0) / resolution
     dy = (y1 - y0) / resolution
     length = math.sqrt(dx * dx + dy * dy)
     if length == 0.0:
         return True
-    t = cast_ray_cells(blocked, edt, gx, gy, dx / length, dy / length, length, outside_blocks)
+    t = cast_ray_cells(squares, gx, gy, dx / length, dy / length, length, outside_blocks)
     return t >= length - 1e-9
 
 
@@ -142,9 +141,8 @@ class Camera:
         """Whether ``target_xy`` (m, map frame) is in view from ``pose`` (m, rad) on ``grid``."""
         if not self.in_frustum(pose, target_xy):
             return False
-        blocked, edt = grid_arrays(grid)
         return bool(_clear_segment(
-            blocked, edt, grid.origin[0], grid.origin[1], grid.resolution,
+            grid_arrays(grid)[1], grid.origin[0], grid.origin[1], grid.resolution,
             grid.unknown_is_obstacle, float(pose[0]), float(pose[1]),
             float(target_xy[0]), float(target_xy[1]),
         ))

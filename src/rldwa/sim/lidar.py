@@ -36,8 +36,7 @@ _NO_DISCS = np.zeros((0, 3))
 
 @njit_cached()
 def _scan_kernel(
-    blocked: np.ndarray,
-    edt: np.ndarray,
+    squares: np.ndarray,
     origin_x: float,
     origin_y: float,
     resolution: float,
@@ -62,7 +61,7 @@ def _scan_kernel(
         a = theta + local_angles[k]
         ux = math.cos(a)
         uy = math.sin(a)
-        r = cast_ray_cells(blocked, edt, gx, gy, ux, uy, max_t, outside_blocks) * resolution
+        r = cast_ray_cells(squares, gx, gy, ux, uy, max_t, outside_blocks) * resolution
         for m in range(k_discs):
             dx = discs[m, 0] - x
             dy = discs[m, 1] - y
@@ -151,9 +150,8 @@ class Lidar:
             noise = rng.standard_normal(cfg.beams)
             noise *= cfg.noise_std
         d = _NO_DISCS if discs is None else np.ascontiguousarray(discs, dtype=float).reshape(-1, 3)
-        blocked, edt = grid_arrays(grid)
         ranges = _scan_kernel(
-            blocked, edt, grid.origin[0], grid.origin[1], grid.resolution,
+            grid_arrays(grid)[1], grid.origin[0], grid.origin[1], grid.resolution,
             grid.unknown_is_obstacle, float(pose[0]), float(pose[1]), float(pose[2]),
             self.angles, cfg.range_min, cfg.range_max, d, noise,
         )
@@ -163,7 +161,7 @@ class Lidar:
 
 
 def grid_arrays(grid: OccupancyGrid) -> tuple[np.ndarray, np.ndarray]:
-    """The grid's obstacle mask (H, W) bool and distance field in cells (H, W) float.
+    """The grid's obstacle mask (H, W) bool and free-square table (4, H, W) uint8.
 
     Both are the grid's own caches (rebuilt by the grid when it is edited), so the compiled
     kernels read them without copying.

@@ -69,7 +69,7 @@ from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.camera import Camera
 from rldwa.sim.gait import GaitPerson, has_gait
 from rldwa.sim.kinematics import integrate_twist_scalar, make_kinematics
-from rldwa.sim.lidar import Lidar, grid_arrays
+from rldwa.sim.lidar import Lidar
 from rldwa.sim.pedestrians import ScriptedWalker, make_walker
 from rldwa.sim.people import People, localizer_options
 from rldwa.sim.person import PersonState, WalkingPerson
@@ -206,7 +206,8 @@ class Simulator:
         obstacle; outside the map 0 or inf) without the array machinery (~1 us instead of ~25).
         """
         g = self.grid
-        blocked, edt = grid_arrays(g)
+        blocked = g.obstacle_mask
+        edt = g.distance_field()  # m
         res = g.resolution
         col = math.floor((x - g.origin[0]) / res)
         row = math.floor((y - g.origin[1]) / res)
@@ -215,7 +216,7 @@ class Simulator:
             return 0.0 if g.unknown_is_obstacle else math.inf
         if blocked[row, col]:
             return 0.0
-        return max(float(edt[row, col]) * res - 0.5 * res, 0.0)
+        return max(float(edt[row, col]) - 0.5 * res, 0.0)
 
     def in_collision(self, pose: Pose2D, person: PersonState | None = None) -> bool:
         """Whether the robot disc at ``pose`` overlaps the map or the person disc."""

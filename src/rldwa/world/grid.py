@@ -25,7 +25,7 @@ from scipy import ndimage
 from rldwa.errors import MapError
 from rldwa.world import mapio, shapes
 from rldwa.world.mapio import FREE, OCCUPIED, UNKNOWN
-from rldwa.world.raycast import cast_rays
+from rldwa.world.raycast import cast_rays, free_squares
 
 __all__ = ["FREE", "OCCUPIED", "UNKNOWN", "OccupancyGrid"]
 
@@ -170,18 +170,19 @@ class OccupancyGrid:
                 edt = np.full(mask.shape, np.inf)
             else:
                 edt = ndimage.distance_transform_edt(~mask)
-            self._cache["edt_cells"] = np.ascontiguousarray(np.minimum(edt, 1e6), dtype=np.float64)
             self._cache["edt"] = edt * self.resolution
         return self._cache["edt"]
 
     def raycast_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """The arrays compiled ray kernels read: obstacle mask (H, W) bool and the distance
-        field in cells (H, W) float64 (see :func:`rldwa.world.raycast.cast_ray_cells`).
+        """The arrays compiled kernels read: the obstacle mask (H, W) bool and its free-square
+        table (4, H, W) uint8 (:func:`rldwa.world.raycast.free_squares`, read by
+        :func:`rldwa.world.raycast.cast_ray_cells`).
 
         Both are the grid's caches (rebuilt after an edit), returned without copying.
         """
-        self.distance_field()
-        return self.obstacle_mask, self._cache["edt_cells"]
+        if "squares" not in self._cache:
+            self._cache["squares"] = free_squares(self.obstacle_mask)
+        return self.obstacle_mask, self._cache["squares"]
 
     def _invalidate(self) -> None:
         self._cache.clear()
@@ -250,10 +251,8 @@ class OccupancyGrid:
         Origins, angles and ``max_range`` broadcast together; the result has their shape.
         See :mod:`rldwa.world.raycast` for the algorithm.
         """
-        self.distance_field()
         return cast_rays(
-            self.obstacle_mask,
-            self._cache["edt_cells"],
+            self.raycast_arrays()[1],
             self.origin,
             self.resolution,
             x,

@@ -4,12 +4,27 @@ Two implementations of the same definition: a ray hits at the first point along 
 obstacle cell, and the range is the distance from the origin to that point (the entry into the
 cell).
 
-* :func:`cast_rays` -- compiled (numba) Amanatides-Woo grid traversal that jumps through free space
-  using the Euclidean distance field: from a point in cell ``c`` whose centre is ``D`` cells from
-  the nearest obstacle centre, no obstacle region is closer than ``D - sqrt(2)`` cells, so the ray
-  may advance that far at once. Exact (no cell is skipped) and ~100x faster than a NumPy march.
+* :func:`cast_rays` -- compiled (numba) grid traversal that skips free space with **free
+  squares**. :func:`free_squares` stores, for every cell ``(i, j)`` and each quadrant of
+  directions ``q``, the side ``s`` of the largest square of free cells that has ``(i, j)`` as its
+  corner and extends into that quadrant (the classic maximal-square recurrence
+  ``s(i, j) = 1 + min(s(i+1, j), s(i, j+1), s(i+1, j+1))`` run from the quadrant's far corner;
+  ``s = 0`` on an obstacle cell). A ray in quadrant ``q`` that is in cell ``(i, j)`` can therefore
+  go straight to where it leaves that square, ``t = min((x_b - g_x) / d_x, (y_b - g_y) / d_y)``
+  with ``x_b = i + s`` (or ``i - s + 1`` for ``d_x < 0``) and ``y_b`` alike, and it enters the
+  next cell there. Every step ends on a grid line and every parameter is computed from the
+  origin, ``t = (line - g) / d``, exactly as the reference computes its crossings, so the two
+  agree to the bit except where a ray passes within rounding of a grid vertex. Next to a wall
+  ``s = 1`` and this is the plain cell-by-cell traversal (Amanatides-Woo); in open space one step
+  crosses the whole square. The table is ``uint8`` (sides capped at 255), 4 bytes a cell, so a
+  scan's lookups stay in cache (the earlier distance-field march read 8-byte floats and two
+  arrays per step, and its rounding depended on how far it had jumped).
 * :func:`cast_rays_reference` -- a slow, obviously-correct traversal in plain Python that lists
   every grid-line crossing of the ray, used by the tests beam for beam.
+
+At a grid vertex (the ray meets both lines within :data:`VERTEX_EPS` of each other) the ray goes
+on diagonally, unless both cells beside the vertex are obstacles: a diagonal wall of touching
+cells is closed.
 """
 
 from __future__ import annotations
@@ -20,13 +35,54 @@ import numpy as np
 
 from rldwa.jit import njit_cached
 
-_SQRT2 = math.sqrt(2.0)
+#: Largest square side stored (``uint8``); a smaller square of a larger free one is free too.
+MAX_SQUARE = 255
+#: Two crossings closer than this (cells) are one grid vertex (cos and sin of 45 deg differ in
+#: their last bit, so a diagonal ray would otherwise graze one of the two cells by 1e-16).
+VERTEX_EPS = 1e-9
+#: Quadrant of a direction ``(sign dx, sign dy)`` -> index into :func:`free_squares`' first axis.
+QUADRANTS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+
+
+@njit_cached()
+def _maximal_squares(free: np.ndarray) -> np.ndarray:
+    """``s[j, i]``: side of the largest free square with corner ``(i, j)`` towards +x, +y."""
+    h, w = free.shape
+    s = np.zeros((h, w), np.int32)
+    for j in range(h - 1, -1, -1):
+        for i in range(w - 1, -1, -1):
+            if free[j, i]:
+                if i == w - 1 or j == h - 1:
+                    s[j, i] = 1
+                else:
+                    s[j, i] = 1 + min(s[j, i + 1], s[j + 1, i], s[j + 1, i + 1])
+    return s
+
+
+def free_squares(blocked: np.ndarray) -> np.ndarray:
+    """The free-square table of a grid, shape (4, H, W) ``uint8`` (see the module docstring).
+
+    Parameters
+    ----------
+    blocked : ndarray of bool, shape (H, W)
+        Obstacle mask, row ``j`` is y, column ``i`` is x.
+
+    Returns
+    -------
+    ndarray of uint8, shape (4, H, W)
+        ``squares[q, j, i]`` for the quadrants of :data:`QUADRANTS`; 0 on obstacle cells.
+    """
+    free = ~np.asarray(blocked, dtype=bool)
+    out = np.empty((4, *free.shape), np.uint8)
+    for q, (sx, sy) in enumerate(QUADRANTS):
+        s = _maximal_squares(np.ascontiguousarray(free[::sy, ::sx]))
+        out[q] = np.minimum(s, MAX_SQUARE)[::sy, ::sx]
+    return out
 
 
 @njit_cached(fastmath=False)
 def cast_ray_cells(
-    blocked: np.ndarray,
-    edt: np.ndarray,
+    squares: np.ndarray,
     gx: float,
     gy: float,
     dx: float,
@@ -37,86 +93,81 @@ def cast_ray_cells(
     """Traverse one ray in cell units; return the hit distance in cells (or ``max_t``).
 
     The compiled kernel, callable from other numba code (the LiDAR, the camera). ``(gx, gy)`` is
-    the origin in cell coordinates, ``(dx, dy)`` a unit direction, ``blocked``/``edt`` come from
-    :meth:`rldwa.world.grid.OccupancyGrid.raycast_arrays`.
+    the origin in cell coordinates, ``(dx, dy)`` a unit direction, ``squares`` the table of
+    :func:`free_squares` (:meth:`rldwa.world.grid.OccupancyGrid.raycast_arrays`).
     """
-    h, w = blocked.shape
-    # Slab method: the ray leaves the map's box [0, w] x [0, h] (cell units) at t_exit.
-    t_exit = math.inf
-    if dx > 0:
-        t_exit = min(t_exit, (w - gx) / dx)
-    elif dx < 0:
-        t_exit = min(t_exit, -gx / dx)
-    if dy > 0:
-        t_exit = min(t_exit, (h - gy) / dy)
-    elif dy < 0:
-        t_exit = min(t_exit, -gy / dy)
+    _, h, w = squares.shape
     if not (0.0 <= gx < w and 0.0 <= gy < h):
         return 0.0 if outside_blocks else max_t
-    if t_exit < max_t:
-        if outside_blocks:
-            max_t_hit = t_exit
-        else:
-            max_t_hit = max_t
-        limit = t_exit
+    i = math.floor(gx)
+    j = math.floor(gy)
+    if dx >= 0.0:
+        q = 0 if dy >= 0.0 else 3
     else:
-        max_t_hit = max_t
-        limit = max_t
-    t = 0.0
+        q = 1 if dy >= 0.0 else 2
+    s = squares[q, j, i]
+    if s == 0:
+        return 0.0
     while True:
-        px = gx + t * dx
-        py = gy + t * dy
-        i = math.floor(px)
-        j = math.floor(py)
+        # Where the ray leaves the free square ahead of it (cell units, from the origin).
+        if dx > 0.0:
+            xb = i + s
+            tx = (xb - gx) / dx
+        elif dx < 0.0:
+            xb = i - s + 1
+            tx = (xb - gx) / dx
+        else:
+            xb = i
+            tx = math.inf
+        if dy > 0.0:
+            yb = j + s
+            ty = (yb - gy) / dy
+        elif dy < 0.0:
+            yb = j - s + 1
+            ty = (yb - gy) / dy
+        else:
+            yb = j
+            ty = math.inf
+        if tx < ty - VERTEX_EPS:
+            t = tx
+            i = xb if dx > 0.0 else xb - 1
+            row = math.floor(gy + t * dy)  # the row it enters in (monotone along the ray)
+            if (dy > 0.0 and row > j) or (dy < 0.0 and row < j):
+                j = row
+        elif ty < tx - VERTEX_EPS:
+            t = ty
+            j = yb if dy > 0.0 else yb - 1
+            col = math.floor(gx + t * dx)
+            if (dx > 0.0 and col > i) or (dx < 0.0 and col < i):
+                i = col
+        else:  # through a grid vertex: diagonally, unless both side cells are obstacles
+            t = max(tx, ty)
+            ni = xb if dx > 0.0 else xb - 1
+            nj = yb if dy > 0.0 else yb - 1
+            if t < max_t:
+                # the two cells that share only this vertex's edges with the ray's path
+                ax, ay = ni, nj - (1 if dy > 0.0 else -1)
+                bx, by = ni - (1 if dx > 0.0 else -1), nj
+                a_in = 0 <= ax < w and 0 <= ay < h
+                b_in = 0 <= bx < w and 0 <= by < h
+                a_blocked = squares[q, ay, ax] == 0 if a_in else outside_blocks
+                b_blocked = squares[q, by, bx] == 0 if b_in else outside_blocks
+                if a_blocked and b_blocked:
+                    return t
+            i = ni
+            j = nj
+        if t >= max_t:
+            return max_t
         if i < 0 or j < 0 or i >= w or j >= h:
-            return max_t_hit
-        if blocked[j, i]:
+            return t if outside_blocks else max_t
+        s = squares[q, j, i]
+        if s == 0:
             return t
-        # Jump through open space using the distance field (safe lower bound on clearance).
-        jump = edt[j, i] - _SQRT2 - 0.5
-        if jump > 2.0:
-            t += jump
-            if t >= limit:
-                return max_t_hit
-            continue
-        # Exact DDA over the next few cells.
-        step_x = 1 if dx > 0 else -1
-        step_y = 1 if dy > 0 else -1
-        if dx > 0:
-            t_max_x = t + (i + 1 - px) / dx
-        elif dx < 0:
-            t_max_x = t + (px - i) / -dx
-        else:
-            t_max_x = math.inf
-        if dy > 0:
-            t_max_y = t + (j + 1 - py) / dy
-        elif dy < 0:
-            t_max_y = t + (py - j) / -dy
-        else:
-            t_max_y = math.inf
-        t_dx = abs(1.0 / dx) if dx != 0 else math.inf
-        t_dy = abs(1.0 / dy) if dy != 0 else math.inf
-        for _ in range(4):
-            if t_max_x < t_max_y:
-                t = t_max_x
-                t_max_x += t_dx
-                i += step_x
-            else:
-                t = t_max_y
-                t_max_y += t_dy
-                j += step_y
-            if t >= limit:
-                return max_t_hit
-            if blocked[j, i]:
-                return t
-        # Nudge inside the current cell so the next floor() lands in cell (i, j).
-        t += 1e-9
 
 
 @njit_cached()
 def _cast_many(
-    blocked: np.ndarray,
-    edt: np.ndarray,
+    squares: np.ndarray,
     gx: np.ndarray,
     gy: np.ndarray,
     angles: np.ndarray,
@@ -127,8 +178,7 @@ def _cast_many(
     out = np.empty(n)
     for k in range(n):
         out[k] = cast_ray_cells(
-            blocked,
-            edt,
+            squares,
             gx[k],
             gy[k],
             math.cos(angles[k]),
@@ -141,8 +191,7 @@ def _cast_many(
 
 @njit_cached()
 def _cast_fan(
-    blocked: np.ndarray,
-    edt: np.ndarray,
+    squares: np.ndarray,
     gx: float,
     gy: float,
     angles: np.ndarray,
@@ -154,15 +203,14 @@ def _cast_fan(
     n = angles.shape[0]
     out = np.empty(n)
     for k in range(n):
-        out[k] = cast_ray_cells(blocked, edt, gx, gy, math.cos(angles[k]), math.sin(angles[k]),
+        out[k] = cast_ray_cells(squares, gx, gy, math.cos(angles[k]), math.sin(angles[k]),
                                 max_t, outside_blocks) * resolution
     return out
 
 
 @njit_cached()
 def _cast_fan_ranges(
-    blocked: np.ndarray,
-    edt: np.ndarray,
+    squares: np.ndarray,
     gx: float,
     gy: float,
     angles: np.ndarray,
@@ -175,14 +223,13 @@ def _cast_fan_ranges(
     n = angles.shape[0]
     out = np.empty(n)
     for k in range(n):
-        out[k] = cast_ray_cells(blocked, edt, gx, gy, math.cos(angles[k]), math.sin(angles[k]),
+        out[k] = cast_ray_cells(squares, gx, gy, math.cos(angles[k]), math.sin(angles[k]),
                                 max_range[k] / resolution, outside_blocks) * resolution
     return out
 
 
 def cast_rays(
-    blocked: np.ndarray,
-    edt_cells: np.ndarray,
+    squares: np.ndarray,
     origin_xy: tuple[float, float],
     resolution: float,
     x: np.ndarray,
@@ -195,10 +242,8 @@ def cast_rays(
 
     Parameters
     ----------
-    blocked : ndarray of bool, shape (H, W)
-        Obstacle mask, row 0 at ``origin_xy[1]``.
-    edt_cells : ndarray of float, shape (H, W)
-        Distance from each cell centre to the nearest obstacle cell centre, in cells.
+    squares : ndarray of uint8, shape (4, H, W)
+        :func:`free_squares` of the obstacle mask, row 0 at ``origin_xy[1]``.
     x, y, angles : ndarray, shape (N,) (broadcast together)
         Ray origins in metres and directions in radians.
     max_range : float or ndarray (N,)
@@ -216,7 +261,7 @@ def cast_rays(
         # One origin, one range (a LiDAR scan): no broadcasting, one compiled call.
         a = angles if angles.dtype == np.float64 and angles.flags.c_contiguous else (
             np.ascontiguousarray(angles, dtype=float))
-        return _cast_fan(blocked, edt_cells, (float(x) - origin_xy[0]) / resolution,
+        return _cast_fan(squares, (float(x) - origin_xy[0]) / resolution,
                          (float(y) - origin_xy[1]) / resolution, a,
                          float(max_range) / resolution, bool(outside_blocks), float(resolution))
     if (np.ndim(x) == 0 and np.ndim(y) == 0 and isinstance(angles, np.ndarray)
@@ -224,7 +269,7 @@ def cast_rays(
             and max_range.shape == angles.shape):
         # One origin, a range per ray (the camera's joints and depth pixels): the same
         # arithmetic as the general path below, without broadcasting.
-        return _cast_fan_ranges(blocked, edt_cells, (float(x) - origin_xy[0]) / resolution,
+        return _cast_fan_ranges(squares, (float(x) - origin_xy[0]) / resolution,
                                 (float(y) - origin_xy[1]) / resolution,
                                 np.ascontiguousarray(angles, dtype=float),
                                 np.ascontiguousarray(max_range, dtype=float),
@@ -238,8 +283,7 @@ def cast_rays(
     gx = (x.ravel() - origin_xy[0]) / resolution
     gy = (y.ravel() - origin_xy[1]) / resolution
     t = _cast_many(
-        blocked,
-        edt_cells,
+        squares,
         np.ascontiguousarray(gx),
         np.ascontiguousarray(gy),
         np.ascontiguousarray(angles.ravel()),
@@ -266,6 +310,11 @@ def _crossings(g: float, d: float, max_t: float, n_cells: int) -> list[float]:
     return out
 
 
+def _blocked_at(blocked: np.ndarray, i: int, j: int, outside_blocks: bool) -> bool:
+    h, w = blocked.shape
+    return bool(blocked[j, i]) if (0 <= i < w and 0 <= j < h) else outside_blocks
+
+
 def cast_rays_reference(
     blocked: np.ndarray,
     origin_xy: tuple[float, float],
@@ -280,7 +329,9 @@ def cast_rays_reference(
 
     Walks every cell the ray crosses in order (the ray's crossings with the vertical and the
     horizontal grid lines, merged) and stops at the first obstacle cell. Exact up to float
-    rounding, so corner clips that a point-sampling march would step over are found too.
+    rounding, so corner clips that a point-sampling march would step over are found too; a ray
+    through a grid vertex between two obstacle cells that touch there is stopped (the module
+    docstring's rule).
     """
     h, w = blocked.shape
     gx = (x - origin_xy[0]) / resolution
@@ -292,9 +343,18 @@ def cast_rays_reference(
         # Parameters t at which the ray crosses grid lines x = integer and y = integer.
         ts = [0.0, *_crossings(gx, dx, max_t, w), *_crossings(gy, dy, max_t, h)]
         hit = max_t
+        prev: tuple[int, int] | None = None
         for t0, t1 in zip(sorted(ts), [*sorted(ts)[1:], max_t], strict=True):
+            if t1 - t0 <= VERTEX_EPS and t0 > 0:
+                continue  # the ray meets both lines at once (a vertex): no cell in between
             tm = 0.5 * (t0 + t1)  # a point strictly inside the segment's cell
             i, j = math.floor(gx + tm * dx), math.floor(gy + tm * dy)
+            if prev is not None and i != prev[0] and j != prev[1]:
+                # through a vertex: closed when both cells beside it are obstacles
+                if (_blocked_at(blocked, i, prev[1], outside_blocks)
+                        and _blocked_at(blocked, prev[0], j, outside_blocks)):
+                    hit = t0
+                    break
             if not (0 <= i < w and 0 <= j < h):
                 if outside_blocks:
                     hit = t0
@@ -302,5 +362,6 @@ def cast_rays_reference(
             if blocked[j, i]:
                 hit = t0
                 break
+            prev = (i, j)
         out[k] = min(hit, max_t) * resolution
     return out
