@@ -37,6 +37,8 @@ from rldwa.jit import njit_cached
 
 #: Largest square side stored (``uint8``); a smaller square of a larger free one is free too.
 MAX_SQUARE = 255
+_SCALARS = (float, int, np.floating, np.integer)
+_F64 = np.dtype(np.float64)
 #: Two crossings closer than this (cells) are one grid vertex (cos and sin of 45 deg differ in
 #: their last bit, so a diagonal ray would otherwise graze one of the two cells by 1e-16).
 VERTEX_EPS = 1e-9
@@ -256,15 +258,16 @@ def cast_rays(
     ndarray, shape (N,)
         Hit ranges, m, in ``[0, max_range]``.
     """
-    if (np.ndim(x) == 0 and np.ndim(y) == 0 and np.ndim(max_range) == 0
+    if (isinstance(x, _SCALARS) and isinstance(y, _SCALARS) and isinstance(max_range, _SCALARS)
             and isinstance(angles, np.ndarray) and angles.ndim == 1):
-        # One origin, one range (a LiDAR scan): no broadcasting, one compiled call.
-        a = angles if angles.dtype == np.float64 and angles.flags.c_contiguous else (
+        # One origin, one range (a LiDAR scan): no broadcasting, one compiled call (the checks
+        # are isinstance, not np.ndim: they are most of the cost of a scan's Python side).
+        a = angles if angles.dtype is _F64 and angles.flags.c_contiguous else (
             np.ascontiguousarray(angles, dtype=float))
         return _cast_fan(squares, (float(x) - origin_xy[0]) / resolution,
                          (float(y) - origin_xy[1]) / resolution, a,
                          float(max_range) / resolution, bool(outside_blocks), float(resolution))
-    if (np.ndim(x) == 0 and np.ndim(y) == 0 and isinstance(angles, np.ndarray)
+    if (isinstance(x, _SCALARS) and isinstance(y, _SCALARS) and isinstance(angles, np.ndarray)
             and isinstance(max_range, np.ndarray) and angles.ndim == 1
             and max_range.shape == angles.shape):
         # One origin, a range per ray (the camera's joints and depth pixels): the same
