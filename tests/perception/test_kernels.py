@@ -192,3 +192,37 @@ def test_depth_lookup_equals_the_numpy_path(box_world, rng) -> None:
 def test_keypoint_box_bitwise(joints, min_score, margin) -> None:
     kp = Keypoints(np.array([j[:2] for j in joints]), np.array([j[2] for j in joints]))
     assert bbox_from_keypoints(kp, min_score, margin) == bbox_reference(kp, min_score, margin)
+
+
+def test_kalman_kernels_match_the_numpy_filter(rng) -> None:
+    # Predict and Joseph-form update over random states and SPD covariances, several rounds:
+    # the compiled loops agree with the NumPy batch to ~1e-12 relative (BLAS orders the sums).
+    from rldwa.perception import _kernels
+    from rldwa.perception.sort import (
+        _Q_DIAG,
+        _R_DIAG,
+        P0,
+        kf_predict_reference,
+        kf_update_reference,
+    )
+
+    n = 6
+    x = np.column_stack([rng.uniform(0, 600, (n, 2)), rng.uniform(500, 9000, n),
+                         rng.uniform(0.3, 0.8, n), rng.normal(0, 3, (n, 3))])
+    x[0, 6] = -2 * x[0, 2]  # an area rate that would make the area negative: zeroed
+    a = rng.normal(size=(n, 7, 7))
+    p = np.einsum("nij,nkj->nik", a, a) + np.broadcast_to(P0, (n, 7, 7))
+    xk, pk = x.copy(), p.copy()
+    for _ in range(5):
+        x, p = kf_predict_reference(x, p)
+        _kernels.kf_predict(xk, pk, _Q_DIAG)
+        np.testing.assert_allclose(xk, x, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(pk, p, rtol=1e-12, atol=1e-9)
+        idx = np.flatnonzero(rng.random(n) < 0.7)
+        z = x[idx, :4] + rng.normal(0, 2, (len(idx), 4))
+        xu, pu = kf_update_reference(x[idx], p[idx], z)
+        x[idx], p[idx] = xu, pu
+        _kernels.kf_update(xk, pk, idx, z, _R_DIAG)
+        np.testing.assert_allclose(xk, x, rtol=1e-10, atol=1e-8)
+        np.testing.assert_allclose(pk, p, rtol=1e-10, atol=1e-8)
+    assert x[0, 6] != -2 * x[0, 2]

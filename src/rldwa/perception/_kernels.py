@@ -396,6 +396,113 @@ def timed_states(tsu: np.ndarray, t_upd: np.ndarray, t_run: np.ndarray, conf: np
     return report, alive
 
 
+# ---------------------------------------------------------------------------- SORT Kalman filter
+# The filter of :mod:`rldwa.perception.sort` in scalar loops over its structure (F = [[I4, B],
+# [0, I3]], H = [I4, 0], diagonal Q and R). These two are NOT bit-identical to the NumPy batch
+# (``SortTracker._predict_reference`` / ``_kf_update_reference``): BLAS sums the products in
+# another order and ``inv`` pivots, so they agree to ~1e-12 relative (tests), and every run of
+# the tracker is still bitwise reproducible with itself.
+@njit_cached(error_model="numpy")
+def kf_predict(x: np.ndarray, p: np.ndarray, q: np.ndarray) -> None:
+    """In place over tracks: zero a rate that would make the area non-positive, then
+    ``x = F x`` and ``P = F P F^T + diag(q)`` for SORT's constant-velocity ``F``."""
+    n = x.shape[0]
+    for k in range(n):
+        if x[k, 6] + x[k, 2] <= 0:
+            x[k, 6] = 0.0
+        for a in range(3):
+            x[k, a] += x[k, a + 4]
+        # F P: rows a < 3 gain row a + 4
+        for a in range(3):
+            for b in range(7):
+                p[k, a, b] += p[k, a + 4, b]
+        # (F P) F^T: columns b < 3 gain column b + 4
+        for a in range(7):
+            for b in range(3):
+                p[k, a, b] += p[k, a, b + 4]
+        for a in range(7):
+            p[k, a, a] += q[a]
+
+
+@njit_cached(error_model="numpy")
+def _inv4(s: np.ndarray) -> np.ndarray:
+    """Inverse of a 4 x 4 symmetric positive-definite matrix (Gauss-Jordan, partial pivots)."""
+    a = np.empty((4, 8))
+    for i in range(4):
+        for j in range(4):
+            a[i, j] = s[i, j]
+            a[i, j + 4] = 1.0 if i == j else 0.0
+    for c in range(4):
+        piv = c
+        for r in range(c + 1, 4):
+            if abs(a[r, c]) > abs(a[piv, c]):
+                piv = r
+        if piv != c:
+            for j in range(8):
+                tmp = a[c, j]
+                a[c, j] = a[piv, j]
+                a[piv, j] = tmp
+        d = a[c, c]
+        for j in range(8):
+            a[c, j] /= d
+        for r in range(4):
+            if r != c:
+                f = a[r, c]
+                if f != 0.0:
+                    for j in range(8):
+                        a[r, j] -= f * a[c, j]
+    return a[:, 4:].copy()
+
+
+@njit_cached(error_model="numpy")
+def kf_update(x: np.ndarray, p: np.ndarray, idx: np.ndarray, z: np.ndarray,
+              r: np.ndarray) -> None:
+    """In place, tracks ``idx`` with measurements ``z`` (M, 4): Joseph-form update with
+    ``H = [I4, 0]`` and ``R = diag(r)`` (see :mod:`rldwa.perception.sort`)."""
+    s = np.empty((4, 4))
+    y = np.empty(4)
+    kg = np.empty((7, 4))
+    a = np.empty((7, 7))
+    ap = np.empty((7, 7))
+    for m in range(idx.shape[0]):
+        k = idx[m]
+        for i in range(4):
+            for j in range(4):
+                s[i, j] = p[k, i, j]
+            s[i, i] += r[i]
+        si = _inv4(s)
+        for i in range(7):  # K = P H^T S^-1 = P[:, :4] S^-1
+            for j in range(4):
+                acc = 0.0
+                for c in range(4):
+                    acc += p[k, i, c] * si[c, j]
+                kg[i, j] = acc
+        for j in range(4):  # innovation y = z - H x, before x changes
+            y[j] = z[m, j] - x[k, j]
+        for i in range(7):
+            acc = 0.0
+            for j in range(4):
+                acc += kg[i, j] * y[j]
+            x[k, i] += acc
+        for i in range(7):  # A = I - K H
+            for j in range(7):
+                a[i, j] = (1.0 if i == j else 0.0) - (kg[i, j] if j < 4 else 0.0)
+        for i in range(7):  # A P
+            for j in range(7):
+                acc = 0.0
+                for c in range(7):
+                    acc += a[i, c] * p[k, c, j]
+                ap[i, j] = acc
+        for i in range(7):  # A P A^T + K R K^T
+            for j in range(7):
+                acc = 0.0
+                for c in range(7):
+                    acc += ap[i, c] * a[j, c]
+                for c in range(4):
+                    acc += kg[i, c] * r[c] * kg[j, c]
+                p[k, i, j] = acc
+
+
 __all__ = [
     "body_depths",
     "body_depths_reference",
@@ -404,6 +511,8 @@ __all__ = [
     "iou_matrix",
     "joint_visibility",
     "keypoint_box",
+    "kf_predict",
+    "kf_update",
     "min_walls",
     "pixel_rays",
     "project_joints",

@@ -9,7 +9,9 @@ Each track is a Kalman filter with the paper's constant-velocity model on the bo
 
 with filterpy's defaults tuned as the reference implementation does: ``R = diag(1, 1, 10, 10)``,
 ``P0 = 10 diag(1, 1, 1, 1, 1000, 1000, 1000)``, ``Q = diag(1, 1, 1, 1, 0.01, 0.01, 0.0001)``.
-The filter is written here in NumPy and batched over tracks:
+The filter runs as two compiled loops over the tracks (:func:`rldwa.perception._kernels.kf_predict`,
+``kf_update``) beside their NumPy batch references (:func:`kf_predict_reference`,
+:func:`kf_update_reference`; equal to ~1e-12 relative, not to the bit):
 
 - predict: ``x = F x``, ``P = F P F^T + Q`` (the area rate is zeroed first when it would make the
   area non-positive);
@@ -64,6 +66,34 @@ Q = np.diag([1.0, 1.0, 1.0, 1.0, 0.01, 0.01, 0.0001])
 P0 = np.diag([10.0, 10.0, 10.0, 10.0, 10000.0, 10000.0, 10000.0])
 #: Smallest box side accepted as a detection, px.
 MIN_SIDE = 1e-6
+
+
+_Q_DIAG = np.ascontiguousarray(np.diag(Q))
+_R_DIAG = np.ascontiguousarray(np.diag(R))
+
+
+def kf_predict_reference(x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The NumPy predict of every track: states (N, 7) and covariances (N, 7, 7) -> new ones.
+
+    The tracker runs the compiled :func:`rldwa.perception._kernels.kf_predict` (equal to this
+    to ~1e-12 relative, not to the bit: BLAS orders the sums differently).
+    """
+    x = x.copy()
+    x[x[:, 6] + x[:, 2] <= 0, 6] = 0.0
+    return x @ F.T, F @ p @ F.T + Q
+
+
+def kf_update_reference(x: np.ndarray, p: np.ndarray, z: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The NumPy Joseph-form update of tracks (M, 7) / (M, 7, 7) with boxes ``z`` (M, 4)."""
+    y = z - x[:, :4]
+    pht = p[:, :, :4]  # P H^T
+    s = pht[:, :4, :] + R  # H P H^T + R
+    k = pht @ np.linalg.inv(s)
+    x = x + np.einsum("nij,nj->ni", k, y)
+    ikh = np.eye(7) - k @ H
+    p = ikh @ p @ ikh.transpose(0, 2, 1) + k @ R @ k.transpose(0, 2, 1)
+    return x, p
 
 
 def valid_rows(dets: np.ndarray) -> np.ndarray:
@@ -309,26 +339,14 @@ class SortTracker:
 
     # ------------------------------------------------------------------ Kalman filter
     def _predict(self) -> np.ndarray:
-        x, p = self._x, self._p
-        x[x[:, 6] + x[:, 2] <= 0, 6] = 0.0
-        self._x = x @ F.T
-        self._p = F @ p @ F.T + Q
+        _kernels.kf_predict(self._x, self._p, _Q_DIAG)  # kf_predict_reference, in place
         self._age += 1
         self._streak[self._tsu > 0] = 0
         self._tsu += 1
         return x_to_box(self._x)
 
     def _kf_update(self, idx: np.ndarray, z: np.ndarray) -> None:
-        x, p = self._x[idx], self._p[idx]
-        y = z - x[:, :4]
-        pht = p[:, :, :4]  # P H^T
-        s = pht[:, :4, :] + R  # H P H^T + R
-        k = pht @ np.linalg.inv(s)
-        x = x + np.einsum("nij,nj->ni", k, y)
-        ikh = np.eye(7) - k @ H
-        p = ikh @ p @ ikh.transpose(0, 2, 1) + k @ R @ k.transpose(0, 2, 1)
-        self._x[idx] = x
-        self._p[idx] = p
+        _kernels.kf_update(self._x, self._p, idx, z, _R_DIAG)  # kf_update_reference, in place
         self._tsu[idx] = 0
         self._hits[idx] += 1
         self._streak[idx] += 1
