@@ -82,6 +82,20 @@ def free_squares(blocked: np.ndarray) -> np.ndarray:
     return out
 
 
+@njit_cached(fastmath=False, inline="always")
+def _square_exit(c: int, s: int, g: float, d: float) -> tuple[int, float]:
+    """Along one axis: the grid line ``b`` where a ray in cell ``c`` (origin ``g``, direction
+    ``d``) leaves the free square of side ``s`` ahead of it, and its parameter ``(b - g) / d``
+    (``inf`` when ``d = 0``)."""
+    if d > 0.0:
+        b = c + s
+        return b, (b - g) / d
+    if d < 0.0:
+        b = c - s + 1
+        return b, (b - g) / d
+    return c, math.inf
+
+
 @njit_cached(fastmath=False)
 def cast_ray_cells(
     squares: np.ndarray,
@@ -112,24 +126,8 @@ def cast_ray_cells(
         return 0.0
     while True:
         # Where the ray leaves the free square ahead of it (cell units, from the origin).
-        if dx > 0.0:
-            xb = i + s
-            tx = (xb - gx) / dx
-        elif dx < 0.0:
-            xb = i - s + 1
-            tx = (xb - gx) / dx
-        else:
-            xb = i
-            tx = math.inf
-        if dy > 0.0:
-            yb = j + s
-            ty = (yb - gy) / dy
-        elif dy < 0.0:
-            yb = j - s + 1
-            ty = (yb - gy) / dy
-        else:
-            yb = j
-            ty = math.inf
+        xb, tx = _square_exit(i, s, gx, dx)
+        yb, ty = _square_exit(j, s, gy, dy)
         if tx < ty - VERTEX_EPS:
             t = tx
             i = xb if dx > 0.0 else xb - 1
