@@ -40,6 +40,7 @@ from collections import deque
 
 import numpy as np
 
+from rldwa.control import lidar_kernels
 from rldwa.planning.costmap import scan_points
 from rldwa.types import LaserScan, Odometry
 
@@ -64,7 +65,9 @@ class _Track:
 def scan_segments(points: np.ndarray, gap: float) -> list[np.ndarray]:
     """Split points (M, 2), in beam order around the scan, where consecutive points lie more
     than ``gap`` m apart; the last segment joins the first if the scan closes on itself.
-    Returns index arrays into ``points``."""
+    Returns index arrays into ``points``. The NumPy reference of the compiled
+    :func:`rldwa.control.lidar_kernels.segment_runs` that :meth:`LidarPeopleTracker.detect`
+    runs."""
     m = len(points)
     if m == 0:
         return []
@@ -131,29 +134,49 @@ class LidarPeopleTracker:
         self._stamp = math.nan
         self._past: deque[tuple[float, tuple[float, float, float], LaserScan]] = deque()
 
-    def _free_before(self, pts: np.ndarray, t: float) -> np.ndarray:
-        """Whether each map point (M, 2) lay in space the earlier scan saw free (module docstring);
-        all False without an earlier scan at least ``lag`` s old."""
+    def _free_inputs(self, pts: np.ndarray, t: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool] | None:
+        """What the free-space test needs of the newest earlier scan at least ``lag`` s old:
+        each point's bearing from that scan's first beam (rad) and range from its pose (m), its
+        ranges, beam increment and whether its beams cover the whole turn; None without one."""
         old = None
         for rec in self._past:  # oldest first: keep the newest that is old enough
             if t - rec[0] >= self.lag - 1e-9:
                 old = rec
         if old is None or len(pts) == 0:
-            return np.zeros(len(pts), bool)
+            return None
         _, (x, y, th), sc = old
-        r_old = np.asarray(sc.ranges, float).reshape(-1)
+        r_old = np.ascontiguousarray(sc.ranges, dtype=float).reshape(-1)
         n = r_old.size
         if n == 0 or not (math.isfinite(sc.angle_increment) and sc.angle_increment != 0.0):
+            return None
+        d = pts - np.array([x, y])
+        rng = np.hypot(d[:, 0], d[:, 1])
+        ang = np.arctan2(d[:, 1], d[:, 0]) - th - sc.angle_min
+        full = abs(n * sc.angle_increment - 2.0 * math.pi) < 1e-6
+        return ang, rng, r_old, float(sc.angle_increment), bool(full)
+
+    def _free_before(self, pts: np.ndarray, t: float) -> np.ndarray:
+        """Whether each map point (M, 2) lay in space the earlier scan saw free (module docstring);
+        all False without an earlier scan at least ``lag`` s old. Compiled
+        (:func:`rldwa.control.lidar_kernels.free_before`; :meth:`_free_before_reference`)."""
+        inputs = self._free_inputs(pts, t)
+        if inputs is None:
             return np.zeros(len(pts), bool)
+        return lidar_kernels.free_before(*inputs, self.free_margin)
+
+    def _free_before_reference(self, pts: np.ndarray, t: float) -> np.ndarray:
+        """The NumPy :meth:`_free_before`."""
+        inputs = self._free_inputs(pts, t)
+        if inputs is None:
+            return np.zeros(len(pts), bool)
+        ang, rng, r_old, inc, full = inputs
+        n = r_old.size
         with np.errstate(invalid="ignore"):
             reach = np.where(np.isnan(r_old) | (r_old < 0), 0.0, r_old)
         reach = np.where(np.isneginf(r_old), 0.0, reach)  # closer than range_min: blocked
         reach = np.where(np.isposinf(r_old), np.inf, reach)  # nothing in range: free
-        d = pts - np.array([x, y])
-        rng = np.hypot(d[:, 0], d[:, 1])
-        ang = np.arctan2(d[:, 1], d[:, 0]) - th - sc.angle_min
-        k = np.rint(np.mod(ang, 2.0 * math.pi) / sc.angle_increment).astype(int)
-        full = abs(n * sc.angle_increment - 2.0 * math.pi) < 1e-6
+        k = np.rint(np.mod(ang, 2.0 * math.pi) / inc).astype(int)
         free = np.ones(len(pts), bool)
         for off in (-1, 0, 1):
             j = k + off
@@ -171,21 +194,21 @@ class LidarPeopleTracker:
         if len(pts) == 0:
             return np.empty((0, 2))
         rng = np.hypot(pts[:, 0] - pose[0], pts[:, 1] - pose[1])
-        pts = pts[rng <= self.max_range]
+        pts = np.ascontiguousarray(pts[rng <= self.max_range])
         moving = self._free_before(pts, float(scan.stamp))
+        # segments (scan_segments) and their moving counts and widths, compiled
+        starts, lengths = lidar_kernels.segment_runs(pts, self.cluster_gap)
+        count, width = lidar_kernels.run_stats(pts, moving, starts, lengths)
+        keep = (lengths >= self.min_points) & (count >= self.min_moving) & (
+            width <= self.max_width)
         out = []
-        for seg in scan_segments(pts, self.cluster_gap):
-            if len(seg) < self.min_points or int(moving[seg].sum()) < self.min_moving:
-                continue
-            p = pts[seg]
-            width = float(np.hypot(*(p[-1] - p[0])))
-            if width > self.max_width:
-                continue
+        for r in np.flatnonzero(keep):
+            p = pts[(starts[r] + np.arange(lengths[r])) % len(pts)]
             c = p.mean(axis=0)
             u = c - np.array(pose[:2])
             n = float(np.hypot(*u))
             if n > 1e-9:
-                c = c + (math.pi / 8.0) * max(width, 0.1) * u / n
+                c = c + (math.pi / 8.0) * max(float(width[r]), 0.1) * u / n
             out.append(c)
         return np.array(out, dtype=float).reshape(-1, 2)
 

@@ -1,0 +1,112 @@
+"""Compiled (numba) kernels of :class:`rldwa.control.lidar_people.LidarPeopleTracker`.
+
+One scan of the detector was ~40 small NumPy calls over a few hundred returns (the free-space
+test against the earlier scan, the split into segments, a mask and a sum per segment); these
+loops do the same arithmetic and give **bit-identical** results to the NumPy code they replace
+(kept as the ``*_reference`` functions of :mod:`rldwa.control.lidar_people`; the tests compare
+them with ``==``), under the rules of :mod:`rldwa.perception._kernels`: no ``fastmath``, and
+``arctan2`` stays in NumPy (the caller passes the angles), as do the segment means.
+
+:func:`free_before`
+    Step 2 of the detector: whether each return lies where the earlier scan saw free space.
+:func:`segment_runs`
+    Step 1: the runs of consecutive returns closer than the gap (the last run joins the first
+    when the scan closes on itself), as ``(start, length)`` over the cyclic index.
+:func:`run_stats`
+    Per run: its returns in earlier free space and its end-to-end width.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rldwa.jit import njit_cached
+
+
+@njit_cached(error_model="numpy")
+def free_before(ang: np.ndarray, rng: np.ndarray, r_old: np.ndarray, increment: float,
+                full: bool, free_margin: float) -> np.ndarray:
+    """(M,) bool: for each return at bearing ``ang`` (rad, from the earlier scan's first beam,
+    unwrapped) and range ``rng`` (m) from the earlier sensor pose, whether the earlier beams
+    nearest it (the nearest and its two neighbours) reached more than ``free_margin + 0.05 rng``
+    beyond it. ``r_old`` (N,) are the earlier ranges (REP 117: ``+inf`` free, ``-inf`` and
+    negative or NaN blocked); ``full``: the earlier beams cover the whole turn (indices wrap)."""
+    n = r_old.shape[0]
+    reach = np.empty(n)
+    for b in range(n):
+        r = r_old[b]
+        if math.isnan(r) or r < 0:
+            reach[b] = 0.0
+        else:
+            reach[b] = r  # +inf stays: nothing in range, free
+    m = ang.shape[0]
+    out = np.empty(m, dtype=np.bool_)
+    two_pi = 2.0 * math.pi
+    for i in range(m):
+        k = int(np.rint((ang[i] % two_pi) / increment))
+        need = rng[i] + free_margin + 0.05 * rng[i]
+        ok = True
+        for off in (-1, 0, 1):
+            j = k + off
+            if full:
+                j = j % n
+            if j < 0 or j >= n or not reach[j] > need:
+                ok = False
+                break
+        out[i] = ok
+    return out
+
+
+@njit_cached(error_model="numpy")
+def segment_runs(points: np.ndarray, gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """Runs of consecutive points (M, 2) no more than ``gap`` m apart: ``(start, length)``
+    arrays; run ``r`` covers indices ``(start[r] + arange(length[r])) % M``. When there is more
+    than one run and the first and last points lie within ``gap``, the last run joins the first
+    (it comes first, then the runs between)."""
+    m = points.shape[0]
+    starts = np.empty(m, np.int64)
+    lengths = np.empty(m, np.int64)
+    if m == 0:
+        return starts[:0], lengths[:0]
+    n_runs = 0
+    begin = 0
+    for i in range(1, m):
+        if math.hypot(points[i, 0] - points[i - 1, 0], points[i, 1] - points[i - 1, 1]) > gap:
+            starts[n_runs] = begin
+            lengths[n_runs] = i - begin
+            n_runs += 1
+            begin = i
+    starts[n_runs] = begin
+    lengths[n_runs] = m - begin
+    n_runs += 1
+    if n_runs > 1 and math.hypot(points[0, 0] - points[m - 1, 0],
+                                 points[0, 1] - points[m - 1, 1]) <= gap:
+        first_len = lengths[0]
+        starts[0] = starts[n_runs - 1]
+        lengths[0] = lengths[n_runs - 1] + first_len
+        n_runs -= 1
+    return starts[:n_runs].copy(), lengths[:n_runs].copy()
+
+
+@njit_cached(error_model="numpy")
+def run_stats(points: np.ndarray, moving: np.ndarray, starts: np.ndarray,
+              lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per run of :func:`segment_runs`: how many of its points are ``moving`` (M,) and its width,
+    the distance between its first and last point, m."""
+    m = points.shape[0]
+    n = starts.shape[0]
+    count = np.zeros(n, np.int64)
+    width = np.empty(n)
+    for r in range(n):
+        for a in range(lengths[r]):
+            if moving[(starts[r] + a) % m]:
+                count[r] += 1
+        i0 = starts[r]
+        i1 = (starts[r] + lengths[r] - 1) % m
+        width[r] = math.hypot(points[i1, 0] - points[i0, 0], points[i1, 1] - points[i0, 1])
+    return count, width
+
+
+__all__ = ["free_before", "run_stats", "segment_runs"]
