@@ -9,6 +9,10 @@ ranked by the training reward per step (``r_yaw + r_smooth``: the paper's object
 mean |dtheta| (deg, ground truth) and mean |d omega| (rad/s per step)::
 
     python benchmarks/heading_checks.py [--policy P.npz] [--gains 1.3 4 10 20] [--json out.json]
+        [--conditions capture latest@0.2s latest@0s latest@0.25s] [--no-raw]
+
+With both ``latest@0s`` and ``latest@0.25s`` it also prints each controller's mean |d omega|
+at 0.25 s over its value at 0 (the issue's smoothness limit is 2x).
 """
 
 from __future__ import annotations
@@ -23,7 +27,9 @@ from rldwa.eval.sweep import set_key
 from rldwa.rl.evaluate_heading import evaluate_heading
 
 CONDITIONS = {"capture": {}, "latest@0.2s": {"perception.sync": "latest",
-                                             "perception.latency_s": 0.2}}
+                                             "perception.latency_s": 0.2},
+              "latest@0s": {"perception.sync": "latest", "perception.latency_s": 0.0},
+              "latest@0.25s": {"perception.sync": "latest", "perception.latency_s": 0.25}}
 
 
 def main() -> None:
@@ -31,12 +37,18 @@ def main() -> None:
     ap.add_argument("--policy", default=str(default_policy_path()))
     ap.add_argument("--gains", type=float, nargs="+", default=[1.3, 4.0, 10.0, 20.0])
     ap.add_argument("--json", help="write the summaries here")
+    ap.add_argument("--conditions", nargs="+", choices=tuple(CONDITIONS),
+                    default=["capture", "latest@0.2s"])
+    ap.add_argument("--no-raw", action="store_true", help="skip the raw actor")
     args = ap.parse_args()
     pol = NumpyPolicy.load(args.policy)
-    ctrls = {"sac mirrored": SacHeading(pol, mirror=True), "sac raw": SacHeading(pol, mirror=False)}
+    ctrls = {"sac mirrored": SacHeading(pol, mirror=True)}
+    if not args.no_raw:
+        ctrls["sac raw"] = SacHeading(pol, mirror=False)
     ctrls.update({f"p:{k:g}": ProportionalHeading(gain=k) for k in args.gains})
     out = {}
-    for cond, changes in CONDITIONS.items():
+    for cond in args.conditions:
+        changes = CONDITIONS[cond]
         cfg = load_config({}, profile="real")
         for key, value in changes.items():
             cfg = set_key(cfg, key, value)
@@ -47,6 +59,12 @@ def main() -> None:
             per = " / ".join(f"{v['dtheta_mae_deg']:.2f}" for v in row["per_scenario"].values())
             print(f"  {name:<13s} reward {row['reward_mean']:.4f}  MAE {row['dtheta_mae_deg']:.2f}"
                   f" deg ({per})  |d omega| {row['domega_abs_mean']:.4f}", flush=True)
+    if "latest@0s" in out and "latest@0.25s" in out:
+        print("mean |d omega| at latest@0.25s / latest@0s")
+        for name in ctrls:
+            a, b = (out[c][name]["domega_abs_mean"] for c in ("latest@0s", "latest@0.25s"))
+            print(f"  {name:<13s} {b:.4f} / {a:.4f} = {b / a:.2f}x" if a > 0 else
+                  f"  {name:<13s} {b:.4f} / 0")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=1)

@@ -97,7 +97,7 @@ def pose_arg(value: str) -> tuple[float, float, float]:
 
 #: The yaw policy's observation layouts (``rldwa.control.observation.OBS_KINDS``, kept here
 #: so that building the parser imports nothing heavy; a test keeps the two equal).
-OBS_CHOICES = ("paper", "lidar36", "delay", "latency")
+OBS_CHOICES = ("paper", "lidar36", "delay", "latency", "latency_rate")
 
 
 def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
@@ -108,12 +108,14 @@ def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
                    help="observation: [d, dtheta, omega_prev], 36 LiDAR sectors + those 3, "
                    "those 3 + five earlier commands + the line-of-sight rate + age (delay), or "
                    "those 3 + odometry yaw rate + placement yaw + age (latency, the default; "
-                   "with --resume: the checkpoint's)")
+                   "with --resume: the checkpoint's), or latency + the line-of-sight rate "
+                   "(latency_rate)")
     p.add_argument("--no-randomize", action="store_true",
                    help="train on the profile's values only (no domain randomisation)")
     p.add_argument("--no-mirror", dest="mirror", action="store_false", default=None,
                    help="validate and export the actor as trained, not made odd under the "
-                   "task's left-right reflection (card inference.mirror)")
+                   "task's left-right reflection (card inference.mirror), and train without "
+                   "storing each transition's mirror image (card training.mirror_augment)")
 
 
 def profile_args(p: argparse.ArgumentParser, default: str) -> None:

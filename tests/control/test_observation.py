@@ -98,6 +98,21 @@ def test_latency_observation_is_bounded_and_ordered(yaw: float, age: float, w: f
         build_observation("latency", 1.0, 0.0, 0.0)
 
 
+@given(st.floats(allow_nan=True, allow_infinity=True))
+def test_latency_rate_is_latency_and_the_bounded_los_rate(rate: float) -> None:
+    from rldwa.control.observation import LOS_RATE_MAX, ObservationBuilder
+
+    spec = obs_spec("latency_rate")
+    assert spec.names == (*obs_spec("latency").names, "los_rate")
+    o = ObservationBuilder("latency_rate")(2.0, 0.3, 0.5, None, rate, 0.1, 0.2, -0.05)
+    lat = ObservationBuilder("latency")(2.0, 0.3, 0.5, None, rate, 0.1, 0.2, -0.05)
+    assert o.shape == (7,) and np.all(np.isfinite(o))
+    np.testing.assert_array_equal(o[:6], lat)
+    if math.isfinite(rate):
+        assert o[6] == pytest.approx(np.clip(rate, -LOS_RATE_MAX, LOS_RATE_MAX))
+    assert mirror_observation("latency_rate", o)[6] == -o[6]
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_mirror_of_a_mirrored_scan_is_the_mirrored_observation(seed: int) -> None:
@@ -115,7 +130,7 @@ def test_mirror_of_a_mirrored_scan_is_the_mirrored_observation(seed: int) -> Non
     o = build_observation("lidar36", d, th, w, scan)
     m = build_observation("lidar36", d, -th, -w, mirrored)
     np.testing.assert_array_equal(mirror_observation("lidar36", o), m)
-    for kind in ("paper", "delay", "latency"):
+    for kind in ("paper", "delay", "latency", "latency_rate"):
         x = rng.uniform(obs_spec(kind).low, obs_spec(kind).high).astype(np.float32)
         mx = mirror_observation(kind, x)
         np.testing.assert_array_equal(mirror_observation(kind, mx), x)

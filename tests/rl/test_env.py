@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from typing import NamedTuple
@@ -160,3 +161,24 @@ def test_perceiving_randomised_env_passes_check_env_and_draws_per_episode() -> N
         assert obs[2] == pytest.approx(0.45, abs=1e-6) and obs[3] == pytest.approx(0.45, abs=1e-6)
     assert len(lat) == 3 and all(0.0 <= v <= 0.25 for v in lat)
     assert any(differ)  # the observation is the estimate's, not the truth's
+
+
+def test_ground_truth_task_gives_the_true_line_of_sight_rate() -> None:
+    """Without perception the ``los_rate`` is the true one: the line of sight's angle changes
+    at that rate (finite difference over one step; the robot does not turn)."""
+    from rldwa.config import Config
+    from rldwa.rl.yaw_task import YawTask
+    from rldwa.world.registry import load_scenario
+
+    task = YawTask(load_scenario("s1-u-path"), Config(), np.random.default_rng(0))
+    s = task.reset(rng=np.random.default_rng(0))
+    dt = Config().sim.dt
+    los = []
+    for _ in range(80):
+        s = task.step(0.0)
+        los.append((s.dtheta + task.sim.robot_pose[2], s.los_rate))
+    fd = [(b[0] - a[0] + math.pi) % (2 * math.pi) - math.pi for a, b in itertools.pairwise(los)]
+    rates = np.array([r for _, r in los[1:]])
+    assert np.abs(rates).max() > 0.02  # the person moves across the line of sight
+    err = np.abs(np.array(fd) / dt - rates)
+    assert np.median(err) < 0.002 and err.max() < 0.02  # (one step can see a turn of the walk)

@@ -82,6 +82,8 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     assert card["training"]["preset"]["name"] == "quick" and card["obs"]["kind"] == "paper"
     assert pol.net_arch == [16, 16]
     assert card["inference"] == {"mirror": True} and state2["mirror"] is True  # the default
+    # mirror augmentation is on with the mirror: two stored transitions per step
+    assert card["training"]["mirror_augment"] is True and state2["augment"] is True
     sel = card["selection"]
     assert [h[0] for h in sel["history"]] == [100, 150, 200, 260]  # resumed history kept
     assert sel["reward"] == max(h[1] for h in sel["history"])
@@ -89,6 +91,7 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
 
     # The final weights, exported without selection, equal the torch deterministic action.
     model = _final_model(out)
+    assert model.replay_buffer.pos == 2 * 260
     final = from_sb3(model, card)
     rng = np.random.default_rng(0)
     obs = rng.uniform([0, -np.pi, -1.5], [15, np.pi, 1.5], (64, 3)).astype(np.float32)

@@ -1,6 +1,6 @@
 """Observation of the yaw policy: the paper's three features, optionally with more.
 
-Four layouts (``kind``), all ``float32``:
+Five layouts (``kind``), all ``float32``:
 
 ``paper``
     ``[d, dtheta, omega_prev]`` (3 values): distance robot -> person ``d`` in m, bounded to
@@ -35,6 +35,13 @@ Four layouts (``kind``), all ``float32``:
     frame travelled), which is exactly what makes the delayed task non-Markov in the paper's
     three; with this feature the one policy serves both placements (it is 0 when the placement
     is right).
+``latency_rate``
+    ``[d, dtheta, omega_prev, omega_odom, placement_yaw, age, los_rate]`` (7 values): ``latency``
+    and the line-of-sight rate of the person estimate in the map frame (rad/s, ``[-3, 3]``,
+    :func:`rldwa.control.target.los_rate`; on ground truth the true one). The bearing error
+    changes at ``los_rate - omega``: without it a policy can only track a moving person with a
+    high gain (a proportional law's steady-state error is ``rate / K``); with it, it can feed
+    the person's angular motion forward.
 
 :class:`ObservationBuilder` keeps the command history of one run (``reset()`` at its start;
 each call receives ``omega_prev``, the command just executed, and remembers it), so the
@@ -55,8 +62,8 @@ import numpy as np
 from rldwa.config import RobotConfig
 from rldwa.types import LaserScan
 
-ObsKind = Literal["paper", "lidar36", "delay", "latency"]
-OBS_KINDS: tuple[str, ...] = ("paper", "lidar36", "delay", "latency")
+ObsKind = Literal["paper", "lidar36", "delay", "latency", "latency_rate"]
+OBS_KINDS: tuple[str, ...] = ("paper", "lidar36", "delay", "latency", "latency_rate")
 
 D_MAX = 15.0
 """Upper bound of the distance feature, m (the paper's bound)."""
@@ -127,10 +134,12 @@ def obs_spec(kind: str, range_max: float = 12.0, omega_max: float | None = None)
                  + ("los_rate", "age"))
         low = low3 + [-omega_max] * HISTORY + [-LOS_RATE_MAX, 0.0]
         high = high3 + [omega_max] * HISTORY + [LOS_RATE_MAX, AGE_MAX]
-    elif kind == "latency":
+    elif kind in ("latency", "latency_rate"):
         names = (*FEATURE_NAMES, "omega_odom", "placement_yaw", "age")
         low = [*low3, -omega_max, -PLACEMENT_YAW_MAX, 0.0]
         high = [*high3, omega_max, PLACEMENT_YAW_MAX, LATENCY_AGE_MAX]
+        if kind == "latency_rate":
+            names, low, high = (*names, "los_rate"), [*low, -LOS_RATE_MAX], [*high, LOS_RATE_MAX]
     else:
         raise ValueError(f"unknown observation kind {kind!r}; choose from {', '.join(OBS_KINDS)}")
     return ObsSpec(kind, names, np.array(low, np.float32), np.array(high, np.float32))
@@ -243,7 +252,7 @@ def build_observation(
     """
     spec = obs_spec(kind, range_max, omega_max)
     feats = np.array([d, dtheta, omega_prev], dtype=np.float32)
-    if kind in ("delay", "latency"):
+    if kind in ("delay", "latency", "latency_rate"):
         raise ValueError(f"the {kind} observation needs more inputs: use ObservationBuilder")
     if kind == "lidar36":
         if scan is None:
@@ -258,7 +267,7 @@ class ObservationBuilder:
     Parameters
     ----------
     kind : str
-        ``paper``, ``lidar36``, ``delay`` or ``latency``.
+        One of :data:`OBS_KINDS`.
     range_max : float
         LiDAR range for ``lidar36``, m.
     omega_max : float, optional
@@ -286,9 +295,11 @@ class ObservationBuilder:
         """The observation for this step (``omega_prev``: the command executed last, rad/s;
         ``omega_odom``: the measured yaw rate, rad/s; ``placement_yaw``, rad, and ``age``, s:
         see the module docstring)."""
-        if self.kind == "latency":
-            feats = np.nan_to_num(np.array(
-                [d, dtheta, omega_prev, omega_odom, placement_yaw, age], dtype=np.float64))
+        if self.kind in ("latency", "latency_rate"):
+            vals = [d, dtheta, omega_prev, omega_odom, placement_yaw, age]
+            if self.kind == "latency_rate":
+                vals.append(los_rate)
+            feats = np.nan_to_num(np.array(vals, dtype=np.float64))
             return np.clip(feats, self.spec.low, self.spec.high).astype(np.float32)
         if self.kind != "delay":
             return build_observation(self.kind, d, dtheta, omega_prev, scan, self.range_max,

@@ -85,7 +85,7 @@ class PersonFollowYawEnv(gym.Env):
 
     Parameters
     ----------
-    obs : {"paper", "lidar36", "delay", "latency"}
+    obs : {"paper", "lidar36", "delay", "latency", "latency_rate"}
         Observation layout.
     scenario : str or Scenario
         ``random`` (procedural apartments, the training default), a scenario name/file, or a

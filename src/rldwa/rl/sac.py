@@ -106,6 +106,7 @@ def make_sac(
     eps_min: float = 0.05,
     seed: int | None = None,
     device: str = "cpu",
+    mirror_augment: str | None = None,
     **sac_kwargs: Any,
 ) -> EpsilonGreedySAC:
     """Build the paper's agent: SAC, actor and both critics ``net_arch`` (ReLU), Adam.
@@ -124,6 +125,9 @@ def make_sac(
         Seeds torch, the action space and the epsilon stream.
     device : str
         ``cpu`` or ``cuda``.
+    mirror_augment : str, optional
+        An observation kind: store every transition with its mirror image
+        (:class:`rldwa.rl.replay.MirrorReplayBuffer`). None: SB3's plain buffer.
     **sac_kwargs
         Other :class:`stable_baselines3.SAC` arguments (batch_size, train_freq, gradient_steps,
         learning_starts, buffer_size, tensorboard_log, ...).
@@ -131,6 +135,11 @@ def make_sac(
     arch = [int(n) for n in net_arch]
     policy_kwargs = dict(net_arch=dict(pi=arch, qf=arch))
     policy_kwargs.update(sac_kwargs.pop("policy_kwargs", {}) or {})
+    if mirror_augment is not None:
+        from rldwa.rl.replay import MirrorReplayBuffer
+
+        sac_kwargs.update(replay_buffer_class=MirrorReplayBuffer,
+                          replay_buffer_kwargs={"obs_kind": mirror_augment})
     model = EpsilonGreedySAC(
         "MlpPolicy",
         env,

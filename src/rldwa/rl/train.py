@@ -160,6 +160,7 @@ def train(
     config: Any = None,
     randomize: bool = False,
     mirror: bool | None = None,
+    augment: bool | None = None,
     **preset_overrides: Any,
 ) -> TrainResult:
     """Train the SAC yaw policy, checkpointing as it goes, and export it with its card.
@@ -168,7 +169,7 @@ def train(
     ----------
     preset : str or TrainPreset
         ``paper`` or ``quick`` (or a custom preset).
-    obs : {"paper", "lidar36", "delay", "latency"} or None
+    obs : {"paper", "lidar36", "delay", "latency", "latency_rate"} or None
         Observation layout (None: the checkpoint's when resuming, else ``latency``).
     out : str or Path
         Output directory (see the module docstring).
@@ -206,7 +207,12 @@ def train(
         Use the actor made odd under the task's left-right reflection
         (:class:`~rldwa.control.heading.SacHeading` ``mirror``) in the validations, the checks
         and the exported card's ``inference.mirror`` (None: the checkpoint's when resuming,
-        else True). Training itself is unchanged.
+        else True).
+    augment : bool, optional
+        Store every transition with its mirror image in the replay buffer
+        (:class:`rldwa.rl.replay.MirrorReplayBuffer`; the card's ``training.mirror_augment``).
+        None: the checkpoint's when resuming (False for checkpoints from before it), else
+        ``mirror``.
     **preset_overrides
         Other preset fields to replace (``batch_size=...``, ``net_arch=(8,)``, ...).
 
@@ -277,20 +283,25 @@ def train(
     raw_env, env = _make_env(obs, p, seed, navigator_factory, config, randomize)
     val_configs = validation_configs(raw_env, randomize)
     tb = str(out / "tb") if tensorboard else None
+    if mirror is None:
+        mirror = state.get("mirror") is True if state else True
+    if augment is None:
+        augment = state.get("augment") is True if state else bool(mirror)
+    elif state and bool(augment) != (state.get("augment") is True):
+        raise RldwaError("--resume: checkpoint was trained with mirror augmentation "
+                         f"{'on' if state.get('augment') is True else 'off'}; keep it")
     model = make_sac(
         env, net_arch=p.net_arch, learning_rate=p.learning_rate, eps0=p.eps0,
         eps_decay=p.eps_decay, eps_min=p.eps_min, seed=seed, device=device,
         batch_size=p.batch_size, train_freq=p.train_freq, gradient_steps=p.gradient_steps,
         learning_starts=p.learning_starts, buffer_size=p.buffer_size, gamma=p.gamma,
-        tau=p.tau, tensorboard_log=tb, verbose=0,
+        tau=p.tau, tensorboard_log=tb, verbose=0, mirror_augment=obs if augment else None,
     )
     if ckpt is not None:
         restore_checkpoint(model, raw_env, ckpt)
-    if mirror is None:
-        mirror = state.get("mirror") is True if state else True
     inference = {"mirror": bool(mirror)}
     base_state = {"preset": p.to_dict(), "obs": obs, "seed": seed, "device": device,
-                  "mirror": bool(mirror)}
+                  "mirror": bool(mirror), "augment": bool(augment)}
     t0 = time.perf_counter()
 
     def wall() -> float:
@@ -352,6 +363,7 @@ def train(
             "device": device, "git_commit": git_commit(), "torch": torch.__version__,
             "stable_baselines3": _sb3_version(), "env": "rldwa/PersonFollowYaw-v0",
             "final_epsilon": float(model.epsilon),
+            "mirror_augment": bool(augment),
             "profile": env.unwrapped.config.sim.profile,
             "perceive": bool(env.unwrapped.perceive),
             "randomize": {k: list(v) for k, v in env.unwrapped.randomize.items()},

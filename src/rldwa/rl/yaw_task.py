@@ -17,7 +17,7 @@ import numpy as np
 
 from rldwa.config import Config
 from rldwa.geometry import Pose2D, bearing_error
-from rldwa.types import Command, Drive, LaserScan
+from rldwa.types import Command, Drive, LaserScan, Odometry
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import Scenario
 
@@ -68,7 +68,8 @@ class TaskState(NamedTuple):
         odometry pose: what the follower would feed its heading controller (ground truth when
         the task does not perceive).
     los_rate : float
-        Line-of-sight rate of the estimate, rad/s (:func:`rldwa.control.target.los_rate`).
+        Line-of-sight rate of the estimate, rad/s (:func:`rldwa.control.target.los_rate`; the
+        true one, from the true person and robot motion, when the task does not perceive).
     seen_age : float
         Age of the newest measurement, s (0 when the task does not perceive).
     omega_odom : float
@@ -155,9 +156,12 @@ class YawTask:
         dth = bearing_error((pose[0], pose[1], pose[2]), (person[0], person[1]))
         seen_d, seen_dth, rate, age, yaw = d, dth, 0.0, 0.0, 0.0
         self._goal = (person[0], person[1])
-        if self.perceive:
-            from rldwa.control.target import los_rate
+        from rldwa.control.target import los_rate
 
+        if not self.perceive:  # the true line-of-sight rate: true person and robot motion
+            v = self.sim.robot_velocity
+            rate = los_rate(person, Odometry(pose[0], pose[1], pose[2], v.vx, v.vy, v.omega))
+        else:
             o = obs.odom
             self.tracker.observe(o, obs.person)
             est = self.tracker.estimate(obs.time)
