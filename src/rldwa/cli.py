@@ -131,7 +131,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
                    device=args.device, steps=args.steps, threads=args.threads,
                    evaluate=not args.no_eval, progress=not args.quiet,
                    config=config_from_args(args), randomize=not args.no_randomize,
-                   mirror=args.mirror)
+                   mirror=args.mirror, augment=args.augment)
     if result.interrupted:
         print(f"interrupted at step {result.steps}; checkpoint {result.checkpoint} "
               f"(continue with --resume)")

@@ -101,7 +101,8 @@ OBS_CHOICES = ("paper", "lidar36", "delay", "latency", "latency_rate")
 
 
 def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
-    """Add the training recipe's ``--obs``, ``--no-randomize`` and ``--no-mirror`` (``rldwa
+    """Add the training recipe's ``--obs``, ``--no-randomize``, ``--no-mirror`` and
+    ``--mirror-augment`` (``rldwa
     train`` and ``rldwa sweep train``); ``obs_default`` None: ``latency``, or a resumed
     checkpoint's."""
     p.add_argument("--obs", choices=OBS_CHOICES, default=obs_default,
@@ -114,8 +115,11 @@ def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
                    help="train on the profile's values only (no domain randomisation)")
     p.add_argument("--no-mirror", dest="mirror", action="store_false", default=None,
                    help="validate and export the actor as trained, not made odd under the "
-                   "task's left-right reflection (card inference.mirror), and train without "
-                   "storing each transition's mirror image (card training.mirror_augment)")
+                   "task's left-right reflection (card inference.mirror)")
+    p.add_argument("--mirror-augment", dest="augment", action="store_true", default=None,
+                   help="store each transition's mirror image in the replay buffer too (card "
+                   "training.mirror_augment; off by default: on seed 0 of the quick preset it "
+                   "was smoother at 0.25 s latency but worse on the card's checks)")
 
 
 def profile_args(p: argparse.ArgumentParser, default: str) -> None:

@@ -57,7 +57,7 @@ def _final_model(out: Path):
 def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     out = tmp_path / "run"
     r1 = train("quick", out=out, steps=150, threads=1, evaluate=False, progress=False,
-               tensorboard=False, **TINY)
+               tensorboard=False, augment=True, **TINY)
     assert r1.steps == 150 and not r1.interrupted
     state = read_state(out)
     assert state["steps"] == 150 and state["obs"] == "paper"
@@ -82,7 +82,7 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     assert card["training"]["preset"]["name"] == "quick" and card["obs"]["kind"] == "paper"
     assert pol.net_arch == [16, 16]
     assert card["inference"] == {"mirror": True} and state2["mirror"] is True  # the default
-    # mirror augmentation is on with the mirror: two stored transitions per step
+    # mirror augmentation (opt-in) is kept by the resume: two stored transitions per step
     assert card["training"]["mirror_augment"] is True and state2["augment"] is True
     sel = card["selection"]
     assert [h[0] for h in sel["history"]] == [100, 150, 200, 260]  # resumed history kept
@@ -112,6 +112,7 @@ def test_resume_at_an_episode_boundary_is_bit_identical(tmp_path: Path) -> None:
     train("quick", out=tmp_path / "a", steps=190, **kw)
     r = train("quick", out=tmp_path / "b", steps=120, **kw)
     assert read_state(tmp_path / "b")["exact"] and r.steps == 120
+    assert read_state(tmp_path / "b")["augment"] is False  # mirror augmentation is opt-in
     train("quick", out=tmp_path / "b", steps=190, resume=True, threads=1, evaluate=False,
           progress=False, tensorboard=False)
     a, b = _final_model(tmp_path / "a"), _final_model(tmp_path / "b")

@@ -212,7 +212,7 @@ def train(
         Store every transition with its mirror image in the replay buffer
         (:class:`rldwa.rl.replay.MirrorReplayBuffer`; the card's ``training.mirror_augment``).
         None: the checkpoint's when resuming (False for checkpoints from before it), else
-        ``mirror``.
+        False.
     **preset_overrides
         Other preset fields to replace (``batch_size=...``, ``net_arch=(8,)``, ...).
 
@@ -286,7 +286,7 @@ def train(
     if mirror is None:
         mirror = state.get("mirror") is True if state else True
     if augment is None:
-        augment = state.get("augment") is True if state else bool(mirror)
+        augment = state.get("augment") is True if state else False
     elif state and bool(augment) != (state.get("augment") is True):
         raise RldwaError("--resume: checkpoint was trained with mirror augmentation "
                          f"{'on' if state.get('augment') is True else 'off'}; keep it")

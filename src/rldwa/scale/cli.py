@@ -21,7 +21,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         rec = sweep.sweep_train(sweep.parse_seeds(args.seeds), args.out, preset=args.preset,
                                 obs=args.obs, steps=args.steps, evaluate=not args.no_eval,
                                 address=args.address, num_cpus=args.num_cpus, config=config,
-                                randomize=not args.no_randomize, mirror=args.mirror)
+                                randomize=not args.no_randomize, mirror=args.mirror,
+                                augment=args.augment)
         print((args.out / "table.md").read_text(), end="")
         print(f"best: seed {rec['best']['seed']} -> {rec['best']['policy']}")
         return 0

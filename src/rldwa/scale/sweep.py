@@ -131,7 +131,7 @@ def train_seed(spec: Mapping[str, Any]) -> dict[str, Any]:
                 resume=state is not None, steps=spec.get("steps"), threads=1,
                 evaluate=bool(spec.get("evaluate", True)), progress=False, tensorboard=False,
                 config=spec.get("config"), randomize=bool(spec.get("randomize", False)),
-                mirror=spec.get("mirror"),
+                mirror=spec.get("mirror"), augment=spec.get("augment"),
                 **dict(spec.get("overrides") or {}))
     if res.policy is None:
         raise RldwaError(f"seed {spec['seed']}: training was interrupted")
@@ -157,10 +157,11 @@ def sweep_train(seeds: Sequence[int], out: str | Path, preset: str = "quick",
                 obs: str = "latency", steps: int | None = None, evaluate: bool = True,
                 address: str | None = None, num_cpus: int | None = None,
                 max_retries: int = 3, config: Any = None, randomize: bool = False,
-                mirror: bool | None = None, **overrides: Any) -> dict[str, Any]:
+                mirror: bool | None = None, augment: bool | None = None,
+                **overrides: Any) -> dict[str, Any]:
     """Train one policy per seed on Ray; write ``OUT/sweep.json``, ``OUT/table.md``, ``OUT/best``.
 
-    ``obs``, ``config`` (the profile), ``randomize`` and ``mirror`` are
+    ``obs``, ``config`` (the profile), ``randomize``, ``mirror`` and ``augment`` are
     :func:`rldwa.rl.train.train`'s; the
     CLI passes ``rldwa train``'s defaults (``latency``, ``real``, domain randomisation), so a
     sweep's seeds are the shipped policy's recipe.
@@ -178,7 +179,7 @@ def sweep_train(seeds: Sequence[int], out: str | Path, preset: str = "quick",
     connect(address, num_cpus)
     specs = [{"preset": preset, "obs": obs, "out": str(out / f"seed_{s}"), "seed": s,
               "steps": steps, "evaluate": evaluate, "overrides": overrides, "config": config,
-              "randomize": randomize, "mirror": mirror} for s in seeds]
+              "randomize": randomize, "mirror": mirror, "augment": augment} for s in seeds]
     rows = list(ray_map(train_seed, specs, max_retries=max_retries))
     best = best_row(rows)
     pol = NumpyPolicy.load(best["policy"])
