@@ -326,7 +326,7 @@ def cast_rays_reference(
     max_range: float,
     outside_blocks: bool = True,
 ) -> np.ndarray:
-    """Slow reference: plain cell-by-cell grid traversal, one beam at a time, no distance field.
+    """Slow reference: plain cell-by-cell grid traversal, one beam at a time, no skipping table.
 
     Walks every cell the ray crosses in order (the ray's crossings with the vertical and the
     horizontal grid lines, merged) and stops at the first obstacle cell. Exact up to float
