@@ -61,3 +61,13 @@ def test_camera_bench_reports_fps_or_a_clear_note() -> None:
         assert figs["perception_frame_ms"] >= figs["pose_ms"] * 0.5
     else:
         assert set(figs) == {"perception_fps_note"} and "pose" in figs["perception_fps_note"]
+
+
+def test_rl_figures_on_the_shipped_policy_observation() -> None:
+    # The SAC updates run on the shipped policy's observation (latency: 6 inputs); a buffer built
+    # for the paper's 3 made `rldwa bench` (all figures) stop with a traceback.
+    from rldwa.bench.learning import bench_rl
+
+    figs = bench_rl(repeats=1)
+    for key in ("policy_us", "sac_updates_per_s", "sac_updates_per_s_b64"):
+        assert math.isfinite(figs[key]) and figs[key] > 0, key

@@ -23,11 +23,13 @@ def bench_rl(repeats: int = 5, updates: int = 10) -> dict[str, float]:
     from rldwa.control.policy import NumpyPolicy, default_policy_path
 
     rng = np.random.default_rng(0)
-    spec = obs_spec("paper")
+    kind = "paper"
     try:
         policy = NumpyPolicy.load(default_policy_path())
-        spec = obs_spec(policy.card["obs"]["kind"])  # the shipped policy's own observation
+        kind = policy.card["obs"]["kind"]  # the shipped policy's own observation
+        spec = obs_spec(kind)
     except RldwaError:
+        spec = obs_spec(kind)
         sizes = [spec.size, 512, 256, 256]
         layers = [(rng.normal(0, 0.05, (o, i)), rng.normal(0, 0.05, o))
                   for i, o in itertools.pairwise(sizes)]
@@ -46,7 +48,8 @@ def bench_rl(repeats: int = 5, updates: int = 10) -> dict[str, float]:
     from rldwa.rl.env import PersonFollowYawEnv
     from rldwa.rl.sac import make_sac
 
-    model = make_sac(PersonFollowYawEnv(), seed=0, buffer_size=5000, learning_starts=0)
+    # the SAC updates on the same observation (a buffer of another width cannot take it)
+    model = make_sac(PersonFollowYawEnv(obs=kind), seed=0, buffer_size=5000, learning_starts=0)
     model._setup_learn(1)
     buf = model.replay_buffer
     n = 2000
