@@ -87,3 +87,20 @@ def _grid_with_cells(*cells: tuple[int, int]) -> OccupancyGrid:
     for row, col in cells:
         data[row, col] = 100
     return OccupancyGrid(data, 0.1, (0.0, 0.0))
+
+
+def test_a_ray_from_a_grid_line_starts_in_the_cell_it_enters() -> None:
+    # Found by hypothesis: from (1.0, 4.0) on the top edge of a 6 m x 4 m map, a ray pointing
+    # into the map (a = 4 rad) is free for 1 m; the kernel used to take the cell above the edge
+    # (outside: range 0). The same holds on interior grid lines and at a block's face.
+    g = OccupancyGrid.empty((6.0, 4.0), 0.05)
+    g.add_rect(2.5, 1.5, 3.5, 2.5)
+    cases = [(1.0, 4.0, 4.0), (6.0, 1.0, 4.0), (0.0, 1.0, 4.0), (1.0, 0.0, -1.0),
+             (2.5, 2.0, math.pi), (2.5, 2.0, 0.0), (1.0, 1.0, 2.5), (1.0, 1.0, -2.5)]
+    squares = g.raycast_arrays()[1]
+    for x, y, a in cases:
+        fast = cast_rays(squares, g.origin, g.resolution, x, y, np.array([a]), 1.0)
+        ref = cast_rays_reference(g.obstacle_mask, g.origin, g.resolution, x, y,
+                                  np.array([a]), 1.0)
+        assert fast[0] == ref[0], (x, y, a, fast[0], ref[0])
+    assert cast_rays(squares, g.origin, g.resolution, 1.0, 4.0, np.array([4.0]), 1.0)[0] == 1.0

@@ -113,10 +113,17 @@ def cast_ray_cells(
     :func:`free_squares` (:meth:`rldwa.world.grid.OccupancyGrid.raycast_arrays`).
     """
     _, h, w = squares.shape
-    if not (0.0 <= gx < w and 0.0 <= gy < h):
+    if not (0.0 <= gx <= w and 0.0 <= gy <= h):  # (also NaN)
         return 0.0 if outside_blocks else max_t
+    # The first cell is the one the ray enters: from a grid line, the one on its side.
     i = math.floor(gx)
     j = math.floor(gy)
+    if dx < 0.0 and i == gx:
+        i -= 1
+    if dy < 0.0 and j == gy:
+        j -= 1
+    if not (0 <= i < w and 0 <= j < h):
+        return 0.0 if outside_blocks else max_t
     if dx >= 0.0:
         q = 0 if dy >= 0.0 else 3
     else:
