@@ -9,7 +9,9 @@ the person, target switches per crossing. ``--homes`` adds h1-h4 (seed 0) as sep
 The slow test ``tests/eval/test_home_scenarios.py::test_500_random_apartments`` asserts the same
 figures on 500 apartments::
 
-    python benchmarks/apartments.py --seeds 0 32 --controllers omni-rl omni-p diff --homes
+    python benchmarks/apartments.py --seeds 0 32 --controllers omni-rl omni-p diff --homes --jobs 2
+
+The counts are :func:`rldwa.eval.follow_metrics.follow_summary` (one definition with the tests).
 """
 
 from __future__ import annotations
@@ -17,29 +19,23 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from multiprocessing import get_context
 from typing import Any
 
 from tqdm import tqdm
 
 from rldwa.config import load_config
+from rldwa.eval.follow_metrics import NEAR_END, follow_summary
 from rldwa.eval.runner import run_episode
 from rldwa.world.registry import load_scenario
 
 HOME = ("h1-corridor-turn-back", "h2-walk-past", "h3-crossing", "h4-door-and-back")
-#: Ending within this distance of the person counts as "ended near", m (issue 10).
-NEAR = 1.5
 
 
-def summary(rows: list[Any]) -> dict[str, Any]:
-    """Counts over runs' :class:`~rldwa.eval.metrics.RunMetrics`."""
-    return {
-        "runs": len(rows),
-        "wall": sum(m.wall_collisions > 0 for m in rows),
-        "contact": sum(m.person_contacts > 0 for m in rows),
-        "near": sum(m.final_person_distance_m <= NEAR for m in rows),
-        "switches": sum(m.target_switches for m in rows),
-        "crossings": sum(m.crossings for m in rows),
-    }
+def _run(job: tuple[str, int, str, str]) -> Any:
+    name, seed, controller, profile = job
+    return run_episode(load_scenario(name, seed=seed), controller, seed,
+                       load_config({}, profile=profile)).metrics
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,24 +44,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controllers", nargs="+", default=["omni-rl"])
     ap.add_argument("--profile", choices=("ideal", "real"), default="real")
     ap.add_argument("--homes", action="store_true", help="also h1-h4, seed 0")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--json", help="write the per-run metrics and the rows here")
     args = ap.parse_args(argv)
-    cfg = load_config({}, profile=args.profile)
-    jobs = [("random", s) for s in range(*args.seeds)]
+    if args.jobs < 1:
+        ap.error("--jobs must be >= 1")
+    places = [("random", s) for s in range(*args.seeds)]
     if args.homes:
-        jobs += [(h, 0) for h in HOME]
+        places += [(h, 0) for h in HOME]
+    jobs = [(n, s, c, args.profile) for n, s in places for c in args.controllers]
     runs: list[Any] = []
-    for name, seed in tqdm(jobs, desc="apartments", file=sys.stderr):
-        scenario = load_scenario(name, seed=seed)
-        for c in args.controllers:
-            m = run_episode(scenario, c, seed, cfg).metrics
+    pool = get_context("spawn").Pool(args.jobs) if args.jobs > 1 else None
+    try:
+        results = pool.imap(_run, jobs) if pool else map(_run, jobs)
+        for (name, seed, c, _), m in tqdm(zip(jobs, results, strict=True), total=len(jobs),
+                                          desc="apartments", file=sys.stderr):
             runs.append(m)
             tqdm.write(f"{name}-{seed:<3d} {c:8s} contact={m.person_contacts:<3d} "
                        f"wall={m.wall_collisions} end={m.final_person_distance_m:5.2f} m "
                        f"switch={m.target_switches}/{m.crossings} [{m.final_mode}] "
                        f"{m.final_reason[:60]}", file=sys.stdout)
+    finally:
+        if pool:
+            pool.close()
     rows = []
-    print("\n| controller | set | runs | wall | contact | ended within 1.5 m "
+    print(f"\n| controller | set | runs | wall | contact | ended within {NEAR_END} m "
           "| switches / crossings |")
     print("|---|---|---|---|---|---|---|")
     for c in args.controllers:
@@ -74,10 +77,10 @@ def main(argv: list[str] | None = None) -> int:
             sel = [m for m in runs if m.controller == c and keep(m)]
             if not sel:
                 continue
-            s = summary(sel)
-            rows.append({"controller": c, "set": label, **s})
-            print(f"| {c} | {label} | {s['runs']} | {s['wall']} | {s['contact']} | {s['near']} "
-                  f"({100 * s['near'] / s['runs']:.1f} %) | {s['switches']} / {s['crossings']} |")
+            s = follow_summary(sel)
+            rows.append({"controller": c, "set": label, **s._asdict()})
+            print(f"| {c} | {label} | {s.runs} | {s.wall} | {s.contact} | {s.near} "
+                  f"({100 * s.near_fraction:.1f} %) | {s.switches} / {s.crossings} |")
     if args.json:
         from dataclasses import asdict
 

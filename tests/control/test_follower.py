@@ -151,3 +151,38 @@ def test_a_single_false_detection_after_a_loss_is_not_taken_for_the_person() -> 
     est.update(PersonMeasurement(4.1, 3.0, 25.1))  # the person, seen twice: found again
     e = est.estimate(25.1)
     assert e.x == pytest.approx(4.1) and e.age == 0.0
+
+
+def _walk(est: TargetEstimator, n: int, dt: float, v: float = 1.0) -> float:
+    for k in range(n):
+        est.update(PersonMeasurement(v * k * dt, 0.0, k * dt))
+    return (n - 1) * dt
+
+
+def test_a_one_frame_depth_step_to_a_walker_in_front_is_not_taken() -> None:
+    """At 30 Hz a person moves ~5 cm a frame: a reading 0.6 m short along the line of sight
+    (depth on someone in front, random-11) is a jump, and the next frame ends it."""
+    dt = 1.0 / 30.0
+    est = TargetEstimator()
+    t = _walk(est, 30, dt)
+    x = est.estimate(t).x
+    est.update(PersonMeasurement(x + dt - 0.6, 0.0, t + dt))  # 0.6 m short
+    assert est.estimate(t + dt).x == pytest.approx(x + dt, abs=0.02)  # predicted, not pulled
+    est.update(PersonMeasurement(x + 2 * dt, 0.0, t + 2 * dt))  # the target again
+    e = est.estimate(t + 2 * dt)
+    assert e.x == pytest.approx(x + 2 * dt, abs=0.02) and e.vx == pytest.approx(1.0, abs=0.05)
+    # the fixed gate of before took the step and was pulled 0.3 m toward the walker
+    old = TargetEstimator(gate_floor=None)
+    _walk(old, 30, dt)
+    old.update(PersonMeasurement(x + dt - 0.6, 0.0, t + dt))
+    assert old.estimate(t + dt).x < x - 0.2
+
+
+def test_the_motion_gate_widens_with_the_time_unseen() -> None:
+    est = TargetEstimator(gate_floor=0.35, max_speed=1.5, gate=1.5)
+    assert est.motion_gate(0.0) == pytest.approx(0.35)
+    assert est.motion_gate(0.1) == pytest.approx(0.5)
+    assert est.motion_gate(10.0) == pytest.approx(1.5)
+    t = _walk(est, 10, 0.1, v=0.0)  # standing at the origin
+    est.update(PersonMeasurement(0.8, 0.0, t + 0.5))  # stepped 0.8 m while unseen for 0.5 s
+    assert est.estimate(t + 0.5).x > 0.3  # plausible: fused

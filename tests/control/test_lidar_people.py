@@ -69,6 +69,23 @@ def test_someone_walking_straight_away_is_not_reported(rng) -> None:
     assert tr.states(1.4).shape == (0, 4)
 
 
+def test_someone_walking_slowly_at_the_sensor_is_reported(rng) -> None:
+    """0.5 m/s straight at a 5.5 Hz scanner: 0.18 m between the scans 0.36 s apart, under the
+    short baseline's margin; the 1 s baseline sees it (random-2)."""
+    grid = _room()
+    short, both = LidarPeopleTracker(long_lag=0.0), LidarPeopleTracker()
+    dt = 1.0 / 5.5
+    for k in range(12):
+        t = dt * k
+        scan = _scan(grid, (2.0, 3.0, 0.0), t, [(5.0 - 0.5 * t, 3.0)], rng)
+        for tr in (short, both):
+            tr.update(scan, Odometry(2.0, 3.0, 0.0, stamp=t))
+    assert short.states(t).shape == (0, 4)
+    rows = both.states(t)
+    assert rows.shape == (1, 4)
+    assert rows[0, 2] < -0.3 and abs(rows[0, 0] - (5.0 - 0.5 * t)) < 0.15
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                           st.just(math.inf), st.just(-math.inf)), min_size=0, max_size=400))
@@ -204,8 +221,15 @@ def _one_wrong_depth_frame(follower: PersonFollower, bad_from: float, bad_to: fl
 def test_a_wrong_depth_frame_that_disagrees_with_the_scan_track_is_not_fused(monkeypatch) -> None:
     import rldwa.control.follower as follower
 
-    assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 1.55) < 0.3
+    from dataclasses import replace
+
+    # the fixed 1.5 m gate of before (no motion gate): the scan cross-check alone
+    fixed = replace(Config(), target=replace(Config().target, gate_floor=1.5))
+    assert _one_wrong_depth_frame(PersonFollower(_room(), fixed, "omni"), 1.5, 1.55) < 0.3
     # a camera that insists (1 s of it) wins over the track: its measurements are fused again
+    assert _one_wrong_depth_frame(PersonFollower(_room(), fixed, "omni"), 1.5, 2.5) > 0.5
     assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 2.5) > 0.5
     monkeypatch.setattr(follower, "DISAGREE", math.inf)  # no cross-check with the scan
-    assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 1.55) > 0.5
+    assert _one_wrong_depth_frame(PersonFollower(_room(), fixed, "omni"), 1.5, 1.55) > 0.5
+    # the motion gate alone also refuses a one-frame step of a metre
+    assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 1.55) < 0.3

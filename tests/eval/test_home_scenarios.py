@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
 import pytest
 
 from rldwa.config import load_config
+from rldwa.eval.follow_metrics import NEAR_END, follow_summary
 from rldwa.eval.runner import run_episode
 from rldwa.world.registry import list_scenarios, load_scenario
 
@@ -32,7 +32,7 @@ def test_omni_rl_backs_off_in_the_corridor_turn_back() -> None:
     m = run_episode(load_scenario("h1-corridor-turn-back"), "omni-rl", 0).metrics
     _check(m)
     assert m.min_person_distance_m > 0.6  # kept (nearly) the 0.8 m personal space
-    assert m.final_person_distance_m < 1.5 and m.target_switches == 0
+    assert m.final_person_distance_m <= NEAR_END and m.target_switches == 0
 
 
 def test_random_sample_omni_rl() -> None:
@@ -40,7 +40,7 @@ def test_random_sample_omni_rl() -> None:
     assert len(sc.others) == 2
     m = run_episode(sc, "omni-rl", 2).metrics
     _check(m)
-    assert m.final_person_distance_m < 1.5 and m.target_switches == 0
+    assert m.final_person_distance_m <= NEAR_END and m.target_switches == 0
 
 
 REAL = load_config({}, profile="real")
@@ -56,7 +56,7 @@ def test_every_scenario_file(controller: str) -> None:
             m = run_episode(load_scenario(name), controller, seed, REAL).metrics
             if controller == "omni-rl":
                 _check(m)
-                assert m.final_person_distance_m < 1.5, (name, seed, m.final_reason)
+                assert m.final_person_distance_m <= NEAR_END, (name, seed, m.final_reason)
 
 
 @pytest.mark.slow
@@ -64,12 +64,7 @@ def test_every_scenario_file(controller: str) -> None:
 def test_500_random_apartments(controller: str) -> None:
     ms = [run_episode(load_scenario("random", seed=s), controller, s, REAL).metrics
           for s in range(APARTMENTS)]
-    near = np.mean([m.final_person_distance_m < 1.5 for m in ms])
-    switches, cross = sum(m.target_switches for m in ms), sum(m.crossings for m in ms)
-    print(f"\n{controller}: walls {sum(m.wall_collisions > 0 for m in ms)}, contacts "
-          f"{sum(m.person_contacts > 0 for m in ms)}, near {100 * near:.1f} %, switches "
-          f"{switches} in {cross} crossings")
+    s = follow_summary(ms)
+    print(f"\n{controller}: {s}")
     if controller == "omni-rl":
-        assert all(m.wall_collisions == 0 and m.person_contacts == 0 for m in ms)
-        assert near >= 0.95
-        assert switches <= max(cross, 1) / 100
+        assert s.meets_issue_10(), s

@@ -134,17 +134,23 @@ class TargetConfig:
     """Gains and limits of the person estimate, the alpha-beta filter of
     :class:`rldwa.control.target.TargetEstimator` (its parameters of the same names): ``alpha``
     and ``beta`` in (0, 1] correct position and velocity; ``max_speed`` (m/s) caps the velocity
-    estimate at a walking pace; a measurement farther than ``gate`` (m) from the prediction
-    starts a new track. ``follow.predict_horizon`` sets how long it is extrapolated.
+    estimate at a walking pace; a measurement farther from the prediction than
+    ``min(gate, gate_floor + max_speed * dt)`` (m; ``dt`` s since the last accepted measurement)
+    is a jump, taken only when the next measurement confirms it. ``gate_floor`` (m) is an
+    assumption: the measurement's own error at a few metres (D435 depth 1-4 cm, 5 px keypoint
+    noise ~2 cm at 2 m, C moving between shoulders and hips, gait sway) with a wide margin, below
+    the depth step to a walker in front (0.44-0.75 m seen). ``follow.predict_horizon`` sets how
+    long it is extrapolated.
     """
 
     alpha: float = 0.5
     beta: float = 0.1
     max_speed: float = 1.5
     gate: float = 1.5
+    gate_floor: float = 0.35
 
     def __post_init__(self) -> None:
-        _positive(self, "alpha", "beta", "max_speed", "gate")
+        _positive(self, "alpha", "beta", "max_speed", "gate", "gate_floor")
         if self.alpha > 1.0 or self.beta > 1.0:
             raise ConfigError("target.alpha and target.beta must lie in (0, 1]")
 

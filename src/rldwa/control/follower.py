@@ -71,6 +71,9 @@ OTHER_SEEN = 0.5
 DISAGREE = 1.0
 TRACK_FRESH = 0.3
 VETO_FOR = 0.3
+#: While searching, the camera turns toward the nearest moving LiDAR track within this distance
+#: (m) that is not someone the camera sees (``OTHER_SEEN``): it may be the target.
+LOOK_WITHIN = 4.0
 #: Navigator statuses after which a search goal counts as unreachable.
 UNREACHABLE = ("no_path", "start_blocked", "invalid_input", "invalid_goal")
 
@@ -156,7 +159,8 @@ class PersonFollower:
             max_omega=self.limits.max_omega
         )
         t, f = self.config.target, self.config.follow
-        self.target = TargetEstimator(t.alpha, t.beta, f.predict_horizon, t.max_speed, t.gate)
+        self.target = TargetEstimator(t.alpha, t.beta, f.predict_horizon, t.max_speed, t.gate,
+                                      t.gate_floor)
         self.tracker = PersonTracker(self.config.perception.sync, estimator=self.target)
         self.others = OthersTracker()
         self.lidar_people = LidarPeopleTracker()
@@ -222,6 +226,9 @@ class PersonFollower:
                 return self._rotate(search.reason, est, inp, people)
             goal = search.goal
             dth = bearing_error((odom.x, odom.y, odom.theta), (goal[0], goal[1]))
+            look = self._candidate(inp)
+            if look is not None:  # the omni base goes on to the goal, looking at the candidate
+                dth = bearing_error((odom.x, odom.y, odom.theta), (look[0], look[1]))
 
         omega = None
         if self.drive.external_heading:
@@ -315,13 +322,42 @@ class PersonFollower:
         if row is not None and row[2] > f.last_seen:
             f.update(PersonMeasurement(row[0], row[1], row[2]))
 
+    def _candidate(self, inp: FollowerInput) -> np.ndarray | None:
+        """While the person is lost: the nearest moving LiDAR track within ``LOOK_WITHIN`` m
+        that is not where the camera sees someone else (``OTHER_SEEN``, ``LINK_GATE``), as
+        ``[x, y]`` (m, map frame), or None. The camera turns to it, so that the person walking
+        past a searching robot is seen again (``real`` random-2, omni-rl: the target came back
+        past the robot, given way to in the scan, while the camera kept looking at where they
+        had been; lost for good)."""
+        rows = self.lidar_people.states(inp.time)
+        if not len(rows):
+            return None
+        odom: Odometry = inp.odom  # type: ignore[assignment]
+        d = np.hypot(rows[:, 0] - odom.x, rows[:, 1] - odom.y)
+        keep = d <= LOOK_WITHIN
+        others = self.others.states(inp.time, OTHER_SEEN)[:, :2]
+        if len(others):
+            gap = np.hypot(rows[:, None, 0] - others[None, :, 0],
+                           rows[:, None, 1] - others[None, :, 1]).min(axis=1)
+            keep &= gap > LINK_GATE
+        if not keep.any():
+            return None
+        i = int(np.flatnonzero(keep)[np.argmin(d[keep])])
+        return rows[i, :2].copy()
+
     def _rotate(self, why: str, est: TargetEstimate | None, inp: FollowerInput,
                 people: np.ndarray, nav: NavOutput | None = None) -> FollowerOutput:
-        """Stand and turn toward the side where the person was last seen; if someone (seen by
-        the camera or in the scan) would come closer than ``min_distance``, back away or step
-        aside while turning (the navigator's retreat)."""
-        omega = self._last_side * self.config.follow.search_omega
+        """Stand and turn toward the side where the person was last seen, or toward a moving
+        LiDAR track that may be the person (:meth:`_candidate`); if someone (seen by the camera
+        or in the scan) would come closer than ``min_distance``, back away or step aside while
+        turning (the navigator's retreat)."""
+        w_max = self.config.follow.search_omega
+        omega = self._last_side * w_max
         odom: Odometry = inp.odom  # type: ignore[assignment]
+        look = self._candidate(inp) if est is not None else None
+        if look is not None:
+            err = bearing_error((odom.x, odom.y, odom.theta), (look[0], look[1]))
+            omega = min(max(self.config.navigation.rotate_gain * err, -w_max), w_max)
         xy = np.array([odom.x, odom.y])
         if len(people) and threatened(xy, people, self.config.follow.min_distance,
                                       self.config.dwa.sim_time):

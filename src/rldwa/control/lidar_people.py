@@ -12,14 +12,19 @@ occupancy-based moving-object detection), once per new scan:
    into segments where consecutive returns lie more than ``cluster_gap`` apart; segments of at
    least ``min_points`` returns and at most ``max_width`` m end to end are candidates;
 2. a candidate is *moving* when at least ``min_moving`` of its returns lie where an earlier scan
-   (the newest at least ``lag`` s old, placed with its own odometry pose) saw free space: the
+   (the newest at least ``lag`` s old, or the newest at least ``long_lag`` s old, each placed
+   with its own odometry pose) saw free space: the
    earlier beams nearest that direction (the nearest and its two neighbours) all reached more than
    ``free_margin`` (plus 5 % of the range) beyond the point. A static wall or piece of furniture
    never violates the earlier scan, also when the odometry has drifted off the map (the drift
    within ``lag`` is millimetres), nor does a wall that a moving robot uncovers (the earlier ray
    stopped short of it). Testing the returns against the static map instead mistook walls seen
    with the ``real`` profile's odometry drift for walkers (s3-clutter, diff: 3138 of 4280
-   reported rows far from any person), and the retreats they caused doubled diff's error;
+   reported rows far from any person), and the retreats they caused doubled diff's error. The
+   long baseline is for people who walk slowly at the sensor: their front moves toward it by
+   ``v * lag``, 0.18 m at 0.5 m/s over one 5.5 Hz scan period past 0.3 s, under the margin
+   (``real`` random-2, omni-rl: the target came back at the robot at 0.5 m/s from behind a
+   standing walker, unseen by the camera and by the scan, and walked into it);
 3. the centre of a body of diameter ``w`` seen from the side of the sensor lies ``pi w / 8``
    behind the mean of its returns along the line of sight (the mean depth of a half circle
    sampled evenly across); moving candidates are associated with the tracks greedily, nearest
@@ -96,6 +101,8 @@ class LidarPeopleTracker:
         Largest end-to-end size of a candidate, m.
     lag : float
         Age of the earlier scan the returns are tested against, s.
+    long_lag : float
+        Age of the second earlier scan they are tested against, s (0 or <= ``lag``: none).
     free_margin : float
         How far beyond a return the earlier beams must have reached, m (plus 5 % of the range).
     min_moving : int
@@ -113,7 +120,8 @@ class LidarPeopleTracker:
     """
 
     def __init__(self, max_range: float = 5.0, cluster_gap: float = 0.2, min_points: int = 3,
-                 max_width: float = 0.8, lag: float = 0.3, free_margin: float = 0.15,
+                 max_width: float = 0.8, lag: float = 0.3, long_lag: float = 1.0,
+                 free_margin: float = 0.15,
                  min_moving: int = 2, gate: float = 0.6, window: float = 0.8,
                  forget: float = 1.0, min_speed: float = 0.3, max_speed: float = 2.0) -> None:
         self.max_range = float(max_range)
@@ -121,6 +129,7 @@ class LidarPeopleTracker:
         self.min_points = int(min_points)
         self.max_width = float(max_width)
         self.lag = float(lag)
+        self.long_lag = float(long_lag)
         self.free_margin = float(free_margin)
         self.min_moving = int(min_moving)
         self.gate = float(gate)
@@ -137,14 +146,18 @@ class LidarPeopleTracker:
         self._stamp = math.nan
         self._past: deque[tuple[float, tuple[float, float, float], LaserScan]] = deque()
 
-    def _free_inputs(self, pts: np.ndarray, t: float
+    @property
+    def _lags(self) -> tuple[float, ...]:
+        return (self.lag, self.long_lag) if self.long_lag > self.lag else (self.lag,)
+
+    def _free_inputs(self, pts: np.ndarray, t: float, lag: float
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool] | None:
         """What the free-space test needs of the newest earlier scan at least ``lag`` s old:
         each point's bearing from that scan's first beam (rad) and range from its pose (m), its
         ranges, beam increment and whether its beams cover the whole turn; None without one."""
         old = None
         for rec in self._past:  # oldest first: keep the newest that is old enough
-            if t - rec[0] >= self.lag - 1e-9:
+            if t - rec[0] >= lag - 1e-9:
                 old = rec
         if old is None or len(pts) == 0:
             return None
@@ -163,14 +176,22 @@ class LidarPeopleTracker:
         """Whether each map point (M, 2) lay in space the earlier scan saw free (module docstring);
         all False without an earlier scan at least ``lag`` s old. Compiled
         (:func:`rldwa.control.lidar_kernels.free_before`; :meth:`_free_before_reference`)."""
-        inputs = self._free_inputs(pts, t)
-        if inputs is None:
-            return np.zeros(len(pts), bool)
-        return lidar_kernels.free_before(*inputs, self.free_margin)
+        free = np.zeros(len(pts), bool)
+        for lag in self._lags:
+            inputs = self._free_inputs(pts, t, lag)
+            if inputs is not None:
+                free |= lidar_kernels.free_before(*inputs, self.free_margin)
+        return free
 
     def _free_before_reference(self, pts: np.ndarray, t: float) -> np.ndarray:
         """The NumPy :meth:`_free_before`."""
-        inputs = self._free_inputs(pts, t)
+        out = np.zeros(len(pts), bool)
+        for lag in self._lags:
+            out |= self._free_before_one(pts, t, lag)
+        return out
+
+    def _free_before_one(self, pts: np.ndarray, t: float, lag: float) -> np.ndarray:
+        inputs = self._free_inputs(pts, t, lag)
         if inputs is None:
             return np.zeros(len(pts), bool)
         ang, rng, r_old, inc, full = inputs
@@ -225,7 +246,8 @@ class LidarPeopleTracker:
         self._stamp = t
         cands = self.detect(scan, odom)
         self._past.append((t, (float(odom.x), float(odom.y), float(odom.theta)), scan))
-        while len(self._past) > 1 and t - self._past[1][0] >= self.lag - 1e-9:
+        keep = max(self._lags)
+        while len(self._past) > 1 and t - self._past[1][0] >= keep - 1e-9:
             self._past.popleft()  # keep the newest scan old enough, and the newer ones
         free = list(range(len(self._tracks)))
         pairs = []

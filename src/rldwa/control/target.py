@@ -5,12 +5,17 @@ An alpha-beta filter (a steady-state constant-velocity Kalman filter) on the mea
     predict:  x^- = x + v dt
     correct:  r = z - x^-;   x = x^- + alpha r;   v = v + (beta / dt) r
 
-A measurement further than ``gate`` from the prediction is a jump: an isolated one (a false
-detection) is ignored; the track restarts there only when the next measurement confirms it
-(within ``gate`` of the first and ``CONFIRM_WITHIN`` s after it), also once the estimate is
-older than ``predict_horizon`` (a person found again costs one more frame; before, a single
-false detection after a loss was taken at once and sent the robot to a phantom: ``real``
-random-10, omni-rl, followed phantoms inside walls for 60 s).
+A measurement further from the prediction than a person can have moved is a jump: the gate is
+``min(gate, gate_floor + max_speed * dt)`` with ``dt`` the time since the last accepted
+measurement (``gate_floor`` covers the measurement's own error: depth and pixel noise, the
+shoulders/hips switch of C, gait sway). An isolated jump (a false detection, or a reading on a
+walker in front of or beside the target: ``real`` random-11 and random-18, omni-rl, one frame
+0.44-0.75 m off at 30 Hz, a target switch each under the fixed gate) is ignored; the track
+restarts there only when the next measurement confirms it (within ``gate`` of the first and
+``CONFIRM_WITHIN`` s after it), also once the estimate is older than ``predict_horizon`` (a
+person found again costs one more frame; before, a single false detection after a loss was
+taken at once and sent the robot to a phantom: ``real`` random-10, omni-rl, followed phantoms
+inside walls for 60 s).
 
 While the person is unseen the estimate is extrapolated with the last velocity for at most
 ``predict_horizon`` seconds and then held, so a person who disappears behind a door is still
@@ -63,8 +68,11 @@ class TargetEstimator:
     max_speed : float
         Velocity estimates are clipped to this speed, m/s (a walking person).
     gate : float
-        A measurement further than this from the prediction is a jump (see the module
-        docstring), m.
+        Largest gate, m; two jump measurements within it of each other confirm a jump (see the
+        module docstring).
+    gate_floor : float or None
+        Gate at ``dt = 0``, m; the gate grows with ``max_speed * dt`` up to ``gate`` (None: the
+        fixed ``gate``, the behaviour before the motion gate).
     """
 
     def __init__(
@@ -74,8 +82,10 @@ class TargetEstimator:
         predict_horizon: float = 3.0,
         max_speed: float = 1.5,
         gate: float = 1.5,
+        gate_floor: float | None = 0.35,
     ) -> None:
         self.alpha, self.beta = alpha, beta
+        self.gate_floor = gate_floor
         self.predict_horizon = predict_horizon
         self.max_speed = max_speed
         self.gate = gate
@@ -109,14 +119,15 @@ class TargetEstimator:
             return
         pred = self._x + self._v * min(dt, self.predict_horizon)
         r = zx - pred
-        if float(np.hypot(*r)) > self.gate:
+        gate = self.motion_gate(dt)
+        if float(np.hypot(*r)) > gate:
             jump, jump_t = self._jump, self._jump_t
             self._jump, self._jump_t = zx, float(z.stamp)
             if jump is None or float(np.hypot(*(zx - jump))) > self.gate or \
                     float(z.stamp) - jump_t > CONFIRM_WITHIN:
                 return  # unconfirmed: a false detection until the next one agrees
         self._jump = None
-        if float(np.hypot(*r)) > self.gate or dt > self.predict_horizon:
+        if float(np.hypot(*r)) > gate or dt > self.predict_horizon:
             self._x, self._v = zx, np.zeros(2)
         elif dt > 0:
             self._x = pred + self.alpha * r
@@ -128,6 +139,13 @@ class TargetEstimator:
             self._x = self._x + self.alpha * (zx - self._x)
         self._t = float(z.stamp)
         self.last_seen = float(z.stamp)
+
+    def motion_gate(self, dt: float) -> float:
+        """Largest plausible distance of a measurement from the prediction ``dt`` s after the
+        last accepted one, m: ``min(gate, gate_floor + max_speed * dt)``."""
+        if self.gate_floor is None:
+            return self.gate
+        return min(self.gate, self.gate_floor + self.max_speed * max(0.0, dt))
 
     def estimate(self, time: float) -> TargetEstimate | None:
         """The estimate at ``time`` (s), or ``None`` if the person was never seen."""

@@ -27,8 +27,8 @@ Computed from the simulator's ground-truth log and the follower's per-step :clas
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import NamedTuple
+from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -42,6 +42,8 @@ CROSS_WIDTH = 0.5
 STUCK_SPEED = 0.05
 #: Standing farther than ``truncate_distance`` plus this from the person counts as stuck, m.
 STUCK_MARGIN = 0.5
+#: A run "ends near the person" when its final centre distance is at most this, m (issue 10).
+NEAR_END = 1.5
 
 
 class FollowTrace:
@@ -199,4 +201,59 @@ def diagnostics(
     )
 
 
-__all__ = ["FollowDiagnostics", "FollowTrace", "crossings", "diagnostics"]
+class FollowSummary(NamedTuple):
+    """Issue 10's acceptance counts over a set of runs (:func:`follow_summary`).
+
+    Attributes
+    ----------
+    runs : int
+        Runs counted.
+    wall, contact : int
+        Runs with at least one wall collision, resp. person contact step.
+    near : int
+        Runs whose final person distance is at most :data:`NEAR_END`.
+    switches, crossings : int
+        Target switches and crossings, summed over the runs.
+    """
+
+    runs: int
+    wall: int
+    contact: int
+    near: int
+    switches: int
+    crossings: int
+
+    @property
+    def near_fraction(self) -> float:
+        """``near / runs`` (NaN for no runs)."""
+        return self.near / self.runs if self.runs else float("nan")
+
+    @property
+    def switches_per_100(self) -> float:
+        """Target switches per 100 crossings (NaN without crossings)."""
+        return 100.0 * self.switches / self.crossings if self.crossings else float("nan")
+
+    def meets_issue_10(self) -> bool:
+        """0 wall collisions, 0 person contacts, >= 95 % ending near, <= 1 switch per 100
+        crossings (no crossings: no switch allowed)."""
+        return (self.wall == 0 and self.contact == 0 and self.near >= 0.95 * self.runs
+                and 100 * self.switches <= max(self.crossings, 0))
+
+
+def follow_summary(runs: Sequence[Any]) -> FollowSummary:
+    """:class:`FollowSummary` of runs' :class:`~rldwa.eval.metrics.RunMetrics` (or anything with
+    ``wall_collisions``, ``person_contacts``, ``final_person_distance_m``, ``target_switches``
+    and ``crossings``). One definition for the benchmark, the tests and the README."""
+    rows = list(runs)
+    return FollowSummary(
+        runs=len(rows),
+        wall=sum(m.wall_collisions > 0 for m in rows),
+        contact=sum(m.person_contacts > 0 for m in rows),
+        near=sum(bool(m.final_person_distance_m <= NEAR_END) for m in rows),
+        switches=sum(int(m.target_switches) for m in rows),
+        crossings=sum(int(m.crossings) for m in rows),
+    )
+
+
+__all__ = ["NEAR_END", "FollowDiagnostics", "FollowSummary", "FollowTrace", "crossings",
+           "diagnostics", "follow_summary"]
