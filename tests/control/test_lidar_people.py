@@ -233,3 +233,37 @@ def test_a_wrong_depth_frame_that_disagrees_with_the_scan_track_is_not_fused(mon
     assert _one_wrong_depth_frame(PersonFollower(_room(), fixed, "omni"), 1.5, 1.55) > 0.5
     # the motion gate alone also refuses a one-frame step of a metre
     assert _one_wrong_depth_frame(PersonFollower(_room(), Config(), "omni"), 1.5, 1.55) < 0.3
+
+
+def _searching_while_someone_walks_past(follower: PersonFollower) -> float:
+    """The camera saw the person once, far ahead (+x) long ago; the robot searches, looking
+    that way, while someone walks past its left side toward -x (unseen by the camera: they are
+    out of its field of view). Returns the robot's final heading, rad."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 4.0, 2.0, 0.0
+    follower.step(FollowerInput(0.0, Odometry(x, y, th, stamp=0.0), _scan(grid, (x, y, th), 0.0),
+                                PersonMeasurement(7.5, 2.0, 0.0)))
+    t0 = Config().follow.detection_timeout + 0.5
+    for k in range(60):
+        t = t0 + dt * k
+        p = (5.5 - 0.8 * dt * k, 3.6)
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, [p]), None))
+        assert out.mode == "search"
+        c = out.command
+        x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
+        y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
+        th += c.omega * dt
+    return th
+
+
+def test_a_searching_robot_looks_at_someone_moving_past_it() -> None:
+    """The walker ends at (~3.1, 3.6), up and to the left of the robot: the camera turns to them
+    (it may be the person); blind to people in the scan it keeps looking where the person was
+    last seen (straight ahead)."""
+    looked = _searching_while_someone_walks_past(PersonFollower(_room(), Config(), "omni"))
+    blind = PersonFollower(_room(), Config(), "omni")
+    blind.lidar_people.min_points = 10**6
+    ahead = _searching_while_someone_walks_past(blind)
+    assert looked > math.radians(60)
+    assert abs(ahead) < math.radians(10)
