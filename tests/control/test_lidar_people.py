@@ -219,9 +219,9 @@ def _one_wrong_depth_frame(follower: PersonFollower, bad_from: float, bad_to: fl
 
 
 def test_a_wrong_depth_frame_that_disagrees_with_the_scan_track_is_not_fused(monkeypatch) -> None:
-    import rldwa.control.follower as follower
-
     from dataclasses import replace
+
+    import rldwa.control.follower as follower
 
     # the fixed 1.5 m gate of before (no motion gate): the scan cross-check alone
     fixed = replace(Config(), target=replace(Config().target, gate_floor=1.5))

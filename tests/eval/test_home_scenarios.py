@@ -46,24 +46,42 @@ def test_random_sample_omni_rl() -> None:
 REAL = load_config({}, profile="real")
 #: Apartments per drive of the slow acceptance test (``RLDWA_APARTMENTS=4`` tries it on a few).
 APARTMENTS = int(os.environ.get("RLDWA_APARTMENTS", "500"))
+#: Worker processes of the slow tests (``RLDWA_JOBS``; default: every core).
+JOBS = int(os.environ.get("RLDWA_JOBS", str(os.cpu_count() or 1)))
+
+
+def _episode(job: tuple[str, int, str]):
+    name, seed, controller = job
+    scenario = load_scenario(name, seed=seed) if name == "random" else load_scenario(name)
+    return run_episode(scenario, controller, seed, REAL).metrics
+
+
+def _episodes(jobs: list[tuple[str, int, str]]) -> list:
+    if JOBS <= 1:
+        return [_episode(j) for j in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    with ProcessPoolExecutor(JOBS, mp_context=get_context("spawn")) as pool:
+        return list(pool.map(_episode, jobs, chunksize=1))
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
 def test_every_scenario_file(controller: str) -> None:
-    for name in list_scenarios():
-        for seed in range(7):
-            m = run_episode(load_scenario(name), controller, seed, REAL).metrics
-            if controller == "omni-rl":
-                _check(m)
-                assert m.final_person_distance_m <= NEAR_END, (name, seed, m.final_reason)
+    names = [n for n in list_scenarios() if n != "random"]
+    ms = _episodes([(n, seed, controller) for n in names for seed in range(7)])
+    print(f"\n{controller}: {follow_summary(ms)}")
+    if controller == "omni-rl":
+        for m in ms:
+            _check(m)
+            assert m.final_person_distance_m <= NEAR_END, (m.scenario, m.seed, m.final_reason)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
 def test_500_random_apartments(controller: str) -> None:
-    ms = [run_episode(load_scenario("random", seed=s), controller, s, REAL).metrics
-          for s in range(APARTMENTS)]
+    ms = _episodes([("random", s, controller) for s in range(APARTMENTS)])
     s = follow_summary(ms)
     print(f"\n{controller}: {s}")
     if controller == "omni-rl":
