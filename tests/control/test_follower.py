@@ -153,6 +153,30 @@ def test_a_single_false_detection_after_a_loss_is_not_taken_for_the_person() -> 
     assert e.x == pytest.approx(4.1) and e.age == 0.0
 
 
+def test_after_a_long_loss_one_detection_near_the_held_estimate_is_not_enough() -> None:
+    """random-11: the estimate held 9 s; one false detection 1.1 m from it (inside the
+    widened gate) restarted the track and the robot followed a phantom until it gave up."""
+    est = TargetEstimator(predict_horizon=1.0)
+    for k in range(10):
+        est.update(PersonMeasurement(0.1 * k, 0.0, 0.1 * k))
+    est.update(PersonMeasurement(1.9, 0.6, 9.0))
+    assert est.estimate(9.0).x == pytest.approx(0.9 + 1.0 * 1.0, abs=0.15)  # held, not moved
+    assert est.estimate(9.0).age > 8.0
+    est.update(PersonMeasurement(1.95, 0.6, 9.05))  # confirmed by the next frame
+    assert est.estimate(9.05).age == 0.0
+
+
+def test_two_detections_out_of_walking_reach_of_each_other_do_not_confirm_a_jump() -> None:
+    est = TargetEstimator(predict_horizon=1.0)
+    for k in range(10):
+        est.update(PersonMeasurement(0.1 * k, 0.0, 0.1 * k))
+    est.update(PersonMeasurement(4.0, 3.0, 6.0))
+    est.update(PersonMeasurement(4.8, 2.2, 6.1))  # 1.1 m from the first in 0.1 s: no one walks so
+    assert est.estimate(6.1).x < 2.0
+    est.update(PersonMeasurement(4.85, 2.2, 6.15))  # in walking reach of the one before: found
+    assert est.estimate(6.15).x == pytest.approx(4.85)
+
+
 def _walk(est: TargetEstimator, n: int, dt: float, v: float = 1.0) -> float:
     for k in range(n):
         est.update(PersonMeasurement(v * k * dt, 0.0, k * dt))

@@ -11,11 +11,13 @@ measurement (``gate_floor`` covers the measurement's own error: depth and pixel 
 shoulders/hips switch of C, gait sway). An isolated jump (a false detection, or a reading on a
 walker in front of or beside the target: ``real`` random-11 and random-18, omni-rl, one frame
 0.44-0.75 m off at 30 Hz, a target switch each under the fixed gate) is ignored; the track
-restarts there only when the next measurement confirms it (within ``gate`` of the first and
-``CONFIRM_WITHIN`` s after it), also once the estimate is older than ``predict_horizon`` (a
-person found again costs one more frame; before, a single false detection after a loss was
-taken at once and sent the robot to a phantom: ``real`` random-10, omni-rl, followed phantoms
-inside walls for 60 s).
+restarts there only when ``CONFIRM_HITS`` measurements confirm it (each within the motion gate
+of the one before, all within ``CONFIRM_WITHIN`` s of the first), also once the estimate is
+older than ``predict_horizon``, whatever the distance (a person found again costs one more
+frame). A single false detection after a loss, taken at once, sent the robot to a phantom
+(``real`` random-10, omni-rl, followed phantoms inside walls for 60 s; random-11, one false
+detection 1.1 m from an estimate held for 9 s, inside the gate, did the same). Three hits
+instead of two were not needed there and broke the re-acquisition of the h4 door test (diff).
 
 While the person is unseen the estimate is extrapolated with the last velocity for at most
 ``predict_horizon`` seconds and then held, so a person who disappears behind a door is still
@@ -32,8 +34,10 @@ import numpy as np
 
 from rldwa.types import Odometry, PersonMeasurement
 
-#: A jump is confirmed only by a measurement this soon after it, s (a few frames).
+#: A jump is confirmed only by measurements this soon after its first, s (a few frames).
 CONFIRM_WITHIN = 1.0
+#: Measurements of a jump, each in walking reach of the one before, that confirm it.
+CONFIRM_HITS = 2
 
 
 class TargetEstimate(NamedTuple):
@@ -96,8 +100,7 @@ class TargetEstimator:
         self._x = np.zeros(2)
         self._v = np.zeros(2)
         self._t: float | None = None
-        self._jump: np.ndarray | None = None
-        self._jump_t = -math.inf
+        self._jumps: list[tuple[float, np.ndarray]] = []
         self.last_seen: float | None = None
 
     @property
@@ -120,13 +123,16 @@ class TargetEstimator:
         pred = self._x + self._v * min(dt, self.predict_horizon)
         r = zx - pred
         gate = self.motion_gate(dt)
-        if float(np.hypot(*r)) > gate:
-            jump, jump_t = self._jump, self._jump_t
-            self._jump, self._jump_t = zx, float(z.stamp)
-            if jump is None or float(np.hypot(*(zx - jump))) > self.gate or \
-                    float(z.stamp) - jump_t > CONFIRM_WITHIN:
-                return  # unconfirmed: a false detection until the next one agrees
-        self._jump = None
+        if float(np.hypot(*r)) > gate or dt > self.predict_horizon:
+            t = float(z.stamp)
+            chain = self._jumps
+            if chain and (t - chain[0][0] > CONFIRM_WITHIN or float(np.hypot(
+                    *(zx - chain[-1][1]))) > self.motion_gate(t - chain[-1][0])):
+                chain.clear()  # does not continue the chain: a new candidate
+            chain.append((t, zx))
+            if len(chain) < CONFIRM_HITS:
+                return  # unconfirmed: a false detection until enough agree
+        self._jumps.clear()
         if float(np.hypot(*r)) > gate or dt > self.predict_horizon:
             self._x, self._v = zx, np.zeros(2)
         elif dt > 0:
