@@ -84,3 +84,16 @@ def test_prediction_is_capped_at_the_person_speed(rng, rate):
     loc = PersonLocalizer(CAM.config, max_person_speed=rate or 1e-9)
     _run(loc, [[(3.0 - 0.2 * k, 0.0, RED)] for k in range(6)], rng, with_appearance=False)
     assert np.hypot(*loc._velocity) <= (rate or 1e-9) + 1e-9
+
+
+def test_a_target_lost_for_long_is_found_again_though_its_last_velocity_pointed_away(rng):
+    """random-22: the target hurried off toward -y (the velocity estimate at its 1.5 m/s cap)
+    and came back 10 s later 1 m behind where it was lost; the prediction extrapolated for the
+    whole loss lay 15 m away and receded as fast as the gate grew, so the person was never
+    found again. It moves on for PREDICT_FOR s only."""
+    walk = [[(3.0, 0.8 - 0.1 * k, RED)] for k in range(12)]
+    frames = walk + [[]] * 200 + [[(3.0, 0.7, RED)]] * 8
+    loc = PersonLocalizer(CAM.config)
+    ms = _run(loc, frames, rng, with_appearance=True)
+    back = [m for m in ms[-5:] if m is not None]
+    assert back and all(abs(m.y - 0.7) < 0.15 for m in back)

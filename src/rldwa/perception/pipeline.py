@@ -21,7 +21,10 @@
      is considered; a coasting frame gives no measurement;
    - once SORT deletes it, the lock goes to the reported track whose measured position is
      nearest the target's **predicted** position (the last locked position moved on at the
-     target's smoothed velocity, at most ``max_person_speed``), within
+     target's smoothed velocity, at most ``max_person_speed``, for at most ``PREDICT_FOR`` s:
+     beyond that the direction is unknown; extrapolated for the whole loss, a wrong-way velocity
+     moved the prediction away as fast as the gate grew and the person, seen again 1 m in front
+     of the robot, was never re-acquired: ``real`` random-22, omni-rl, 60 s), within
      ``reacquire_gate + max_person_speed * elapsed`` (m), and, when the host passes appearance
      signatures (``appearance``: e.g. the torso colour histogram of
      :mod:`rldwa.perception.appearance` on real frames), whose signature lies within
@@ -67,6 +70,8 @@ from rldwa.types import PersonMeasurement
 
 #: Default distance from the chest surface seen at C to the body axis, m (half a chest depth).
 SURFACE_OFFSET = 0.11
+#: The predicted position of a lost target moves on with its velocity for at most this long, s.
+PREDICT_FOR = 1.0
 
 
 class TrackedDetection(NamedTuple):
@@ -305,7 +310,7 @@ class PersonLocalizer:
             return 0.0
         elapsed = max(stamp - self._last_stamp, 0.0)
         gate = self.reacquire_gate + self.max_person_speed * elapsed
-        predicted = self._last_xy + self._velocity * elapsed
+        predicted = self._last_xy + self._velocity * min(elapsed, PREDICT_FOR)
         cost = float(np.hypot(*(p - predicted))) / gate
         if cost > 1.0:
             return math.inf
@@ -392,4 +397,4 @@ class PersonLocalizer:
         return PersonMeasurement(float(p[0]), float(p[1]), float(stamp), int(track_id))
 
 
-__all__ = ["SURFACE_OFFSET", "PersonLocalizer", "TrackedDetection"]
+__all__ = ["PREDICT_FOR", "SURFACE_OFFSET", "PersonLocalizer", "TrackedDetection"]
