@@ -208,5 +208,7 @@ def test_the_motion_gate_widens_with_the_time_unseen() -> None:
     assert est.motion_gate(0.1) == pytest.approx(0.5)
     assert est.motion_gate(10.0) == pytest.approx(1.5)
     t = _walk(est, 10, 0.1, v=0.0)  # standing at the origin
-    est.update(PersonMeasurement(0.8, 0.0, t + 0.5))  # stepped 0.8 m while unseen for 0.5 s
-    assert est.estimate(t + 0.5).x > 0.3  # plausible: fused
+    est.update(PersonMeasurement(0.8, 0.0, t + 0.5))  # stepped 0.8 m while unseen for 0.5 s:
+    assert est.estimate(t + 0.5).x == 0.0  # plausible, but more than one frame explains
+    est.update(PersonMeasurement(0.82, 0.0, t + 0.55))  # the next frame agrees: fused
+    assert est.estimate(t + 0.55).x > 0.3

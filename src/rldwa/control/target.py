@@ -18,6 +18,9 @@ frame). A single false detection after a loss, taken at once, sent the robot to 
 (``real`` random-10, omni-rl, followed phantoms inside walls for 60 s; random-11, one false
 detection 1.1 m from an estimate held for 9 s, inside the gate, did the same). Three hits
 instead of two were not needed there and broke the re-acquisition of the h4 door test (diff).
+After a gap in the measurements, one farther from the prediction than a person moves in
+``FRAME_GAP`` needs the same confirmation: a single frame can move the estimate only by what
+one frame can explain.
 
 While the person is unseen the estimate is extrapolated with the last velocity for at most
 ``predict_horizon`` seconds and then held, so a person who disappears behind a door is still
@@ -38,6 +41,11 @@ from rldwa.types import Odometry, PersonMeasurement
 CONFIRM_WITHIN = 1.0
 #: Measurements of a jump, each in walking reach of the one before, that confirm it.
 CONFIRM_HITS = 2
+#: After a gap, a measurement farther from the prediction than the motion gate of this gap (s)
+#: needs a confirmation too (inside the wider gate of the whole gap: ``real`` random-18, one
+#: false detection 0.7 m from an estimate unseen for 1 s, between the target and a walker,
+#: moved the estimate onto the walker).
+FRAME_GAP = 0.1
 
 
 class TargetEstimate(NamedTuple):
@@ -123,7 +131,9 @@ class TargetEstimator:
         pred = self._x + self._v * min(dt, self.predict_horizon)
         r = zx - pred
         gate = self.motion_gate(dt)
-        if float(np.hypot(*r)) > gate or dt > self.predict_horizon:
+        dist = float(np.hypot(*r))
+        if dist > gate or dt > self.predict_horizon or (
+                self.gate_floor is not None and dist > self.motion_gate(min(dt, FRAME_GAP))):
             t = float(z.stamp)
             chain = self._jumps
             if chain and (t - chain[0][0] > CONFIRM_WITHIN or float(np.hypot(
@@ -133,7 +143,7 @@ class TargetEstimator:
             if len(chain) < CONFIRM_HITS:
                 return  # unconfirmed: a false detection until enough agree
         self._jumps.clear()
-        if float(np.hypot(*r)) > gate or dt > self.predict_horizon:
+        if dist > gate or dt > self.predict_horizon:
             self._x, self._v = zx, np.zeros(2)
         elif dt > 0:
             self._x = pred + self.alpha * r
