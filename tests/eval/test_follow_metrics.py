@@ -88,3 +88,26 @@ def test_crossings_count_walkers_entering_between_robot_and_person() -> None:
     assert crossings(robot, person, lingering[:, None, :]) == 1  # stays in between: once
     both = np.stack((across, behind), axis=1)
     assert crossings(robot, person, both) == 1
+
+
+def test_follow_summary_counts_runs_and_applies_issue_10s_thresholds() -> None:
+    from types import SimpleNamespace
+
+    from rldwa.eval.follow_metrics import NEAR_END, follow_summary
+
+    def run(wall=0, contact=0, end=1.0, switches=0, crossings=0):
+        return SimpleNamespace(wall_collisions=wall, person_contacts=contact,
+                               final_person_distance_m=end, target_switches=switches,
+                               crossings=crossings)
+
+    runs = [run(end=NEAR_END, crossings=60), run(end=1.0, switches=1, crossings=40)]
+    runs += [run() for _ in range(18)]
+    s = follow_summary(runs)
+    assert (s.runs, s.wall, s.contact, s.near, s.switches, s.crossings) == (20, 0, 0, 20, 1, 100)
+    assert s.near_fraction == 1.0 and s.switches_per_100 == 1.0
+    assert s.meets_issue_10()  # ending at exactly 1.5 m is near; 1 per 100 crossings is allowed
+    assert not follow_summary([*runs, run(switches=1)]).meets_issue_10()  # 2 per 100
+    assert not follow_summary([*runs, run(contact=3)]).meets_issue_10()
+    assert not follow_summary([*runs, run(wall=1)]).meets_issue_10()
+    far = [*runs[:18], run(end=1.51), run(end=2.0)]  # 18 of 20 near: 90 %
+    assert follow_summary(far).near == 18 and not follow_summary(far).meets_issue_10()
