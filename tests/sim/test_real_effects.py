@@ -159,6 +159,25 @@ def test_gait_speed_jitter_and_stops():
     assert 0.02 < np.mean(speed == 0) < 0.12   # about rate x length = 5 % standing
 
 
+def test_with_gait_the_duration_counts_in_the_persons_own_time():
+    """Stops and slow stretches do not shorten the walk: the run lasts until the person's
+    route time reaches the duration (at most GAIT_EXTRA s longer)."""
+    from rldwa.sim.simulator import GAIT_EXTRA
+
+    sc = _open_world([(3.0, 5.0), (12.0, 5.0)], duration=20.0)  # 18 s of walk, 2 s margin
+    slow = merge_config(Config(), {"person": {"stop_rate_hz": 0.2, "stop_s": 2.0}})
+    sim = Simulator(sc, slow, rng=np.random.default_rng(1))
+    while not sim.done:
+        sim.step(Command(0.0, 0.0, 0.0))  # a standing robot: the run ends on the duration
+    t = sim.time
+    assert sim.walker.warp(t)[0] == pytest.approx(20.0, abs=0.06)
+    assert 21.0 < t < 20.0 + GAIT_EXTRA  # the stops took ~ a third of the time
+    plain = Simulator(sc, Config(), rng=np.random.default_rng(1))
+    while not plain.done:
+        plain.step(Command(0.0, 0.0, 0.0))
+    assert plain.time == pytest.approx(20.0, abs=0.06)
+
+
 def test_lidar_scans_at_its_rate_with_relative_noise():
     sc = _open_world([[3.0, 5.0], [3.0, 5.0]])
     cfg = load_config({"sim": {"perception": "ideal"},

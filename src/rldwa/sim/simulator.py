@@ -27,7 +27,12 @@ One :meth:`Simulator.step` advances the world by ``config.sim.dt`` (0.05 s, 20 H
 
 The run is :attr:`~Simulator.done` when ``time >= scenario.duration``, or when the person has
 finished its route and the robot has been nearly still (``|(vx, vy)| < 0.05`` m/s) for 2 s
-(``navigation.still_speed`` and ``navigation.settle_time``).
+(``navigation.still_speed`` and ``navigation.settle_time``). With gait effects the duration is
+counted in the person's own route time (:meth:`~rldwa.sim.gait.GaitPerson.warp`), at most
+``GAIT_EXTRA`` s beyond it: a scenario's duration is its walk plus a margin, and unscripted
+stops and slow stretches must not eat the margin (``real`` random-48 and -61: the person was
+still walking 1-2 m short of the route's end when the run stopped, and "ended within 1.5 m"
+measured the following lag).
 
 Random draws, in order per step: ``beams`` standard normals (LiDAR), then, only while visible,
 ``ideal``: 2 normals; ``keypoints``: 34 normals (pixel noise) and 17 uniforms (drop-outs), then
@@ -77,6 +82,9 @@ from rldwa.sim.records import Observation, SimLog
 from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MissChain
 from rldwa.types import Command, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.scenario import Scenario
+
+#: Under gait effects a run may last this much longer than ``scenario.duration``, s.
+GAIT_EXTRA = 30.0
 
 
 class Simulator:
@@ -187,11 +195,15 @@ class Simulator:
 
     @property
     def done(self) -> bool:
-        """Duration reached, or the person finished and the robot has settled for 2 s."""
-        return (
-            self._time >= self.scenario.duration - 1e-9
-            or self._still_time >= self.config.navigation.settle_time - 1e-9
-        )
+        """Duration reached (in the person's route time under gait effects, module docstring),
+        or the person finished and the robot has settled for 2 s."""
+        limit = self.scenario.duration - 1e-9
+        if isinstance(self.walker, GaitPerson):
+            over = self.walker.warp(self._time)[0] >= limit or \
+                self._time >= limit + GAIT_EXTRA
+        else:
+            over = self._time >= limit
+        return over or self._still_time >= self.config.navigation.settle_time - 1e-9
 
     @property
     def observation(self) -> Observation:
@@ -262,6 +274,7 @@ class Simulator:
         if self._effects:
             self._fx = np.random.default_rng(int(self._rng.integers(0, 2**63)))
             if has_gait(self.config.person) and self.walker is not None:
+                # (beyond this horizon the warp goes on at f = 1: the draws stay those of before)
                 self.walker = GaitPerson(self.person, self.config.person, self._fx,
                                          self.scenario.duration + 10.0)
                 self.people.walkers[0] = ScriptedWalker.of(self.walker)
