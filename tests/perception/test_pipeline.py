@@ -133,6 +133,25 @@ def test_reacquires_the_target_not_the_distractor(rng):
     assert loc.locked_id is not None and loc.locked_id != first_id  # a new track, re-acquired
 
 
+def test_the_first_lock_moves_to_the_person_in_front_when_they_were_missed_at_first(rng):
+    """random-42: the target, in front of the robot, was missed in the first frame, and a walker
+    18 deg to the side took the first lock; it moves to the person in front when they appear
+    (within START_WAIT), and from then on only the target is measured."""
+    pose = Pose2D(0.0, 0.0, 0.0)
+    loc = PersonLocalizer(CAM.config)
+    target, other = (1.3, 0.0, math.pi), (3.9, 1.25, math.pi)
+    ms = [loc.update(*_frame(pose, [other] if k == 0 else [target, other], rng), pose, 0.033 * k)
+          for k in range(15)]
+    assert ms[0] is not None and abs(ms[0].y - 1.25) < 0.1  # the walker, the only one seen
+    later = [m for m in ms[4:] if m is not None]
+    assert len(later) >= 8 and all(abs(m.y) < 0.1 and abs(m.x - 1.3) < 0.1 for m in later)
+    # after START_WAIT a lock to the side stays where it is
+    loc = PersonLocalizer(CAM.config)
+    ms = [loc.update(*_frame(pose, [other] if k < 40 else [target, other], rng), pose, 0.033 * k)
+          for k in range(50)]
+    assert all(abs(m.y - 1.25) < 0.1 for m in ms[42:] if m is not None)
+
+
 def test_reset_forgets_the_lock(rng):
     pose = Pose2D(0.0, 0.0, 0.0)
     loc = PersonLocalizer(CAM.config)

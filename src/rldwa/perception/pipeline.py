@@ -16,7 +16,9 @@
 3. the followed person is one track id, the **lock**:
 
    - at start the reported track whose box centre is nearest the image centre column (the robot
-     is started facing the person it must follow);
+     is started facing the person it must follow); for the first ``START_WAIT`` s after
+     someone was first seen, a lock farther than ``START_HALF_ANGLE`` from the centre moves to a
+     track that appears within it;
    - while the locked track lives (reported, or coasting up to SORT's ``max_age``) nothing else
      is considered; a coasting frame gives no measurement;
    - once SORT deletes it, the lock goes to the reported track whose measured position is
@@ -70,6 +72,12 @@ from rldwa.types import PersonMeasurement
 
 #: Default distance from the chest surface seen at C to the body axis, m (half a chest depth).
 SURFACE_OFFSET = 0.11
+#: For this long after the first detection (s), a first lock on a track farther than
+#: ``START_HALF_ANGLE`` (rad) from the image centre moves to a track within it when one appears
+#: (the robot starts facing the person). random-42, omni-rl: the target was missed in the first
+#: frame and a walker 18 deg to the side kept the lock (7 target switches in the run).
+START_WAIT = 1.0
+START_HALF_ANGLE = math.radians(12.0)
 #: The predicted position of a lost target moves on with its velocity for at most this long, s.
 PREDICT_FOR = 1.0
 
@@ -175,6 +183,7 @@ class PersonLocalizer:
         self._locked: int | None = None
         self._last_xy: np.ndarray | None = None
         self._last_stamp = -math.inf
+        self._first_frame: float | None = None  # stamp of the first frame with a detection
         self._velocity = np.zeros(2)  # smoothed target velocity, m/s
         self._signature: np.ndarray | None = None
         self._look: np.ndarray | None = None  # the emitted frame's signature
@@ -295,6 +304,8 @@ class PersonLocalizer:
                 located[j] = self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
             return located[j]
 
+        if self._last_xy is None and len(dets) and self._first_frame is None:
+            self._first_frame = float(stamp)  # before the first lock: when someone was first seen
         out = self._select(ids, tracks, centre_col, measure, look, stamp, robot_pose)
         self.others = []
         if self.report_others:
@@ -332,6 +343,16 @@ class PersonLocalizer:
         robot_pose: tuple[float, float, float],
     ) -> PersonMeasurement | None:
         """The lock and the followed person's measurement (module docstring, step 3)."""
+        if (self._locked is not None and len(ids) > 1 and self._first_frame is not None
+                and float(stamp) - self._first_frame < START_WAIT):
+            off = np.abs(0.5 * (tracks[:, 0] + tracks[:, 2]) - centre_col)
+            near = self.camera.fx * math.tan(START_HALF_ANGLE)
+            mine = np.flatnonzero(ids == self._locked)
+            best = int(np.argmin(off))
+            if int(ids[best]) != self._locked and off[best] <= near and (
+                    not len(mine) or off[mine[0]] > near):
+                self._locked, self._last_xy, self._signature = None, None, None  # start over
+                self._velocity = np.zeros(2)
         if self._locked is not None:
             hit = np.flatnonzero(ids == self._locked)
             if len(hit):
@@ -397,4 +418,5 @@ class PersonLocalizer:
         return PersonMeasurement(float(p[0]), float(p[1]), float(stamp), int(track_id))
 
 
-__all__ = ["PREDICT_FOR", "SURFACE_OFFSET", "PersonLocalizer", "TrackedDetection"]
+__all__ = ["PREDICT_FOR", "START_HALF_ANGLE", "START_WAIT", "SURFACE_OFFSET", "PersonLocalizer",
+           "TrackedDetection"]
