@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,8 +35,33 @@ LIMITS: dict[str, tuple[float, float]] = {
     "eps0": (0, 1), "eps_decay": (1e-9, 1), "eps_min": (0, 1), "start_every": (1, 1e9),
     "episode_steps": (1, 1e6), "learning_rate": (1e-12, 1), "gamma": (0, 1), "tau": (0, 1),
     "torch_threads": (1, 1024), "checkpoint_every": (1, 1e9), "val_every": (0, 1e9),
-    "val_worlds": (1, 1000), "val_steps": (1, 1e6),
+    "val_worlds": (1, 1000), "val_steps": (1, 1e6), "val_min_view": (0, 1),
 }
+
+#: Placements a validation condition may name (``<sync>@<latency>s``), and its latency bound, s.
+VAL_SYNCS = ("capture", "latest")
+VAL_MAX_LATENCY_S = 1.0
+
+
+def parse_val_condition(name: str) -> dict[str, Any]:
+    """The config changes of one validation condition (:attr:`TrainPreset.val_conditions`).
+
+    ``"profile"`` is the training profile as it is (``{}``); ``"<sync>@<latency>s"`` (e.g.
+    ``"latest@0.25s"``) sets ``perception.sync`` and ``perception.latency_s`` (s, 0-1).
+
+    Raises
+    ------
+    RldwaError
+        Any other name.
+    """
+    if name == "profile":
+        return {}
+    pattern = "(" + "|".join(VAL_SYNCS) + r")@([0-9]*\.?[0-9]+)s"
+    m = re.fullmatch(pattern, name) if isinstance(name, str) else None
+    if m is None or not 0.0 <= float(m.group(2)) <= VAL_MAX_LATENCY_S:
+        raise RldwaError(f"preset val_conditions: {str(name)[:40]!r} is not 'profile' or "
+                         f"'<capture|latest>@<0-{VAL_MAX_LATENCY_S:g}>s'")
+    return {"perception.sync": m.group(1), "perception.latency_s": float(m.group(2))}
 
 
 @dataclass(frozen=True)
@@ -78,7 +104,21 @@ class TrainPreset:
         paper scenarios) and scores the mean training reward per step; the exported policy is
         the best-scoring one (SAC's greedy policy fluctuates between updates).
     val_worlds, val_steps : int
-        Size of the validation.
+        Size of the validation (apartments, steps per run of 0.05 s).
+    val_conditions : tuple of str
+        Perception conditions of a validation under domain randomisation
+        (:func:`parse_val_condition`: ``"profile"`` or ``"<sync>@<latency>s"``). With
+        ``val_paired`` every apartment runs under every condition (``val_worlds x
+        len(val_conditions)`` runs); otherwise apartment ``i`` runs under condition ``i mod
+        len(val_conditions)`` (the rule before session 6). Without randomisation the
+        validation uses the profile only.
+    val_paired : bool
+        Every apartment under every condition (the score then compares checkpoints on the same
+        runs; see :mod:`rldwa.rl.validation`).
+    val_min_view : float
+        Keep only validation apartments where a ground-truth reference sees the person at least
+        this fraction of ``val_steps`` (0: any apartment;
+        :func:`rldwa.rl.validation.validation_worlds`).
     note : str
         Why these settings.
     """
@@ -104,6 +144,9 @@ class TrainPreset:
     val_every: int = 0
     val_worlds: int = 3
     val_steps: int = 600
+    val_conditions: tuple[str, ...] = ("profile", "latest@0.25s")
+    val_paired: bool = False
+    val_min_view: float = 0.0
     note: str = ""
 
     def __post_init__(self) -> None:
@@ -111,11 +154,18 @@ class TrainPreset:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
                 raise RldwaError(f"preset {name} must lie in [{lo:g}, {hi:g}], got {v!r}"[:160])
+        if not (isinstance(self.val_conditions, tuple) and 1 <= len(self.val_conditions) <= 8):
+            raise RldwaError("preset val_conditions must be a tuple of 1-8 condition names")
+        for c in self.val_conditions:
+            parse_val_condition(c)
+        if not isinstance(self.val_paired, bool):
+            raise RldwaError("preset val_paired must be true or false")
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready dict."""
         d = dataclasses.asdict(self)
         d["net_arch"] = list(self.net_arch)
+        d["val_conditions"] = list(self.val_conditions)
         return d
 
 
@@ -141,6 +191,11 @@ PRESETS: dict[str, TrainPreset] = {
         torch_threads=1,
         checkpoint_every=1000,
         val_every=1000,
+        val_worlds=12,
+        val_steps=500,
+        val_conditions=("profile", "latest@0.25s"),
+        val_paired=True,
+        val_min_view=0.95,
         note="measured on this 2-core CPU (see DESIGN/README): one update per step at batch 256 "
         "reached a better policy per wall-second than batch 64/128 or one update every two "
         "steps; the greedy policy fluctuates between updates, so it is validated every 1000 "
@@ -151,7 +206,13 @@ PRESETS: dict[str, TrainPreset] = {
         "randomisation a step costs ~2x the ideal one (30 Hz timed perception, the tracker, "
         "validation on the perceived estimate), and the best validation of 9000-step runs came "
         "at 5000 (latency obs, DR) and 6000 (paper obs, ideal), so 6000 exports the same "
-        "policies within the 10-minute budget",
+        "policies within the 10-minute budget; validation (session 6): 12 followable "
+        "apartments (a ground-truth reference sees the person >= 95 % of 500 steps) each under "
+        "the profile and latest@0.25s, because 3 apartments cycling the two conditions chose "
+        "step 5000 of a 30000-step run whose final weights were better on every card check but "
+        "one: on unfiltered apartments the same policy's mean reward varied 0.15-0.56 with the "
+        "placement alone (the person lost behind walls); ~12000 validation steps, ~15-20 s "
+        "here, against ~90 s per 1000 training steps",
     ),
 }
 
@@ -189,6 +250,14 @@ def preset_from_dict(data: Any) -> TrainPreset:
                     and all(isinstance(n, int) and 0 < n <= 65536 for n in v)):
                 raise RldwaError("checkpoint preset net_arch must be a list of 1-16 widths")
             clean[k] = tuple(v)
+        elif k == "val_conditions":
+            if not (isinstance(v, list) and all(isinstance(c, str) for c in v)):
+                raise RldwaError("checkpoint preset val_conditions must be a list of names")
+            clean[k] = tuple(v)
+        elif want is bool:
+            if not isinstance(v, bool):
+                raise RldwaError(f"checkpoint preset {k} has the wrong type")
+            clean[k] = v
         elif want is float and isinstance(v, (int, float)) and not isinstance(v, bool):
             clean[k] = float(v)
         elif isinstance(v, want) and not isinstance(v, bool):

@@ -34,7 +34,7 @@ from rldwa.rl.validation import (
     evaluate_policy_card,
     evaluate_policy_latency,
     validation_configs,
-    validation_reward,
+    validation_score,
     validation_worlds,
 )
 
@@ -281,7 +281,7 @@ def train(
     ckpt = read_checkpoint(out, state) if state else None
     wall_before = _number(state.get("wall_time_s", 0.0)) if state else 0.0
     raw_env, env = _make_env(obs, p, seed, navigator_factory, config, randomize)
-    val_configs = validation_configs(raw_env, randomize)
+    val_configs = validation_configs(raw_env, randomize, p.val_conditions)
     tb = str(out / "tb") if tensorboard else None
     if mirror is None:
         mirror = state.get("mirror") is True if state else True
@@ -308,23 +308,36 @@ def train(
         return wall_before + time.perf_counter() - t0
 
     last_ckpt: list[Path | None] = [None]
-    best, history = _validation_record(state)
-    val_worlds = validation_worlds(seed, p.val_worlds) if p.val_every > 0 else []
+    best, history, detail = _validation_record(state)
+    val_worlds = (validation_worlds(seed, p.val_worlds, p.val_min_view, p.val_steps,
+                                    navigator_factory) if p.val_every > 0 else [])
     best_path = ckpt_dir(out) / "best_policy.npz"
+    val_names = list(p.val_conditions) if randomize else ["profile"]
 
     def checkpoint(at_episode_start: bool) -> None:
         last_ckpt[0] = save_checkpoint(model, raw_env, out, {
-            **base_state, "wall_time_s": wall(), "best": best, "val_history": history},
+            **base_state, "wall_time_s": wall(), "best": best, "val_history": history,
+            "val_detail": detail},
             at_episode_start)
 
     def validate() -> None:
         from rldwa.rl.policy import from_sb3
 
         pol = from_sb3(model, {"obs": _obs_card(obs, env), "inference": inference})
-        score = validation_reward(pol, val_worlds, p.val_steps, navigator_factory, val_configs)
-        history.append([int(model.num_timesteps), round(score, 5)])
+        t = time.perf_counter()
+        res = validation_score(pol, val_worlds, p.val_steps, navigator_factory, val_configs,
+                               p.val_paired)
+        score, step = res["score"], int(model.num_timesteps)
+        history.append([step, round(score, 5)])
+        detail.append({"step": step, "score": round(score, 5),
+                       "wall_s": round(time.perf_counter() - t, 2),
+                       "conditions": {val_names[int(k)] if int(k) < len(val_names) else k: v
+                                      for k, v in res["conditions"].items()}})
+        # every validated policy is kept, so that another rule can choose after the run
+        (ckpt_dir(out) / "validated").mkdir(parents=True, exist_ok=True)
+        pol.save(ckpt_dir(out) / "validated" / f"step_{step:09d}.npz")
         if not best or score > best["reward"]:
-            best.update(step=int(model.num_timesteps), reward=score)
+            best.update(step=step, reward=score)
             pol.save(best_path)
 
     remaining = p.total_steps - int(model.num_timesteps)
@@ -377,9 +390,15 @@ def train(
         # the checks below build its observation and inference from it
         policy.card = {"obs": card["obs"], "inference": inference}
         card["selection"] = {
-            "rule": f"best mean validation reward per step ({p.val_worlds} procedural apartments, "
-                    f"{p.val_steps} steps each, every {p.val_every} steps)",
+            "rule": f"best mean validation reward per step ({p.val_worlds} procedural apartments"
+                    + (f" where a ground-truth reference sees the person >= {p.val_min_view:g} "
+                       "of the time" if p.val_min_view > 0 else "")
+                    + f", {p.val_steps} steps each, "
+                    + (f"each under {', '.join(val_names)}" if p.val_paired and
+                       len(val_names) > 1 else f"cycling {', '.join(val_names)}")
+                    + f", every {p.val_every} steps and at the end)",
             "step": best["step"], "reward": round(best["reward"], 5), "history": history,
+            "detail": detail,
         }
     if evaluate:
         card["evaluation"] = evaluate_policy_card(policy, eval_scenarios, navigator_factory)
@@ -396,19 +415,25 @@ def _number(x: Any) -> float:
     return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else 0.0
 
 
-def _validation_record(state: dict[str, Any] | None) -> tuple[dict[str, Any], list[list[float]]]:
-    """``best`` and ``val_history`` of a checkpoint's state, type-checked (JSON from a file)."""
+def _validation_record(
+    state: dict[str, Any] | None,
+) -> tuple[dict[str, Any], list[list[float]], list[dict[str, Any]]]:
+    """``best``, ``val_history`` and ``val_detail`` of a checkpoint's state, type-checked
+    (JSON from a file; ``val_detail`` is absent from checkpoints before session 6)."""
     if not state:
-        return {}, []
+        return {}, [], []
     best, hist = state.get("best", {}), state.get("val_history", [])
     ok = isinstance(best, dict) and (not best or (
         isinstance(best.get("step"), int) and isinstance(best.get("reward"), (int, float))))
     ok = ok and isinstance(hist, list) and all(
         isinstance(h, list) and len(h) == 2 and isinstance(h[0], int)
         and isinstance(h[1], (int, float)) for h in hist)
+    detail = state.get("val_detail", [])
+    ok = ok and isinstance(detail, list) and all(
+        isinstance(d, dict) and isinstance(d.get("step"), int) for d in detail)
     if not ok:
-        raise RldwaError("checkpoint state: best / val_history are malformed")
-    return dict(best), [list(h) for h in hist]
+        raise RldwaError("checkpoint state: best / val_history / val_detail are malformed")
+    return dict(best), [list(h) for h in hist], [dict(d) for d in detail]
 
 
 def _obs_card(obs: str, env: Any) -> dict[str, Any]:
