@@ -88,6 +88,15 @@ def test_tiny_run_checkpoints_resumes_and_exports(tmp_path: Path) -> None:
     assert [h[0] for h in sel["history"]] == [100, 150, 200, 260]  # resumed history kept
     assert sel["reward"] == max(h[1] for h in sel["history"])
     assert sel["step"] in (100, 150, 200, 260)
+    # every validation's figures are kept (state and card) with its weights, for a later choice
+    assert [d["step"] for d in state2["val_detail"]] == [100, 150, 200, 260]
+    assert [d["score"] for d in sel["detail"]] == [h[1] for h in sel["history"]]
+    assert set(sel["detail"][0]["conditions"]) == {"profile"}  # ground truth, no DR
+    assert {"reward", "dtheta_mae_deg", "domega_abs_mean", "in_view"} <= set(
+        sel["detail"][0]["conditions"]["profile"])
+    kept = sorted(p.name for p in (out / "checkpoints" / "validated").glob("*.npz"))
+    assert kept == [f"step_{n:09d}.npz" for n in (100, 150, 200, 260)]
+    assert NumpyPolicy.load(out / "checkpoints" / "validated" / kept[-1]).net_arch == [16, 16]
 
     # The final weights, exported without selection, equal the torch deterministic action.
     model = _final_model(out)

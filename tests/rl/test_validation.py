@@ -1,0 +1,111 @@
+"""The training's validation: conditions named in the preset, followable apartments, paired runs
+(short runs: a few dozen steps)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from rldwa.config import load_config
+from rldwa.control.policy import NumpyPolicy, default_policy_path
+from rldwa.errors import RldwaError
+from rldwa.rl.presets import PRESETS, get_preset, parse_val_condition, preset_from_dict
+from rldwa.rl.validation import (
+    validation_configs,
+    validation_reward,
+    validation_score,
+    validation_worlds,
+)
+
+
+def test_condition_names() -> None:
+    assert parse_val_condition("profile") == {}
+    assert parse_val_condition("latest@0.25s") == {"perception.sync": "latest",
+                                                   "perception.latency_s": 0.25}
+    assert parse_val_condition("capture@0s")["perception.latency_s"] == 0.0
+    for bad in ("latest", "latest@2s", "later@0.1s", "latest@-1s", "latest@0.1"):
+        with pytest.raises(RldwaError, match="val_conditions"):
+            parse_val_condition(bad)
+
+
+def test_preset_knobs_are_checked_and_round_trip() -> None:
+    q = PRESETS["quick"]
+    assert q.val_paired and q.val_min_view == 0.95 and "latest@0.25s" in q.val_conditions
+    assert preset_from_dict(q.to_dict()) == q
+    with pytest.raises(RldwaError, match="val_min_view"):
+        get_preset("quick", val_min_view=1.5)
+    with pytest.raises(RldwaError, match="val_conditions"):
+        get_preset("quick", val_conditions=())
+    with pytest.raises(RldwaError, match="val_conditions"):
+        get_preset("quick", val_conditions=("latest@3s",))
+    with pytest.raises(RldwaError, match="val_paired"):
+        get_preset("quick", val_paired=1)
+    # a checkpoint from before these knobs validates as it did: 3 apartments, cycled, no filter
+    old = {k: v for k, v in q.to_dict().items()
+           if k not in ("val_conditions", "val_paired", "val_min_view")}
+    legacy = preset_from_dict({**old, "val_worlds": 3})
+    assert not legacy.val_paired and legacy.val_min_view == 0.0
+    with pytest.raises(RldwaError, match="val_paired has the wrong type"):
+        preset_from_dict({**q.to_dict(), "val_paired": "yes"})
+    with pytest.raises(RldwaError, match="val_conditions must be a list"):
+        preset_from_dict({**q.to_dict(), "val_conditions": [1]})
+
+
+def test_configs_follow_the_named_conditions() -> None:
+    cfg = load_config(None, profile="real")
+    env = SimpleNamespace(config=cfg, perceive=True)
+    got = validation_configs(env, True, ("profile", "latest@0.2s", "capture@0s"))
+    assert [c.perception.sync for c, _ in got] == [cfg.perception.sync, "latest", "capture"]
+    assert [c.perception.latency_s for c, _ in got] == [cfg.perception.latency_s, 0.2, 0.0]
+    assert all(p for _, p in got)
+    assert validation_configs(env, False, ("latest@0.2s",)) == [(cfg, True)]  # no DR: profile
+    assert validation_configs(SimpleNamespace(config=cfg, perceive=False), False) is None
+
+
+def test_followable_worlds_are_the_first_candidates_passing_the_reference() -> None:
+    import numpy as np
+
+    from rldwa.control.heading import ProportionalHeading
+    from rldwa.rl.evaluate_heading import run_heading
+    from rldwa.rl.validation import REFERENCE_GAIN
+
+    plain = validation_worlds(0, 6)
+    view = [run_heading(ProportionalHeading(gain=REFERENCE_GAIN), w, seed=i, max_steps=40)
+            ["in_view_fraction"] for i, w in enumerate(plain)]
+    cut = sorted(view)[len(view) // 2]  # about half of the candidates pass
+    want = [w for w, v in zip(plain, view, strict=True) if v >= cut][:2]
+    kept = validation_worlds(0, 2, min_view=cut, steps=40)
+    assert len(kept) == 2
+    for a, b in zip(kept, want, strict=True):
+        assert a.name == b.name and np.array_equal(a.grid.data, b.grid.data)
+    with pytest.raises(RldwaError, match=r"only \d+ of \d+ apartments keep the person in view"):
+        validation_worlds(0, 1, min_view=1.01, steps=5)
+
+
+def test_paired_runs_every_world_under_every_condition() -> None:
+    pol = NumpyPolicy.load(default_policy_path())
+    cfg = load_config(None, profile="real")
+    env = SimpleNamespace(config=cfg, perceive=True)
+    configs = validation_configs(env, True, ("profile", "latest@0.25s"))
+    worlds = validation_worlds(0, 2)
+    paired = validation_score(pol, worlds, 30, configs=configs, paired=True)
+    cycled = validation_score(pol, worlds, 30, configs=configs, paired=False)
+    assert set(paired["conditions"]) == {"0", "1"} == set(cycled["conditions"])
+    # the score is the mean over the runs: paired = mean of its two conditions (same run count)
+    per = paired["conditions"]
+    assert paired["score"] == pytest.approx((per["0"]["reward"] + per["1"]["reward"]) / 2,
+                                            abs=1e-4)
+    # cycled: world i under condition i mod 2, run seed i
+    from rldwa.control.heading import SacHeading
+    from rldwa.rl.evaluate_heading import run_heading
+
+    for i in (0, 1):
+        one = run_heading(SacHeading(pol), worlds[i], config=configs[i][0], seed=i,
+                          max_steps=30, perceive=True)
+        assert cycled["conditions"][str(i)]["reward"] == pytest.approx(one["reward_mean"],
+                                                                       abs=1e-5)
+    assert validation_reward(pol, worlds, 30, configs=configs, paired=True) == paired["score"]
+    for row in per.values():
+        assert 0.0 <= row["in_view"] <= 1.0 and row["dtheta_mae_deg"] >= 0.0
+        assert row["domega_abs_mean"] >= 0.0
