@@ -16,6 +16,9 @@
     checkpoints; batch 128 / every step: 0.7-2.7 deg over 9k-15k steps; batch 256 / every
     step: 0.65 deg after 6k steps (~270 s for the whole preset including 9 validations);
     gamma 0.95 or 0.9, or a lower target entropy / fixed entropy coefficient: no better.
+    Its validation (session 6) runs 12 followable apartments (``val_min_view``) each under the
+    profile and ``latest@0.25s`` (``val_paired``): 3 apartments cycling the two conditions
+    could not tell a 30000-step run's final weights from its step 5000.
 """
 
 from __future__ import annotations
