@@ -7,6 +7,10 @@ scores the same policies with the run's validation rule on a disjoint set of apa
 correlation between them, and which step each set would export::
 
     python benchmarks/validation_noise.py runs/p3 [--seed-b 1] [--json out.json]
+        [--reference src/rldwa/policies/omni_yaw_sac.npz ...] [--steps 5000 30000]
+
+``--reference``: other policies (e.g. the shipped one) scored on both sets, for scale;
+``--steps``: only these validated steps.
 
 The score is the preset's (``val_worlds``, ``val_steps``, ``val_conditions``, ``val_paired``,
 ``val_min_view``) under the ``real`` profile.
@@ -37,6 +41,9 @@ def main() -> None:
     ap.add_argument("out", type=Path, help="the training's --out folder")
     ap.add_argument("--seed-b", type=int, default=1, help="seed of the apartments of set B")
     ap.add_argument("--json", type=Path, help="write the scores here")
+    ap.add_argument("--reference", type=Path, nargs="*", default=[],
+                    help="other policies to score on both sets")
+    ap.add_argument("--steps", type=int, nargs="*", help="only these validated steps")
     args = ap.parse_args()
     state = read_state(args.out)
     p = preset_from_dict(state["preset"])
@@ -51,8 +58,22 @@ def main() -> None:
     worlds = validation_worlds(args.seed_b, p.val_worlds, p.val_min_view, p.val_steps)
     print(f"set B: {len(worlds)} apartments (seed {args.seed_b}) in "
           f"{time.perf_counter() - t:.1f} s", flush=True)
+    refs = {}
+    if args.reference:
+        world_a = validation_worlds(int(state["seed"]), p.val_worlds, p.val_min_view,
+                                    p.val_steps)
+        for ref in args.reference:
+            pol = NumpyPolicy.load(ref)
+            sa, sb = (validation_score(pol, w, p.val_steps, None, configs, p.val_paired)
+                      for w in (world_a, worlds))
+            refs[str(ref)] = {"a": round(sa["score"], 5), "b": round(sb["score"], 5),
+                              "a_conditions": sa["conditions"],
+                              "b_conditions": sb["conditions"]}
+            print(f"  reference {ref}: A {sa['score']:.4f}  B {sb['score']:.4f}", flush=True)
     rows = []
     for step in sorted(hist):
+        if args.steps and step not in args.steps:
+            continue
         f = args.out / "checkpoints" / "validated" / f"step_{step:09d}.npz"
         if not f.is_file():
             continue
@@ -77,7 +98,7 @@ def main() -> None:
     print(f"best on A: step {best_a}; best on B: step {best_b}")
     if args.json:
         args.json.write_text(json.dumps({"rows": rows, "spearman": rho, "best_a": best_a,
-                                         "best_b": best_b}, indent=1))
+                                         "best_b": best_b, "references": refs}, indent=1))
 
 
 if __name__ == "__main__":
