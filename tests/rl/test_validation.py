@@ -41,11 +41,14 @@ def test_preset_knobs_are_checked_and_round_trip() -> None:
         get_preset("quick", val_conditions=("latest@3s",))
     with pytest.raises(RldwaError, match="val_paired"):
         get_preset("quick", val_paired=1)
+    with pytest.raises(RldwaError, match="val_score must be one of reward, mae"):
+        get_preset("quick", val_score="loss")
     # a checkpoint from before these knobs validates as it did: 3 apartments, cycled, no filter
     old = {k: v for k, v in q.to_dict().items()
-           if k not in ("val_conditions", "val_paired", "val_min_view")}
+           if k not in ("val_conditions", "val_paired", "val_min_view", "val_score")}
     legacy = preset_from_dict({**old, "val_worlds": 3})
     assert not legacy.val_paired and legacy.val_min_view == 0.0
+    assert legacy.val_score == "reward"
     with pytest.raises(RldwaError, match="val_paired has the wrong type"):
         preset_from_dict({**q.to_dict(), "val_paired": "yes"})
     with pytest.raises(RldwaError, match="val_conditions must be a list"):
@@ -106,6 +109,26 @@ def test_paired_runs_every_world_under_every_condition() -> None:
         assert cycled["conditions"][str(i)]["reward"] == pytest.approx(one["reward_mean"],
                                                                        abs=1e-5)
     assert validation_reward(pol, worlds, 30, configs=configs, paired=True) == paired["score"]
+    mae = (per["0"]["dtheta_mae_deg"] + per["1"]["dtheta_mae_deg"]) / 2
+    assert paired["dtheta_mae_deg"] == pytest.approx(mae, abs=1e-3)
     for row in per.values():
         assert 0.0 <= row["in_view"] <= 1.0 and row["dtheta_mae_deg"] >= 0.0
         assert row["domega_abs_mean"] >= 0.0
+
+
+def test_training_can_select_on_the_mae(tmp_path) -> None:
+    """``val_score="mae"``: the history holds minus the validation MAE and the exported
+    policy is the validated one with the least MAE."""
+    from rldwa.rl.train import train
+
+    tiny = dict(net_arch=(16, 16), learning_starts=50, checkpoint_every=100, episode_steps=60,
+                batch_size=16, buffer_size=2000, eps_decay=0.5, start_every=1, val_every=50,
+                val_worlds=1, val_steps=30, val_score="mae")
+    r = train("quick", out=tmp_path / "run", steps=150, threads=1, evaluate=False,
+              progress=False, tensorboard=False, **tiny)
+    sel = NumpyPolicy.load(r.policy).card["selection"]
+    assert sel["rule"].startswith("least mean validation |dtheta|")
+    assert [h[1] for h in sel["history"]] == pytest.approx(
+        [-d["dtheta_mae_deg"] for d in sel["detail"]], abs=2e-5)
+    best = max(sel["history"], key=lambda h: h[1])
+    assert sel["step"] == best[0] and all(d["dtheta_mae_deg"] >= 0 for d in sel["detail"])

@@ -41,6 +41,9 @@ LIMITS: dict[str, tuple[float, float]] = {
     "val_worlds": (1, 1000), "val_steps": (1, 1e6), "val_min_view": (0, 1),
 }
 
+#: Validation scores (:attr:`TrainPreset.val_score`).
+VAL_SCORES = ("reward", "mae")
+
 #: Placements a validation condition may name (``<sync>@<latency>s``), and its latency bound, s.
 VAL_SYNCS = ("capture", "latest")
 VAL_MAX_LATENCY_S = 1.0
@@ -122,6 +125,14 @@ class TrainPreset:
         Keep only validation apartments where a ground-truth reference sees the person at least
         this fraction of ``val_steps`` (0: any apartment;
         :func:`rldwa.rl.validation.validation_worlds`).
+    val_score : {"reward", "mae"}
+        What a validation maximises: the mean training reward per step (the paper's objective,
+        tracking and smoothness together) or minus the mean |dtheta| over the runs (deg, the
+        issue's tracking criterion alone). Measured on a 30000-step run (steps 5000-30000,
+        the same policies on two disjoint sets of 12 apartments): rank correlation between the
+        sets 0.47 for the reward (its terms trade against each other along the run: the MAE
+        falls while |d omega| rises, so the sum is flat), 0.81 for the MAE, 0.995 for
+        |d omega| alone.
     note : str
         Why these settings.
     """
@@ -150,6 +161,7 @@ class TrainPreset:
     val_conditions: tuple[str, ...] = ("profile", "latest@0.25s")
     val_paired: bool = False
     val_min_view: float = 0.0
+    val_score: str = "reward"
     note: str = ""
 
     def __post_init__(self) -> None:
@@ -161,6 +173,9 @@ class TrainPreset:
             raise RldwaError("preset val_conditions must be a tuple of 1-8 condition names")
         for c in self.val_conditions:
             parse_val_condition(c)
+        if self.val_score not in VAL_SCORES:
+            raise RldwaError(f"preset val_score must be one of {', '.join(VAL_SCORES)}, got "
+                             f"{str(self.val_score)[:40]!r}")
         if not isinstance(self.val_paired, bool):
             raise RldwaError("preset val_paired must be true or false")
 

@@ -327,9 +327,11 @@ def train(
         t = time.perf_counter()
         res = validation_score(pol, val_worlds, p.val_steps, navigator_factory, val_configs,
                                p.val_paired)
-        score, step = res["score"], int(model.num_timesteps)
+        score = res["score"] if p.val_score == "reward" else -res["dtheta_mae_deg"]
+        step = int(model.num_timesteps)
         history.append([step, round(score, 5)])
-        detail.append({"step": step, "score": round(score, 5),
+        detail.append({"step": step, "score": round(score, 5), "reward": round(res["score"], 5),
+                       "dtheta_mae_deg": round(res["dtheta_mae_deg"], 5),
                        "wall_s": round(time.perf_counter() - t, 2),
                        "conditions": {val_names[int(k)] if int(k) < len(val_names) else k: v
                                       for k, v in res["conditions"].items()}})
@@ -390,7 +392,9 @@ def train(
         # the checks below build its observation and inference from it
         policy.card = {"obs": card["obs"], "inference": inference}
         card["selection"] = {
-            "rule": f"best mean validation reward per step ({p.val_worlds} procedural apartments"
+            "rule": ("best mean validation reward per step" if p.val_score == "reward" else
+                     "least mean validation |dtheta| (score: minus it, deg)")
+                    + f" ({p.val_worlds} procedural apartments"
                     + (f" where a ground-truth reference sees the person >= {p.val_min_view:g} "
                        "of the time" if p.val_min_view > 0 else "")
                     + f", {p.val_steps} steps each, "

@@ -121,7 +121,8 @@ def validation_score(policy: Any, worlds: list[Any], steps: int,
     Returns
     -------
     dict
-        ``score`` (mean training reward per step over the runs) and ``conditions``: per
+        ``score`` (mean training reward per step over the runs), ``dtheta_mae_deg`` (mean
+        |dtheta| over the runs, deg, ground truth) and ``conditions``: per
         condition index, the means over its runs of ``reward``, ``dtheta_mae_deg`` (deg,
         ground truth), ``domega_abs_mean`` (rad/s per step) and ``in_view``.
     """
@@ -145,6 +146,7 @@ def validation_score(policy: Any, worlds: list[Any], steps: int,
         if mine:
             per[str(k)] = {a: round(sum(r[b] for r in mine) / len(mine), 5) for a, b in keys}
     return {"score": float(sum(r["reward_mean"] for _, r in runs) / len(runs)),
+            "dtheta_mae_deg": float(sum(r["dtheta_mae_deg"] for _, r in runs) / len(runs)),
             "conditions": per}
 
 
