@@ -32,6 +32,7 @@ def test_condition_names() -> None:
 def test_preset_knobs_are_checked_and_round_trip() -> None:
     q = PRESETS["quick"]
     assert q.val_paired and q.val_min_view == 0.95 and "latest@0.25s" in q.val_conditions
+    assert q.val_score == "mae" and PRESETS["paper"].val_score == "reward"
     assert preset_from_dict(q.to_dict()) == q
     with pytest.raises(RldwaError, match="val_min_view"):
         get_preset("quick", val_min_view=1.5)

@@ -17,8 +17,9 @@
     step: 0.65 deg after 6k steps (~270 s for the whole preset including 9 validations);
     gamma 0.95 or 0.9, or a lower target entropy / fixed entropy coefficient: no better.
     Its validation (session 6) runs 12 followable apartments (``val_min_view``) each under the
-    profile and ``latest@0.25s`` (``val_paired``): 3 apartments cycling the two conditions
-    could not tell a 30000-step run's final weights from its step 5000.
+    profile and ``latest@0.25s`` (``val_paired``) and keeps the least mean |dtheta|
+    (``val_score``): 3 apartments cycling the two conditions, scored by the reward, could not
+    tell a 30000-step run's final weights from its step 5000.
 """
 
 from __future__ import annotations
@@ -214,6 +215,7 @@ PRESETS: dict[str, TrainPreset] = {
         val_conditions=("profile", "latest@0.25s"),
         val_paired=True,
         val_min_view=0.95,
+        val_score="mae",
         note="measured on this 2-core CPU (see DESIGN/README): one update per step at batch 256 "
         "reached a better policy per wall-second than batch 64/128 or one update every two "
         "steps; the greedy policy fluctuates between updates, so it is validated every 1000 "
@@ -230,7 +232,12 @@ PRESETS: dict[str, TrainPreset] = {
         "step 5000 of a 30000-step run whose final weights were better on every card check but "
         "one: on unfiltered apartments the same policy's mean reward varied 0.15-0.56 with the "
         "placement alone (the person lost behind walls); ~12000 validation steps, ~15-20 s "
-        "here, against ~90 s per 1000 training steps",
+        "here, against ~60-90 s per 1000 training steps; scored by the mean |dtheta| "
+        "(val_score mae): on that run's 26 policies from 5000 to 30000 steps the reward's "
+        "ranking agreed between two disjoint sets of 12 apartments with Spearman 0.47, the "
+        "MAE's with 0.81, and the reward picked the smooth step 8000, worse than the shipped "
+        "policy on two of the three card checks, where the MAE picks step 14000, better on all "
+        "three",
     ),
 }
 
