@@ -21,6 +21,7 @@ from rldwa.cli_args import (
     config_from_args,
     gain,
     jobs,
+    preset_setting,
     profile_args,
     recipe_args,
     repeats,
@@ -131,7 +132,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
                    device=args.device, steps=args.steps, threads=args.threads,
                    evaluate=not args.no_eval, progress=not args.quiet,
                    config=config_from_args(args), randomize=not args.no_randomize,
-                   mirror=args.mirror, augment=args.augment)
+                   mirror=args.mirror, augment=args.augment, **dict(args.preset_set or ()))
     if result.interrupted:
         print(f"interrupted at step {result.steps}; checkpoint {result.checkpoint} "
               f"(continue with --resume)")
@@ -204,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=steps, help="override the preset's total environment steps")
     p.add_argument("--threads", type=jobs, help="override the preset's torch threads")
     p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
+    p.add_argument("--preset-set", action="append", type=preset_setting, metavar="FIELD=VALUE",
+                   help="replace one preset field (repeatable), e.g. val_worlds=24, "
+                   "val_score=reward, val_conditions=profile,latest@0.2s")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     profile_args(p, "real")
     p.set_defaults(func=_cmd_train)

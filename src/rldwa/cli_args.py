@@ -82,6 +82,18 @@ def gain(value: str) -> float:
     return g
 
 
+def preset_setting(value: str) -> tuple[str, object]:
+    """``rldwa train --preset-set FIELD=VALUE`` (:func:`rldwa.rl.presets.parse_preset_setting`,
+    imported only when the option is given)."""
+    from rldwa.errors import RldwaError
+    from rldwa.rl.presets import parse_preset_setting
+
+    try:
+        return parse_preset_setting(value)
+    except RldwaError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def pose_arg(value: str) -> tuple[float, float, float]:
     import math
 

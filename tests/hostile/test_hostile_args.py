@@ -133,3 +133,18 @@ def test_names_from_files_cannot_choose_where_figures_go(tmp_path: Path, capsys)
     assert all("/" not in m and not m.startswith(".") for m in made)
     strays = [p for p in tmp_path.rglob("*escaped*") if p.parent != plots]
     assert strays == []
+
+
+@pytest.mark.parametrize(("setting", "pattern"), [
+    ("val_worlds=abc", "preset val_worlds takes an integer"),
+    ("val_worlds=0", "preset val_worlds must lie in [1, 1000]"),
+    ("val_score=foo", "preset val_score must be one of"),
+    ("val_paired=maybe", "preset val_paired takes true or false"),
+    ("nope=1", "unknown preset setting 'nope'"),
+    ("val_worlds", "--preset-set takes FIELD=VALUE"),
+    ("net_arch=64,x", "preset net_arch takes a comma-separated list of integers"),
+])
+def test_bad_preset_settings_name_the_field(setting: str, pattern: str, tmp_path: Path,
+                                            capsys) -> None:
+    _refused(capsys, ["train", "--out", str(tmp_path / "o"), "--quiet", "--preset-set",
+                      setting], pattern, tmp_path)

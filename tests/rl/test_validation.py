@@ -133,3 +133,30 @@ def test_training_can_select_on_the_mae(tmp_path) -> None:
         [-d["dtheta_mae_deg"] for d in sel["detail"]], abs=2e-5)
     best = max(sel["history"], key=lambda h: h[1])
     assert sel["step"] == best[0] and all(d["dtheta_mae_deg"] >= 0 for d in sel["detail"])
+
+
+def test_preset_settings_from_the_command_line_reach_the_training(monkeypatch) -> None:
+    import rldwa.rl.train as train_mod
+    from rldwa.cli import main
+    from rldwa.rl.presets import parse_preset_setting
+
+    assert parse_preset_setting("val_worlds=24") == ("val_worlds", 24)
+    assert parse_preset_setting("learning_rate=1e-4")[1] == pytest.approx(1e-4)
+    assert parse_preset_setting("val_paired=False") == ("val_paired", False)
+    assert parse_preset_setting("val_conditions=profile, latest@0.2s") == (
+        "val_conditions", ("profile", "latest@0.2s"))
+    assert parse_preset_setting("net_arch=64,32") == ("net_arch", (64, 32))
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fake(preset, **kw):
+        seen.update(kw)
+        raise Stop
+
+    monkeypatch.setattr(train_mod, "train", fake)
+    with pytest.raises(Stop):
+        main(["train", "--out", "unused", "--quiet", "--preset-set", "val_worlds=24",
+              "--preset-set", "val_score=reward"])
+    assert seen["val_worlds"] == 24 and seen["val_score"] == "reward"

@@ -253,6 +253,49 @@ def get_preset(name: str, **overrides: Any) -> TrainPreset:
     return dataclasses.replace(PRESETS[name], **changes)
 
 
+def parse_preset_setting(text: str) -> tuple[str, Any]:
+    """One ``FIELD=VALUE`` of ``rldwa train --preset-set`` as ``(field, value)``.
+
+    The value is read by the field's type in :class:`TrainPreset`: int, float, ``true``/
+    ``false``, text, or a comma-separated tuple (``net_arch=256,256``,
+    ``val_conditions=profile,latest@0.25s``). Ranges are checked when the preset is built.
+
+    Raises
+    ------
+    RldwaError
+        No ``=``, an unknown field, or a value that is not of the field's type (the message
+        names the field).
+    """
+    key, sep, raw = str(text).partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not sep or not key:
+        raise RldwaError(f"--preset-set takes FIELD=VALUE, got {str(text)[:60]!r}")
+    fields = {f.name: f for f in dataclasses.fields(TrainPreset)}
+    if key not in fields or key == "name":
+        raise RldwaError(f"unknown preset setting {key[:40]!r}")
+    default = getattr(PRESETS["quick"], key)
+    try:
+        if isinstance(default, bool):
+            if raw.lower() not in ("true", "false"):
+                raise ValueError
+            return key, raw.lower() == "true"
+        if isinstance(default, int):
+            return key, int(raw)
+        if isinstance(default, float):
+            return key, float(raw)
+        if isinstance(default, tuple):
+            parts = tuple(x.strip() for x in raw.split(",") if x.strip())
+            if default and all(isinstance(x, int) for x in default):
+                return key, tuple(int(x) for x in parts)
+            return key, parts
+        return key, raw
+    except ValueError:
+        kind = ("true or false" if isinstance(default, bool) else "an integer"
+                if isinstance(default, int) else "a number" if isinstance(default, float)
+                else "a comma-separated list of integers")
+        raise RldwaError(f"preset {key} takes {kind}, got {raw[:40]!r}") from None
+
+
 def preset_from_dict(data: Any) -> TrainPreset:
     """A preset from its :meth:`TrainPreset.to_dict` (a checkpoint's ``state.json``).
 
