@@ -226,7 +226,7 @@ class PersonFollower:
                 return self._rotate(search.reason, est, inp, people)
             goal = search.goal
             dth = bearing_error((odom.x, odom.y, odom.theta), (goal[0], goal[1]))
-            look = self._candidate(inp)
+            look = self._candidate(inp) if self.drive.external_heading else None
             if look is not None:  # the omni base goes on to the goal, looking at the candidate
                 dth = bearing_error((odom.x, odom.y, odom.theta), (look[0], look[1]))
 

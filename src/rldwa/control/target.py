@@ -132,8 +132,8 @@ class TargetEstimator:
         r = zx - pred
         gate = self.motion_gate(dt)
         dist = float(np.hypot(*r))
-        if dist > gate or dt > self.predict_horizon or (
-                self.gate_floor is not None and dist > self.motion_gate(min(dt, FRAME_GAP))):
+        # the gate of one FRAME_GAP is at most the gate of the whole gap (both `gate` when fixed)
+        if dist > self.motion_gate(min(dt, FRAME_GAP)) or dt > self.predict_horizon:
             t = float(z.stamp)
             chain = self._jumps
             if chain and (t - chain[0][0] > CONFIRM_WITHIN or float(np.hypot(

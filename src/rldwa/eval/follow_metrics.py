@@ -237,7 +237,7 @@ class FollowSummary(NamedTuple):
         """0 wall collisions, 0 person contacts, >= 95 % ending near, <= 1 switch per 100
         crossings (no crossings: no switch allowed)."""
         return (self.wall == 0 and self.contact == 0 and self.near >= 0.95 * self.runs
-                and 100 * self.switches <= max(self.crossings, 0))
+                and 100 * self.switches <= self.crossings)
 
 
 def follow_summary(runs: Sequence[Any]) -> FollowSummary:
