@@ -93,3 +93,67 @@ def test_person_distances_bitwise(rng) -> None:
     got = kernels.person_distances(poses, times, people)
     assert np.array_equal(got, kernels.person_distances_reference(poses, times, people),
                           equal_nan=True) and np.isnan(got).all()
+
+
+def test_pairwise_sum_is_numpys_add_reduce(rng) -> None:
+    from rldwa.planning.dwa.clearance import pairwise_sum
+
+    for n in [*range(0, 140), 255, 256, 257, 1000, 4099]:
+        a = rng.exponential(1.0, n + 3)
+        assert pairwise_sum(a, 0, n) == np.add.reduce(a[:n])
+        assert pairwise_sum(a, 3, n) == np.add.reduce(a[3:])
+
+
+@pytest.mark.parametrize("last", [False, True])
+def test_fused_obstacle_scores_bitwise(box_world, rng, last: bool) -> None:
+    """The fused kernel (bucketed points, bounds from the previous pose) equals the NumPy
+    composition it replaces bit for bit, collisions (inf) included."""
+    from rldwa.config import CostmapConfig
+    from rldwa.planning.costmap import Costmap
+    from rldwa.planning.dwa.clearance import obstacle_scores, obstacle_scores_reference
+
+    cm = Costmap.from_grid(box_world, RobotConfig(), CostmapConfig())
+    edt, (ox, oy), res = cm.distance_cells, cm.origin, cm.resolution
+    n_inf = n_fin = 0
+    for it in range(60):
+        n, t, m = rng.integers(1, 80), rng.integers(1, 30), rng.integers(0, 400)
+        start = np.array([rng.uniform(0.5, 5.5), rng.uniform(0.5, 3.5), 0.0])
+        poses = np.zeros((n, t, 3))
+        poses[..., :2] = start[:2] + rng.normal(0, 0.06, (n, t, 2)).cumsum(axis=1)
+        if it % 3 == 1:  # on cell corners
+            poses[..., :2] = np.round(poses[..., :2] / res) * res
+        pts = rng.uniform(-0.5, 6.5, (m, 2))
+        pts[: m // 4] = np.round(pts[: m // 4], 1)  # ties
+        if it % 5 == 0:
+            pts = np.concatenate((pts, rng.uniform(-200, 200, (30, 2))))  # far-flung
+        for cmap in (cm, None):
+            e = (edt, float(ox), float(oy), float(res), True) if cmap is not None else (
+                np.zeros((0, 0)), 0.0, 0.0, 1.0, False)
+            for r, margin, infl, k in ((0.22, 0.02, 0.55, 3.0), (0.1, 0.0, 0.3, 10.0)):
+                cap = infl + 0.05
+                got = obstacle_scores(poses, start, pts, *e, cap, r, margin, infl, k, last)
+                want = obstacle_scores_reference(poses, start, pts, cmap, cap, r, margin,
+                                                 infl, k, last)
+                assert np.array_equal(got, want)
+                n_inf += int(np.isinf(want).sum())
+                n_fin += int(np.isfinite(want).sum())
+    assert n_inf > 100 and n_fin > 1000  # both outcomes exercised
+
+
+def test_obstacle_critic_score_equals_reference(box_world, rng) -> None:
+    from rldwa.config import CostmapConfig
+    from rldwa.planning.costmap import Costmap
+    from rldwa.planning.dwa.critics import CriticContext, ObstacleCritic
+
+    cm = Costmap.from_grid(box_world, RobotConfig(), CostmapConfig())
+    gen = TrajectoryGenerator(KinematicLimits.from_robot(RobotConfig(), holonomic=True),
+                              DwaConfig())
+    for aggregate in ("mean", "last"):
+        critic = ObstacleCritic(0.02, 0.22, 0.55, 3.0, aggregate=aggregate)
+        for _ in range(20):
+            pose = np.array([rng.uniform(0.4, 5.6), rng.uniform(0.4, 3.6), rng.uniform(-3, 3)])
+            traj = gen.generate(pose, rng.uniform(-0.5, 0.5, 3), float(rng.uniform(-1, 1)))
+            pts = rng.uniform(-0.5, 6.5, (rng.integers(0, 360), 2))
+            for costmap in (cm, None):
+                ctx = CriticContext(np.empty((0, 2)), pts, costmap)
+                assert np.array_equal(critic.score(traj, ctx), critic.score_reference(traj, ctx))

@@ -17,9 +17,11 @@ import numpy as np
 
 from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
 from rldwa.planning.dwa import kernels
-from rldwa.planning.dwa.clearance import pose_clearances, sorted_points
+from rldwa.planning.dwa.clearance import obstacle_scores, pose_clearances, sorted_points
 from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.path import arc_length
+
+_NO_MAP = np.zeros((0, 0))
 
 
 class CriticContext:
@@ -173,7 +175,24 @@ class ObstacleCritic(Critic):
         )
 
     def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
-        """Inflation cost aggregated over the poses; inf where the footprint would touch."""
+        """Inflation cost aggregated over the poses; inf where the footprint would touch.
+
+        One compiled pass (:func:`~rldwa.planning.dwa.clearance.obstacle_scores`), bit-identical
+        to :meth:`score_reference`.
+        """
+        cm = ctx.costmap
+        if cm is None:
+            edt, ox, oy, res, ob = _NO_MAP, 0.0, 0.0, 1.0, False
+        else:
+            edt, ox, oy, res, ob = (cm.distance_cells, float(cm.origin[0]), float(cm.origin[1]),
+                                    float(cm.resolution), bool(cm.outside_blocks))
+        return obstacle_scores(traj.poses, traj.start, ctx.obstacles, edt, ox, oy, res, ob,
+                               self.cap, self.robot_radius, self.margin, self.inflation_radius,
+                               self.cost_scaling_factor, self.aggregate == "last")
+
+    def score_reference(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """NumPy reference of :meth:`score`: relevant points, :func:`pose_clearances` of the
+        start and of every pose, then the test, :meth:`cost_of` and the aggregate in NumPy."""
         pts = sorted_points(self.relevant_points(traj, ctx.obstacles))  # sorted once for both
         c0 = float(pose_clearances(traj.start[None, None, :], ctx.costmap, pts, self.cap,
                                    presorted=True)[0, 0])
