@@ -126,6 +126,8 @@ def test_fused_obstacle_scores_bitwise(box_world, rng, last: bool) -> None:
         pts[: m // 4] = np.round(pts[: m // 4], 1)  # ties
         if it % 5 == 0:
             pts = np.concatenate((pts, rng.uniform(-200, 200, (30, 2))))  # far-flung
+        elif it % 5 == 2:  # a small cluster: most poses left, right, above or below it
+            pts = start[:2] + rng.uniform(-0.3, 0.3, (m, 2))
         for cmap in (cm, None):
             e = (edt, float(ox), float(oy), float(res), True) if cmap is not None else (
                 np.zeros((0, 0)), 0.0, 0.0, 1.0, False)
@@ -157,3 +159,29 @@ def test_obstacle_critic_score_equals_reference(box_world, rng) -> None:
             for costmap in (cm, None):
                 ctx = CriticContext(np.empty((0, 2)), pts, costmap)
                 assert np.array_equal(critic.score(traj, ctx), critic.score_reference(traj, ctx))
+
+
+def test_combine_scores_bitwise(rng) -> None:
+    for _ in range(50):
+        k, n = rng.integers(1, 6), rng.integers(1, 120)
+        raws = rng.normal(0, 10, (k, n))
+        raws[rng.uniform(size=(k, n)) < 0.1] = np.inf
+        raws[rng.uniform(size=(k, n)) < 0.05] = np.nan
+        raws[rng.uniform(size=(k, n)) < 0.05] = -np.inf
+        if rng.uniform() < 0.3:
+            raws[:, rng.integers(0, n)] = raws[:, 0]  # ties
+        scales = rng.uniform(0, 40, k)
+        got = kernels.combine_scores(raws, scales)
+        want = kernels.combine_scores_reference(raws, scales)
+        for a, b in zip(got[:3], want[:3], strict=True):
+            assert np.array_equal(a, b, equal_nan=True)
+        assert got[3] == want[3]
+
+
+def test_finite_row_mask(rng) -> None:
+    a = rng.normal(0, 1, (50, 3))
+    a[rng.uniform(size=(50, 3)) < 0.1] = np.nan
+    a[3, 1] = np.inf
+    for cols in (1, 2, 3):
+        keep, count = kernels.finite_row_mask(a, cols)
+        assert np.array_equal(keep, np.isfinite(a[:, :cols]).all(axis=1)) and count == keep.sum()

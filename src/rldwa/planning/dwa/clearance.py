@@ -149,7 +149,7 @@ def pose_clearances(
 
 # ---------------------------------------------------------------------------- fused obstacle critic
 #: Cell size of the point buckets of :func:`obstacle_scores`, as a fraction of ``cap``.
-BUCKET_FRACTION = 0.5
+BUCKET_FRACTION = 0.25
 #: "No bound known" in :func:`_bucketed_clearances` (finite: it is compiled with fastmath).
 _NO_BOUND = 1e300
 
@@ -197,16 +197,16 @@ def _bucketed_clearances(
                 ix1 = min(math.floor((x + half - x0) / g), nx - 1)
                 iy0 = max(math.floor((y - half - y0) / g), 0)
                 iy1 = min(math.floor((y + half - y0) / g), ny - 1)
-                for iy in range(iy0, iy1 + 1):
-                    for ix in range(ix0, ix1 + 1):
-                        cell = iy * nx + ix
-                        for j in range(starts[cell], starts[cell + 1]):
-                            dx = bx[j] - x
-                            dy = by[j] - y
-                            d2 = dx * dx + dy * dy
-                            if d2 < c2:
-                                c2 = d2
-                                found = d2
+                if ix0 > ix1:  # the window is left or right of every point
+                    iy1 = iy0 - 1
+                for iy in range(iy0, iy1 + 1):  # cells ix0..ix1 of a row are contiguous
+                    for j in range(starts[iy * nx + ix0], starts[iy * nx + ix1 + 1]):
+                        dx = bx[j] - x
+                        dy = by[j] - y
+                        d2 = dx * dx + dy * dy
+                        if d2 < c2:
+                            c2 = d2
+                            found = d2
             bound = math.sqrt(found) if found >= 0.0 else _NO_BOUND
             out[i, k] = math.sqrt(c2)
 

@@ -11,6 +11,7 @@ local path has vertices ``v_0..v_{P-1}`` with arc length ``s_j``; ``j*(q) = argm
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
@@ -42,6 +43,9 @@ class CriticContext:
     person : ndarray, shape (4,) or (K, 4), optional
         The followed person (and other people) ``[x, y, vx, vy]`` (map frame, m and m/s) for the
         person-proximity critic (:mod:`rldwa.planning.dwa.proximity`); None: unknown.
+    path_s : ndarray, shape (P,), optional
+        The path's cumulative arc length if the caller has it (:func:`arc_length` of ``path``),
+        m; default computed here.
     """
 
     def __init__(
@@ -52,10 +56,12 @@ class CriticContext:
         goal: np.ndarray | None = None,
         path_remaining: float = 0.0,
         person: np.ndarray | None = None,
+        path_s: np.ndarray | None = None,
     ) -> None:
         p = np.asarray(path, dtype=float)
         self.path = np.ascontiguousarray(p[:, :2]) if p.ndim == 2 and len(p) else np.empty((0, 2))
-        self.path_s = arc_length(self.path)
+        self.path_s = (arc_length(self.path) if path_s is None or len(path_s) != len(self.path)
+                       else path_s)
         self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
         self.costmap = costmap
         if goal is None:
@@ -68,6 +74,9 @@ class CriticContext:
             q = q[np.isfinite(q).all(axis=1)]
             self.person = q if len(q) else None
         self._cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        # Per trajectory set (held, so its identity stays unique): nearest vertex of the end
+        # points, and of the forward points per (d_f, heading).
+        self._near: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def nearest_vertex(self, q: np.ndarray, cache: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """For points (N, 2): index ``j*`` (N,) of the nearest path vertex and its distance (N,).
@@ -77,14 +86,45 @@ class CriticContext:
         ``cache=False`` for temporary arrays, whose memory may be reused by a later query. Needs a
         non-empty path.
         """
-        key = (q.__array_interface__["data"][0], q.shape, q.strides)
-        if not cache:
-            key = ()
-        elif self._cache is not None and self._cache[0] == key:
-            return self._cache[1], self._cache[2]
+        key: tuple = ()
+        if cache:
+            key = (q.__array_interface__["data"][0], q.shape, q.strides)
+            if self._cache is not None and self._cache[0] == key:
+                return self._cache[1], self._cache[2]
         j, d = kernels.nearest_vertex(np.ascontiguousarray(q, dtype=float), self.path)
         if cache:
             self._cache = (key, j, d)
+        return j, d
+
+    def end_vertex(self, traj: Trajectories) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`nearest_vertex` of the rollouts' end points ``e_i`` (N, 2), computed once per
+        trajectory set (PathDist and GoalDist share it). Needs a non-empty path."""
+        return self._nearest_of(traj, ("end",), lambda: traj.poses[:, -1, :2])
+
+    def forward_vertex(self, traj: Trajectories, distance: float, heading: bool
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`nearest_vertex` of PathAlign's forward points ``f_i`` (``distance`` ahead
+        along the heading or the motion), once per trajectory set and ``(distance, heading)``
+        (PathAlign and GoalAlign share it). Needs a non-empty path."""
+        key = ("forward", distance, heading)
+        hit = self._near.get(key)
+        if hit is not None and hit[0] is traj.poses:
+            return hit[1], hit[2]
+        f = kernels.forward_points(np.ascontiguousarray(traj.poses, dtype=float),
+                                   np.asarray(traj.start, dtype=float), distance, heading)
+        return self._nearest_store(traj, key, f)
+
+    def _nearest_of(self, traj: Trajectories, key: tuple, points: Callable[[], np.ndarray]
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        hit = self._near.get(key)
+        if hit is not None and hit[0] is traj.poses:
+            return hit[1], hit[2]
+        return self._nearest_store(traj, key, points())
+
+    def _nearest_store(self, traj: Trajectories, key: tuple, q: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        j, d = kernels.nearest_vertex(np.ascontiguousarray(q, dtype=float), self.path)
+        self._near[key] = (traj.poses, j, d)
         return j, d
 
 
@@ -218,7 +258,7 @@ class PathDistCritic(Critic):
         e = traj.poses[:, -1, :2]
         if len(ctx.path) == 0:
             return np.zeros(len(e))
-        return ctx.nearest_vertex(e)[1]
+        return ctx.end_vertex(traj)[1]
 
 
 class GoalDistCritic(Critic):
@@ -239,7 +279,7 @@ class GoalDistCritic(Critic):
             if not np.isfinite(ctx.goal).all():
                 return np.zeros(len(e))
             return np.hypot(e[:, 0] - ctx.goal[0], e[:, 1] - ctx.goal[1])
-        j, _ = ctx.nearest_vertex(e)
+        j, _ = ctx.end_vertex(traj)
         return ctx.path_s[-1] - ctx.path_s[j] + ctx.path_remaining
 
 
@@ -299,7 +339,7 @@ class PathAlignCritic(Critic):
         """Raw scores (N,), m."""
         if not self.active(ctx):
             return np.zeros(traj.poses.shape[0])
-        return ctx.nearest_vertex(self.forward_points(traj), cache=False)[1]
+        return ctx.forward_vertex(traj, self.forward_point_distance, self.heading)[1]
 
 
 class GoalAlignCritic(PathAlignCritic):
@@ -323,5 +363,5 @@ class GoalAlignCritic(PathAlignCritic):
         """Raw scores (N,), m."""
         if not self.active(ctx):
             return np.zeros(traj.poses.shape[0])
-        j, _ = ctx.nearest_vertex(self.forward_points(traj), cache=False)
+        j, _ = ctx.forward_vertex(traj, self.forward_point_distance, self.heading)
         return ctx.path_s[-1] - ctx.path_s[j] + ctx.path_remaining

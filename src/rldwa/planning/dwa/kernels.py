@@ -354,3 +354,78 @@ def person_distances_reference(poses: np.ndarray, times: np.ndarray,
     q = p[:, None, :2] + p[:, None, 2:] * t
     d = np.hypot(poses[None, ..., 0] - q[:, None, :, 0], poses[None, ..., 1] - q[:, None, :, 1])
     return d.min(axis=0)
+
+
+# ---------------------------------------------------------------------------- selection
+@njit_cached()
+def combine_scores(raws: np.ndarray, scales: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The planner's weighted sum over the critics, from raw scores ``raws`` (K, N).
+
+    Returns each critic's part ``scales[k] * raws[k]`` (K, N; inf where the raw score is not
+    finite), the total (N,) summed in critic order from 0, the index of the first critic that
+    rejects each candidate (N,; -1 for none), and ``argmin`` of the total (``np.argmin``'s
+    choice: the first minimum, or the first NaN).
+    """
+    k_n, n = raws.shape
+    parts = np.empty((k_n, n))
+    total = np.zeros(n)
+    first_bad = np.full(n, -1, dtype=np.int64)
+    for k in range(k_n):
+        s = scales[k]
+        for i in range(n):
+            r = raws[k, i]
+            if math.isfinite(r):
+                p = s * r
+            else:
+                p = math.inf
+                if first_bad[i] < 0:
+                    first_bad[i] = k
+            parts[k, i] = p
+            total[i] += p
+    best = 0
+    for i in range(n):
+        t = total[i]
+        if t != t:
+            best = i
+            break
+        if t < total[best]:
+            best = i
+    return parts, total, first_bad, best
+
+
+def combine_scores_reference(raws: np.ndarray, scales: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """NumPy reference of :func:`combine_scores` (the planner's loop over the critics)."""
+    k_n, n = raws.shape
+    parts = np.empty((k_n, n))
+    total = np.zeros(n)
+    first_bad = np.full(n, -1, dtype=np.int64)
+    for k in range(k_n):
+        raw = np.asarray(raws[k], dtype=float)
+        bad = ~np.isfinite(raw)
+        part = scales[k] * raw
+        part[bad] = np.inf
+        first_bad[bad & (first_bad < 0)] = k
+        parts[k] = part
+        total += part
+    return parts, total, first_bad, int(np.argmin(total)) if n else 0
+
+
+# ---------------------------------------------------------------------------- inputs
+@njit_cached()
+def finite_row_mask(a: np.ndarray, cols: int) -> tuple[np.ndarray, int]:
+    """Rows (M,) of ``a`` (M, D >= cols) whose first ``cols`` entries are all finite, and their
+    count: ``np.isfinite(a[:, :cols]).all(axis=1)`` and its sum."""
+    m = a.shape[0]
+    keep = np.empty(m, dtype=np.bool_)
+    count = 0
+    for i in range(m):
+        ok = True
+        for j in range(cols):
+            if not math.isfinite(a[i, j]):
+                ok = False
+                break
+        keep[i] = ok
+        count += ok
+    return keep, count

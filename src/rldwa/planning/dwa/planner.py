@@ -26,6 +26,7 @@ from rldwa.config import CostmapConfig, DwaConfig, RobotConfig
 from rldwa.geometry import Pose2D
 from rldwa.limits import KinematicLimits
 from rldwa.planning.costmap import Costmap
+from rldwa.planning.dwa import kernels
 from rldwa.planning.dwa.critics import (
     Critic,
     CriticContext,
@@ -87,13 +88,17 @@ def _empty(status: DwaStatus, message: str) -> DwaResult:
 
 
 def _finite_rows(a: np.ndarray | None, cols: int) -> np.ndarray:
+    """The rows of ``a`` whose first ``cols`` entries are finite, as (M', D) float; ``a`` itself
+    (no copy) when all are, which the planner only reads."""
     if a is None:
         return np.empty((0, cols))
     arr = np.asarray(a, dtype=float)
     if arr.size == 0:
         return np.empty((0, cols))
-    arr = arr.reshape(-1, arr.shape[-1]) if arr.ndim >= 2 else arr.reshape(-1, cols)
-    return arr[np.isfinite(arr[:, :cols]).all(axis=1)]
+    if arr.ndim != 2:
+        arr = arr.reshape(-1, arr.shape[-1]) if arr.ndim > 2 else arr.reshape(-1, cols)
+    keep, count = kernels.finite_row_mask(arr, min(cols, arr.shape[1]))
+    return arr if count == len(arr) else arr[keep]
 
 
 class _DwaPlanner:
@@ -159,18 +164,24 @@ class _DwaPlanner:
 
     def local_path(self, pose: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, float]:
         """Pruned and clipped path (P, 2) and the length of the global path beyond it, m."""
+        local, remaining, _ = self._local_path(pose, path)
+        return local, remaining
+
+    def _local_path(self, pose: np.ndarray, path: np.ndarray
+                    ) -> tuple[np.ndarray, float, np.ndarray | None]:
+        """:meth:`local_path` and the local path's arc length (None if not computed)."""
         p = _finite_rows(path, 2)
         if len(p) == 0:
-            return np.empty((0, 2)), 0.0
+            return np.empty((0, 2)), 0.0, None
         p = prune_path(p[:, :2], pose[:2])
         if len(p) <= 1:
-            return p, 0.0
+            return p, 0.0, None
         # clip_path(p, L) is a prefix of p, so its arc length is a prefix of p's.
         s = arc_length(p)
         n = len(p) if len(p) <= 2 else max(int(np.searchsorted(s, self.local_path_length,
                                                                side="right")) + 1, 2)
         n = min(n, len(p))
-        return p[:n].copy(), max(float(s[-1]) - float(s[n - 1]), 0.0)
+        return p[:n].copy(), max(float(s[-1]) - float(s[n - 1]), 0.0), s[:n]
 
     def plan(
         self,
@@ -218,33 +229,27 @@ class _DwaPlanner:
         if omega is not None and not math.isfinite(omega):
             omega = None
         cm = self._as_costmap(costmap)
-        local, remaining = self.local_path(p, path)  # type: ignore[arg-type]
+        local, remaining, local_s = self._local_path(p, path)  # type: ignore[arg-type]
         pts = _finite_rows(scan_points, 2)[:, :2]
         external = self.holonomic and not self.sample_omega
         traj = self.generator.generate(p, v, omega if external else None)
-        ctx = CriticContext(local, pts, cm, path_remaining=remaining, person=person)
+        ctx = CriticContext(local, pts, cm, path_remaining=remaining, person=person,
+                            path_s=local_s)
         return self._select(traj, ctx)
 
     def _select(self, traj: Trajectories, ctx: CriticContext) -> DwaResult:
+        critics = self.critics
         n = len(traj.twists)
-        total = np.zeros(n)
-        parts: dict[str, np.ndarray] = {}
-        # Index (into self.critics) of the first critic rejecting each candidate, -1 if none.
-        first_bad = np.full(n, -1, dtype=np.int64)
-        for k, critic in enumerate(self.critics):
-            raw = np.asarray(critic.score(traj, ctx), dtype=float)
-            bad = ~np.isfinite(raw)
-            part = critic.scale * raw
-            if bad.any():
-                part[bad] = np.inf
-                first_bad[bad & (first_bad < 0)] = k
-            parts[critic.name] = part
-            total += part
-        best = int(np.argmin(total))
-        names = [c.reason for c in self.critics]
+        raws = np.empty((len(critics), n))
+        for k, critic in enumerate(critics):
+            raws[k] = critic.score(traj, ctx)
+        scales = np.array([c.scale for c in critics], dtype=float)
+        parts_kn, total, first_bad, best = kernels.combine_scores(raws, scales)
+        parts = dict(zip([c.name for c in critics], parts_kn, strict=True))
         if (first_bad < 0).all():
             reasons: tuple[str, ...] = ("",) * n
         else:
+            names = [c.reason for c in critics]
             reasons = tuple("" if k < 0 else names[k] for k in first_bad.tolist())
         if not math.isfinite(total[best]):
             counts = Counter(reasons)
@@ -252,7 +257,7 @@ class _DwaPlanner:
             return DwaResult(Command(0.0, 0.0, 0.0), -1, traj.poses, traj.twists, total, parts,
                              reasons, "no_admissible",
                              f"no admissible candidate ({why}): stopping")
-        vx, vy, w = (float(a) for a in traj.twists[best])
+        vx, vy, w = traj.twists[best].tolist()
         return DwaResult(Command(vx, vy, w), best, traj.poses, traj.twists, total, parts,
                          reasons, "ok", "ok")
 
