@@ -175,7 +175,7 @@ def test_combine_scores_bitwise(rng) -> None:
         want = kernels.combine_scores_reference(raws, scales)
         for a, b in zip(got[:3], want[:3], strict=True):
             assert np.array_equal(a, b, equal_nan=True)
-        assert got[3] == want[3]
+        assert got[3] == want[3] and got[4] == want[4]
 
 
 def test_finite_row_mask(rng) -> None:
@@ -185,3 +185,28 @@ def test_finite_row_mask(rng) -> None:
     for cols in (1, 2, 3):
         keep, count = kernels.finite_row_mask(a, cols)
         assert np.array_equal(keep, np.isfinite(a[:, :cols]).all(axis=1)) and count == keep.sum()
+
+
+def test_local_path_kernel_equals_reference(rng) -> None:
+    from rldwa.planning.dwa.planner import HolonomicDWA
+
+    dwa = HolonomicDWA()
+    for it in range(200):
+        n = int(rng.integers(0, 60))
+        path = np.cumsum(rng.normal(0, 0.1, (n, 3 if it % 2 else 2)), axis=0)
+        if n > 3 and it % 5 == 0:
+            path[rng.integers(0, n)] = np.nan
+        if n > 1 and it % 7 == 0:
+            path[1] = path[0]  # a repeated point
+        pose = np.array([*rng.normal(0, 0.3, 2), 0.0])
+        local, rem, s = dwa._local_path(pose, path)
+        ref, rem_ref = dwa.local_path_reference(pose, path)
+        assert np.array_equal(local, ref) and rem == rem_ref
+        if s is not None:
+            assert np.array_equal(s, arc_length_reference(local))
+
+
+def arc_length_reference(p: np.ndarray) -> np.ndarray:
+    from rldwa.planning.path import arc_length_reference as ref
+
+    return ref(p)

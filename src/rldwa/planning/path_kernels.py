@@ -81,6 +81,28 @@ def prune(pts: np.ndarray, qx: float, qy: float, search_distance: float) -> np.n
 
 
 @njit_cached(error_model="numpy")
+def local_path(pts: np.ndarray, qx: float, qy: float, search_distance: float, length: float
+               ) -> tuple[np.ndarray, float, np.ndarray]:
+    """The DWA's local path from a finite path ``pts`` (N >= 2, 2): :func:`prune` to the robot
+    ``(qx, qy)``, then the shortest prefix reaching ``length`` m of arc (at least 2 points;
+    ``searchsorted(side="right") + 1``). Returns the prefix (P, 2), the path length beyond it,
+    m, and the prefix's arc length (P,) (a prefix of the pruned path's). P may be 1 (the
+    pruned path had one point; remaining length then 0)."""
+    p = prune(pts, qx, qy, search_distance)
+    n_p = p.shape[0]
+    if n_p <= 1:
+        return p, 0.0, np.zeros(n_p)
+    s = arc_length(p)
+    n = n_p
+    if n_p > 2:
+        k = 0
+        while k < n_p and s[k] <= length:  # searchsorted(side="right")
+            k += 1
+        n = min(max(k + 1, 2), n_p)
+    return p[:n].copy(), max(s[n_p - 1] - s[n - 1], 0.0), s[:n].copy()
+
+
+@njit_cached(error_model="numpy")
 def scan_points(r: np.ndarray, rmin: float, rmax: float, angle_min: float, inc: float,
                 x: float, y: float, th: float) -> np.ndarray:
     """:func:`rldwa.planning.costmap.scan_points` after its argument checks: the valid returns
@@ -108,4 +130,4 @@ def scan_points(r: np.ndarray, rmin: float, rmax: float, angle_min: float, inc: 
     return out[:m].copy()
 
 
-__all__ = ["arc_length", "project", "prune", "scan_points"]
+__all__ = ["arc_length", "local_path", "project", "prune", "scan_points"]

@@ -359,13 +359,13 @@ def person_distances_reference(poses: np.ndarray, times: np.ndarray,
 # ---------------------------------------------------------------------------- selection
 @njit_cached()
 def combine_scores(raws: np.ndarray, scales: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
     """The planner's weighted sum over the critics, from raw scores ``raws`` (K, N).
 
     Returns each critic's part ``scales[k] * raws[k]`` (K, N; inf where the raw score is not
     finite), the total (N,) summed in critic order from 0, the index of the first critic that
-    rejects each candidate (N,; -1 for none), and ``argmin`` of the total (``np.argmin``'s
-    choice: the first minimum, or the first NaN).
+    rejects each candidate (N,; -1 for none), ``argmin`` of the total (``np.argmin``'s
+    choice: the first minimum, or the first NaN) and the number of rejected candidates.
     """
     k_n, n = raws.shape
     parts = np.empty((k_n, n))
@@ -391,11 +391,14 @@ def combine_scores(raws: np.ndarray, scales: np.ndarray
             break
         if t < total[best]:
             best = i
-    return parts, total, first_bad, best
+    n_bad = 0
+    for i in range(n):
+        n_bad += first_bad[i] >= 0
+    return parts, total, first_bad, best, n_bad
 
 
 def combine_scores_reference(raws: np.ndarray, scales: np.ndarray
-                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
     """NumPy reference of :func:`combine_scores` (the planner's loop over the critics)."""
     k_n, n = raws.shape
     parts = np.empty((k_n, n))
@@ -409,7 +412,8 @@ def combine_scores_reference(raws: np.ndarray, scales: np.ndarray
         first_bad[bad & (first_bad < 0)] = k
         parts[k] = part
         total += part
-    return parts, total, first_bad, int(np.argmin(total)) if n else 0
+    return (parts, total, first_bad, int(np.argmin(total)) if n else 0,
+            int((first_bad >= 0).sum()))
 
 
 # ---------------------------------------------------------------------------- inputs

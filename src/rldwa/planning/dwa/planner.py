@@ -25,6 +25,7 @@ import numpy as np
 from rldwa.config import CostmapConfig, DwaConfig, RobotConfig
 from rldwa.geometry import Pose2D
 from rldwa.limits import KinematicLimits
+from rldwa.planning import path_kernels
 from rldwa.planning.costmap import Costmap
 from rldwa.planning.dwa import kernels
 from rldwa.planning.dwa.critics import (
@@ -169,19 +170,33 @@ class _DwaPlanner:
 
     def _local_path(self, pose: np.ndarray, path: np.ndarray
                     ) -> tuple[np.ndarray, float, np.ndarray | None]:
-        """:meth:`local_path` and the local path's arc length (None if not computed)."""
+        """:meth:`local_path` and the local path's arc length (None if not computed).
+
+        One compiled call (:func:`rldwa.planning.path_kernels.local_path`) for a path of 2+
+        finite points; :meth:`local_path_reference` states it in NumPy."""
+        p = _finite_rows(path, 2)
+        if len(p) <= 1 or p.shape[1] < 2:
+            local, remaining = self.local_path_reference(pose, p)
+            return local, remaining, None
+        local, remaining, s = path_kernels.local_path(p[:, :2], float(pose[0]), float(pose[1]),
+                                                      2.0, self.local_path_length)
+        return local, remaining, s
+
+    def local_path_reference(self, pose: np.ndarray, path: np.ndarray
+                             ) -> tuple[np.ndarray, float]:
+        """NumPy statement of :meth:`local_path` (prune, then clip by arc length)."""
         p = _finite_rows(path, 2)
         if len(p) == 0:
-            return np.empty((0, 2)), 0.0, None
+            return np.empty((0, 2)), 0.0
         p = prune_path(p[:, :2], pose[:2])
         if len(p) <= 1:
-            return p, 0.0, None
+            return p, 0.0
         # clip_path(p, L) is a prefix of p, so its arc length is a prefix of p's.
         s = arc_length(p)
         n = len(p) if len(p) <= 2 else max(int(np.searchsorted(s, self.local_path_length,
                                                                side="right")) + 1, 2)
         n = min(n, len(p))
-        return p[:n].copy(), max(float(s[-1]) - float(s[n - 1]), 0.0), s[:n]
+        return p[:n].copy(), max(float(s[-1]) - float(s[n - 1]), 0.0)
 
     def plan(
         self,
@@ -221,10 +236,10 @@ class _DwaPlanner:
         DwaResult
         """
         p = np.asarray(pose, dtype=float).reshape(-1)
-        if p.size != 3 or not np.isfinite(p).all():
+        if p.size != 3 or not all(map(math.isfinite, p.tolist())):
             return _empty("invalid_pose", "pose is not finite: stopping")
         v = np.asarray(velocity, dtype=float).reshape(-1)
-        if v.size != 3 or not np.isfinite(v).all():
+        if v.size != 3 or not all(map(math.isfinite, v.tolist())):
             return _empty("invalid_velocity", "velocity is not finite: stopping")
         if omega is not None and not math.isfinite(omega):
             omega = None
@@ -244,9 +259,9 @@ class _DwaPlanner:
         for k, critic in enumerate(critics):
             raws[k] = critic.score(traj, ctx)
         scales = np.array([c.scale for c in critics], dtype=float)
-        parts_kn, total, first_bad, best = kernels.combine_scores(raws, scales)
+        parts_kn, total, first_bad, best, n_bad = kernels.combine_scores(raws, scales)
         parts = dict(zip([c.name for c in critics], parts_kn, strict=True))
-        if (first_bad < 0).all():
+        if n_bad == 0:
             reasons: tuple[str, ...] = ("",) * n
         else:
             names = [c.reason for c in critics]
