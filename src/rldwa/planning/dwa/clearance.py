@@ -158,12 +158,15 @@ _NO_BOUND = 1e300
 def _bucketed_clearances(
     poses: np.ndarray, edt_cells: np.ndarray, ox: float, oy: float, res: float,
     outside_blocks: bool, cap: float, bx: np.ndarray, by: np.ndarray, starts: np.ndarray,
-    x0: float, y0: float, g: float, nx: int, ny: int, out: np.ndarray,
+    x0: float, y0: float, g: float, nx: int, ny: int, limit: float, out: np.ndarray,
 ) -> None:
     """Clearance of every pose (N, T, >=2) into ``out`` (N, T), m: :func:`clearances_kernel`'s
     arithmetic under its flags, with the scan points bucketed (``bx, by`` ordered by the
     row-major cell of side ``g`` from ``(x0, y0)``, cell ``j``'s points at
     ``starts[j]:starts[j + 1]``; ``nx x ny`` cells, 0 for none).
+
+    A rollout is left at its first pose whose clearance is below ``limit`` (its score is inf
+    whatever follows): that value fills the rest of its row.
 
     Each pose scans the cells within ``min(c_map, bound)``, with ``c_map`` the map term (capped)
     and ``bound`` the previous pose's nearest point plus the step between the poses: the distance
@@ -208,7 +211,12 @@ def _bucketed_clearances(
                             c2 = d2
                             found = d2
             bound = math.sqrt(found) if found >= 0.0 else _NO_BOUND
-            out[i, k] = math.sqrt(c2)
+            c = math.sqrt(c2)
+            out[i, k] = c
+            if c < limit:
+                for kk in range(k + 1, t_len):
+                    out[i, kk] = c
+                break
 
 
 @njit_cached()
@@ -369,12 +377,12 @@ def obstacle_scores(
             fill[cell_of[k]] += 1
     c00 = np.empty((1, 1))
     _bucketed_clearances(start.reshape(1, 1, -1), edt_cells, ox, oy, res, outside_blocks, cap,
-                         bx, by, starts, x0, y0, g, nx, ny, c00)
+                         bx, by, starts, x0, y0, g, nx, ny, -1.0, c00)
     c0 = c00[0, 0]
+    limit = min(radius + margin, c0)
     c = np.empty((n, t_len))
     _bucketed_clearances(poses, edt_cells, ox, oy, res, outside_blocks, cap, bx, by, starts,
-                         x0, y0, g, nx, ny, c)
-    limit = min(radius + margin, c0)
+                         x0, y0, g, nx, ny, limit, c)
     out = np.empty(n)
     cost = np.empty(t_len)
     for i in range(n):

@@ -264,8 +264,8 @@ class _DwaPlanner:
         if n_bad == 0:
             reasons: tuple[str, ...] = ("",) * n
         else:
-            names = [c.reason for c in critics]
-            reasons = tuple("" if k < 0 else names[k] for k in first_bad.tolist())
+            names = np.array(["", *(c.reason for c in critics)], dtype=object)
+            reasons = tuple(names[first_bad + 1].tolist())
         if not math.isfinite(total[best]):
             counts = Counter(reasons)
             why = ", ".join(f"{k} x{c}" for k, c in counts.most_common())
