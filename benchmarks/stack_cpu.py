@@ -10,6 +10,9 @@ interleave the runs for an A/B::
     python -c "import pstats; pstats.Stats('stack.prof').sort_stats('cumtime').print_stats(40)"
 
 Prints the best of ``--blocks`` blocks of ``--steps`` steps (after 100 warm-up steps), ms/step.
+``--dwa`` also times every DWA cycle inside the loop (``process_time`` around each
+``plan`` call, so this script from one tree can time another tree's DWA on
+``PYTHONPATH``) and prints its CPU ms per cycle and its share of the step.
 """
 
 from __future__ import annotations
@@ -33,7 +36,23 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--blocks", type=int, default=3)
     ap.add_argument("--cprofile", help="write a cProfile of one block of --steps here instead")
+    ap.add_argument("--dwa", action="store_true", help="also time the DWA cycles in the loop")
     args = ap.parse_args()
+    dwa_time = [0.0, 0]
+    if args.dwa:
+        from rldwa.planning.dwa.planner import _DwaPlanner
+
+        plan = _DwaPlanner.plan
+
+        def timed(self, *a, **k):  # type: ignore[no-untyped-def]
+            t0 = time.process_time()
+            try:
+                return plan(self, *a, **k)
+            finally:
+                dwa_time[0] += time.process_time() - t0
+                dwa_time[1] += 1
+
+        _DwaPlanner.plan = timed  # type: ignore[method-assign]
     sc = load_scenario("s1-u-path")
     cfg = load_config(profile=args.profile)
     follower = make_follower("omni-rl", sc.grid, cfg)
@@ -47,11 +66,18 @@ def main() -> None:
         print(f"wrote {args.cprofile}")
         return
     best = []
+    dwa_time[:] = [0.0, 0]
     for _ in range(args.blocks):
         t0 = time.process_time()
         runner.run_steps(args.steps)
         best.append((time.process_time() - t0) / args.steps)
-    print(f"{args.profile} cpu_ms_per_step {min(best) * 1e3:.3f}")
+    line = f"{args.profile} cpu_ms_per_step {min(best) * 1e3:.3f}"
+    if args.dwa and dwa_time[1]:
+        per = dwa_time[0] / dwa_time[1]
+        share = dwa_time[0] / (sum(best) * args.steps)
+        line += (f" dwa_cpu_ms_per_cycle {per * 1e3:.3f} ({dwa_time[1]} cycles,"
+                 f" {share:.0%} of the loop's CPU time)")
+    print(line)
 
 
 if __name__ == "__main__":
