@@ -210,3 +210,21 @@ def arc_length_reference(p: np.ndarray) -> np.ndarray:
     from rldwa.planning.path import arc_length_reference as ref
 
     return ref(p)
+
+
+def test_fused_path_queries_bitwise(rng) -> None:
+    for _ in range(40):
+        n, t, p = rng.integers(1, 60), rng.integers(1, 20), rng.integers(1, 80)
+        poses = rng.normal(0, 2, (n, t, 3))
+        start = rng.normal(0, 2, 3)
+        path = rng.normal(0, 3, (p, 2))
+        s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))))
+        j, d = kernels.end_nearest_vertex(poses, path)
+        jr, dr = kernels.nearest_vertex_reference(np.ascontiguousarray(poses[:, -1, :2]), path)
+        assert np.array_equal(j, jr) and np.array_equal(d, dr)
+        assert np.array_equal(kernels.progress_left(s, j, 0.7), s[-1] - s[j] + 0.7)
+        for heading in (True, False):
+            f = kernels.forward_points_reference(poses, start, 0.325, heading)
+            j, d = kernels.forward_nearest_vertex(poses, start, 0.325, heading, path)
+            jr, dr = kernels.nearest_vertex_reference(f, path)
+            assert np.array_equal(j, jr) and np.array_equal(d, dr)

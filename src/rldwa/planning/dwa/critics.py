@@ -11,7 +11,6 @@ local path has vertices ``v_0..v_{P-1}`` with arc length ``s_j``; ``j*(q) = argm
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
@@ -99,7 +98,12 @@ class CriticContext:
     def end_vertex(self, traj: Trajectories) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`nearest_vertex` of the rollouts' end points ``e_i`` (N, 2), computed once per
         trajectory set (PathDist and GoalDist share it). Needs a non-empty path."""
-        return self._nearest_of(traj, ("end",), lambda: traj.poses[:, -1, :2])
+        hit = self._near.get(("end",))
+        if hit is not None and hit[0] is traj.poses:
+            return hit[1], hit[2]
+        j, d = kernels.end_nearest_vertex(traj.poses, self.path)
+        self._near[("end",)] = (traj.poses, j, d)
+        return j, d
 
     def forward_vertex(self, traj: Trajectories, distance: float, heading: bool
                        ) -> tuple[np.ndarray, np.ndarray]:
@@ -110,22 +114,15 @@ class CriticContext:
         hit = self._near.get(key)
         if hit is not None and hit[0] is traj.poses:
             return hit[1], hit[2]
-        f = kernels.forward_points(np.ascontiguousarray(traj.poses, dtype=float),
-                                   np.asarray(traj.start, dtype=float), distance, heading)
-        return self._nearest_store(traj, key, f)
-
-    def _nearest_of(self, traj: Trajectories, key: tuple, points: Callable[[], np.ndarray]
-                    ) -> tuple[np.ndarray, np.ndarray]:
-        hit = self._near.get(key)
-        if hit is not None and hit[0] is traj.poses:
-            return hit[1], hit[2]
-        return self._nearest_store(traj, key, points())
-
-    def _nearest_store(self, traj: Trajectories, key: tuple, q: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
-        j, d = kernels.nearest_vertex(np.ascontiguousarray(q, dtype=float), self.path)
+        j, d = kernels.forward_nearest_vertex(np.ascontiguousarray(traj.poses, dtype=float),
+                                              np.asarray(traj.start, dtype=float), distance,
+                                              heading, self.path)
         self._near[key] = (traj.poses, j, d)
         return j, d
+
+    def progress_left(self, j: np.ndarray) -> np.ndarray:
+        """``s_{P-1} - s_j + path_remaining`` (N,) for vertex indices ``j``, m."""
+        return kernels.progress_left(self.path_s, j, self.path_remaining)
 
 
 class Critic:
@@ -280,7 +277,7 @@ class GoalDistCritic(Critic):
                 return np.zeros(len(e))
             return np.hypot(e[:, 0] - ctx.goal[0], e[:, 1] - ctx.goal[1])
         j, _ = ctx.end_vertex(traj)
-        return ctx.path_s[-1] - ctx.path_s[j] + ctx.path_remaining
+        return ctx.progress_left(j)
 
 
 class PathAlignCritic(Critic):
@@ -364,4 +361,4 @@ class GoalAlignCritic(PathAlignCritic):
         if not self.active(ctx):
             return np.zeros(traj.poses.shape[0])
         j, _ = ctx.forward_vertex(traj, self.forward_point_distance, self.heading)
-        return ctx.path_s[-1] - ctx.path_s[j] + ctx.path_remaining
+        return ctx.progress_left(j)

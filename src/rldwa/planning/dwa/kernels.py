@@ -219,6 +219,29 @@ def nearest_vertex(q: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndar
     return idx, dist
 
 
+@njit_cached()
+def end_nearest_vertex(poses: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nearest_vertex` of the rollouts' end points ``poses[:, -1, :2]`` (N, T, >=2)."""
+    return nearest_vertex(np.ascontiguousarray(poses[:, -1, :2]), path)
+
+
+@njit_cached()
+def forward_nearest_vertex(poses: np.ndarray, start: np.ndarray, distance: float,
+                           heading: bool, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nearest_vertex` of :func:`forward_points` in one call."""
+    return nearest_vertex(forward_points(poses, start, distance, heading), path)
+
+
+@njit_cached()
+def progress_left(path_s: np.ndarray, j: np.ndarray, remaining: float) -> np.ndarray:
+    """``path_s[-1] - path_s[j] + remaining`` (N,): the arc length left from vertex ``j``, m."""
+    out = np.empty(j.shape[0])
+    last = path_s[path_s.shape[0] - 1]
+    for i in range(j.shape[0]):
+        out[i] = last - path_s[j[i]] + remaining
+    return out
+
+
 def nearest_vertex_reference(q: np.ndarray, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """NumPy reference of :func:`nearest_vertex` (an (N, P) distance matrix and ``argmin``)."""
     dx = q[:, None, 0] - path[None, :, 0]
