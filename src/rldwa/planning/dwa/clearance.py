@@ -324,8 +324,12 @@ def obstacle_scores(
             dx = poses[i, k, 0] - sx
             dy = poses[i, k, 1] - sy
             d2 = dx * dx + dy * dy
-            if d2 > far:
+            if d2 > far or d2 != d2:  # NaN propagates as in the reference's max
                 far = d2
+                if d2 != d2:
+                    break
+        if far != far:
+            break
     reach = math.sqrt(far) + cap
     r2 = reach * reach
     m = points.shape[0]

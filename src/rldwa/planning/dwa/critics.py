@@ -223,7 +223,8 @@ class ObstacleCritic(Critic):
         else:
             edt, ox, oy, res, ob = (cm.distance_cells, float(cm.origin[0]), float(cm.origin[1]),
                                     float(cm.resolution), bool(cm.outside_blocks))
-        return obstacle_scores(traj.poses, traj.start, ctx.obstacles, edt, ox, oy, res, ob,
+        return obstacle_scores(traj.poses, np.ascontiguousarray(traj.start, dtype=float),
+                               ctx.obstacles, edt, ox, oy, res, ob,
                                self.cap, self.robot_radius, self.margin, self.inflation_radius,
                                self.cost_scaling_factor, self.aggregate == "last")
 
