@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -104,6 +106,19 @@ def test_pairwise_sum_is_numpys_add_reduce(rng) -> None:
         assert pairwise_sum(a, 3, n) == np.add.reduce(a[3:])
 
 
+def _numba_exp_is_numpys() -> bool:
+    """Whether numba's ``math.exp`` (libm) equals ``np.exp`` bit for bit over the obstacle
+    cost's argument range (NumPy calls libm for float64 unless it has its AVX512F exp)."""
+    import numba
+
+    x = -3.0 * (np.linspace(0.0, 0.7, 200_001) - 0.22)
+    exp = numba.njit(lambda a: np.array([math.exp(v) for v in a]))
+    return bool(np.array_equal(exp(x), np.exp(x)))
+
+
+SAME_EXP = _numba_exp_is_numpys()
+
+
 @pytest.mark.parametrize("last", [False, True])
 def test_fused_obstacle_scores_bitwise(box_world, rng, last: bool) -> None:
     """The fused kernel (bucketed points, bounds from the previous pose) equals the NumPy
@@ -136,7 +151,11 @@ def test_fused_obstacle_scores_bitwise(box_world, rng, last: bool) -> None:
                 got = obstacle_scores(poses, start, pts, *e, cap, r, margin, infl, k, last)
                 want = obstacle_scores_reference(poses, start, pts, cmap, cap, r, margin,
                                                  infl, k, last)
-                assert np.array_equal(got, want)
+                if SAME_EXP:
+                    assert np.array_equal(got, want)
+                else:  # NumPy's own SIMD exp (AVX512F): within a few ulp, same collisions
+                    assert np.array_equal(np.isinf(got), np.isinf(want))
+                    np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
                 n_inf += int(np.isinf(want).sum())
                 n_fin += int(np.isfinite(want).sum())
     assert n_inf > 100 and n_fin > 1000  # both outcomes exercised
@@ -158,7 +177,11 @@ def test_obstacle_critic_score_equals_reference(box_world, rng) -> None:
             pts = rng.uniform(-0.5, 6.5, (rng.integers(0, 360), 2))
             for costmap in (cm, None):
                 ctx = CriticContext(np.empty((0, 2)), pts, costmap)
-                assert np.array_equal(critic.score(traj, ctx), critic.score_reference(traj, ctx))
+                got, want = critic.score(traj, ctx), critic.score_reference(traj, ctx)
+                if SAME_EXP:
+                    assert np.array_equal(got, want)
+                else:
+                    np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
 
 
 def test_combine_scores_bitwise(rng) -> None:

@@ -313,6 +313,9 @@ def obstacle_scores(
     the collision test against ``min(radius + margin, c_0)``, the inflation cost
     ``252 exp(-scaling (c - radius))`` for ``c <= inflation_radius`` and its NumPy-ordered mean
     (``last``: the end pose's cost). ``inf`` marks a candidate that collides.
+
+    Bit-identical to the reference wherever NumPy's float64 ``exp`` is libm's (all but AVX512F
+    CPUs; :mod:`rldwa.planning.dwa.kernels`); there, within a few ulp.
     """
     n, t_len = poses.shape[0], poses.shape[1]
     sx = start[0]

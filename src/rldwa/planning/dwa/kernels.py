@@ -8,8 +8,13 @@ arithmetic in one compiled loop each and give **bit-identical** results to the N
 * no ``fastmath`` (no reassociation, no fused multiply-add), the same operation order as the
   NumPy expressions;
 * only the transcendental functions that numba and NumPy take from the same library here
-  (``sin``, ``cos``, ``sqrt``, ``hypot``, ``%``); ``exp`` stays in NumPy (its SIMD ``exp`` differs
-  from libm's in the last bit), and so do NumPy's pairwise-summed means.
+  (``sin``, ``cos``, ``sqrt``, ``hypot``, ``%``). ``exp``: NumPy's float64 ``exp`` is libm's
+  except on a CPU with AVX512F, where NumPy has its own SIMD ``exp`` (last-bit differences);
+  the one kernel that takes ``exp`` (the fused obstacle critic,
+  :func:`rldwa.planning.dwa.clearance.obstacle_scores`) is therefore bit-identical to its
+  reference on other CPUs (this machine: AVX2) and within a few ulp on those; NumPy's
+  pairwise-summed mean is reproduced in its order
+  (:func:`~rldwa.planning.dwa.clearance.pairwise_sum`).
 
 Kernels
 -------
@@ -27,6 +32,15 @@ Kernels
     Scan points that can be within the obstacle critic's cap of some pose.
 :func:`person_distances`
     Each rollout pose's distance to the nearest predicted person (the person-proximity critic).
+:func:`end_nearest_vertex`, :func:`forward_nearest_vertex`, :func:`progress_left`
+    The path critics' queries in one call each.
+:func:`combine_scores`
+    The planner's weighted sum over the critics, first rejecting critic and argmin.
+:func:`finite_row_mask`
+    The finite rows of the path and scan inputs.
+
+The obstacle critic's fused kernel lives with the clearance code
+(:func:`rldwa.planning.dwa.clearance.obstacle_scores`).
 """
 
 from __future__ import annotations
