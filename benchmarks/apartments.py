@@ -25,17 +25,22 @@ from typing import Any
 from tqdm import tqdm
 
 from rldwa.config import load_config
+from rldwa.errors import RldwaError
 from rldwa.eval.follow_metrics import NEAR_END, follow_summary
 from rldwa.eval.runner import run_episode
+from rldwa.eval.sweep import parse_assignment, set_key
 from rldwa.world.registry import load_scenario
 
 HOME = ("h1-corridor-turn-back", "h2-walk-past", "h3-crossing", "h4-door-and-back")
 
 
-def _run(job: tuple[str, int, str, str]) -> Any:
-    name, seed, controller, profile = job
-    return run_episode(load_scenario(name, seed=seed), controller, seed,
-                       load_config({}, profile=profile)).metrics
+def _run(job: tuple[str, int, str, str, tuple[str, ...]]) -> Any:
+    name, seed, controller, profile, sets = job
+    cfg = load_config({}, profile=profile)
+    for item in sets:
+        key, value = parse_assignment(item)
+        cfg = set_key(cfg, key, value)
+    return run_episode(load_scenario(name, seed=seed), controller, seed, cfg).metrics
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,18 +51,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--homes", action="store_true", help="also h1-h4, seed 0")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--json", help="write the per-run metrics and the rows here")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override one parameter, e.g. robot.odom_drift=0 (repeatable)")
     args = ap.parse_args(argv)
+    try:
+        for item in args.set:
+            parse_assignment(item)
+    except RldwaError as e:
+        ap.error(str(e))
     if args.jobs < 1:
         ap.error("--jobs must be >= 1")
     places = [("random", s) for s in range(*args.seeds)]
     if args.homes:
         places += [(h, 0) for h in HOME]
-    jobs = [(n, s, c, args.profile) for n, s in places for c in args.controllers]
+    jobs = [(n, s, c, args.profile, tuple(args.set)) for n, s in places
+            for c in args.controllers]
     runs: list[Any] = []
     pool = get_context("spawn").Pool(args.jobs) if args.jobs > 1 else None
     try:
         results = pool.imap(_run, jobs) if pool else map(_run, jobs)
-        for (name, seed, c, _), m in tqdm(zip(jobs, results, strict=True), total=len(jobs),
+        for (name, seed, c, *_), m in tqdm(zip(jobs, results, strict=True), total=len(jobs),
                                           desc="apartments", file=sys.stderr):
             runs.append(m)
             tqdm.write(f"{name}-{seed:<3d} {c:8s} contact={m.person_contacts:<3d} "

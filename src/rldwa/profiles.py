@@ -49,6 +49,16 @@ base (Marvin, four mecanum wheels)
       for mecanum platforms).
     - ``robot.odom_drift = 0.01``: the RealSense T265 (the paper's odometry) data sheet's
       drift, < 1 % of the distance travelled.
+    - map localisation (the follower plans against the static map, so it needs its pose in it,
+      as Nav2's AMCL gives): ``robot.loc_update_dist = 0.25``, ``robot.loc_update_angle = 0.2``,
+      Nav2 AMCL's defaults (``update_min_d``, ``update_min_a``); the error after an update
+      ``robot.loc_sigma_xy = 0.05`` m per axis and ``robot.loc_sigma_theta = 0.02`` rad
+      (*assumption*: laser Monte-Carlo localisation is accurate to a few centimetres,
+      Röwekämper et al., "On the position accuracy of mobile robot localization based on
+      particle filters combined with scan matching", IROS 2012; the paper's RPLIDAR A1 is a
+      low-end scanner, hence the upper end); the error is correlated along the path
+      (``robot.loc_corr_dist = 2.0`` m, *assumption*: a particle cloud moves with the odometry
+      and is only reweighted by each scan, so its mean wanders rather than jumps).
 
 person
     - ``person.sway_amplitude = 0.02`` at ``person.sway_freq_hz = 0.9``: the body centre moves
@@ -84,7 +94,9 @@ REAL: dict[str, dict[str, Any]] = {
                "depth_hole_prob": 0.05},
     "lidar": {"rate_hz": 5.5, "noise_frac": 0.01},
     "robot": {"actuator_tau_s": 0.1, "acc_lin": 2.5, "acc_ang": 3.2, "slip_vy": 0.05,
-              "slip_omega": 0.03, "odom_drift": 0.01},
+              "slip_omega": 0.03, "odom_drift": 0.01, "loc_update_dist": 0.25,
+              "loc_update_angle": 0.2, "loc_sigma_xy": 0.05, "loc_sigma_theta": 0.02,
+              "loc_corr_dist": 2.0},
     "person": {"sway_amplitude": 0.02, "sway_freq_hz": 0.9, "speed_jitter": 0.2,
                "stop_rate_hz": 0.03, "stop_s": 1.0},
     "tracking": {"max_age_s": 0.5, "confirm_s": 0.1, "keep_confirmed": True},

@@ -59,6 +59,44 @@ def test_a_walker_is_tracked_with_its_velocity_and_walls_and_a_chair_are_not(rng
     assert abs(float(np.hypot(*rows[0, 2:])) - 1.0) < 0.2
 
 
+def _localised_drive(rng, use_local: bool) -> tuple[np.ndarray, np.ndarray]:
+    """2 s of 10 Hz scans: the robot drives along x, a person crosses at 1 m/s; the map-frame
+    pose comes from a localiser that corrects it by 5 cm / 0.02 rad (redrawn every 0.3 s), the
+    local pose is the smooth odometry 0.4 m and 0.5 rad off the map. Furniture edges: where a
+    beam grazes an edge, a shifted scan puts returns where the earlier beams passed. Returns the
+    tracker's rows at the end and the person's true position then."""
+    grid = _room()
+    for x, y in [(5.5, 4.5), (6.5, 1.5), (1.0, 5.0), (6.0, 3.0), (4.5, 0.8), (1.2, 1.0)]:
+        grid.add_circle(x, y, 0.2)  # chairs, table legs
+    grid.add_rect(7.0, 4.0, 7.6, 5.5)  # a cupboard
+    tr = LidarPeopleTracker()
+    pose = np.array([2.0, 3.0, 0.3])
+    local0 = np.array([-0.3, 0.1, 0.5])  # the odom frame's origin in the map
+    err = np.zeros(3)
+    for k in range(21):
+        t = 0.1 * k
+        pose[0] += 0.03
+        if k % 3 == 0:
+            err = rng.normal(0.0, [0.05, 0.05, 0.02])
+        walker = (3.5, 1.5 + 1.0 * t)
+        c, s_ = math.cos(-local0[2]), math.sin(-local0[2])
+        d = pose[:2] - local0[:2]
+        local = Odometry(c * d[0] - s_ * d[1], s_ * d[0] + c * d[1], pose[2] - local0[2],
+                         0.3, 0.0, 0.0, t)
+        tr.update(_scan(grid, tuple(pose), t, [walker], rng),
+                  Odometry(*(pose + err), 0.3, 0.0, 0.0, t), local if use_local else None)
+    return tr.states(2.0), np.array([3.5, 3.5])
+
+
+def test_map_localiser_steps_are_not_taken_for_walkers_given_the_local_pose(rng) -> None:
+    jumpy, _ = _localised_drive(rng, use_local=False)
+    assert len(jumpy) > 1  # the corrections move the walls: phantom walkers
+    rows, person = _localised_drive(rng, use_local=True)
+    assert rows.shape == (1, 4)  # the walker only
+    np.testing.assert_allclose(rows[0, :2], person, atol=0.2)  # returned in the map frame
+    np.testing.assert_allclose(rows[0, 2:], [0.0, 1.0], atol=0.25)
+
+
 def test_someone_walking_straight_away_is_not_reported(rng) -> None:
     grid = _room()
     tr = LidarPeopleTracker()

@@ -124,9 +124,122 @@ def test_in_a_doorway_the_robot_brakes_and_backs_off_from_a_person_walking_at_it
     closest, wall = _walked_at_in_a_doorway(PersonFollower(_doorway(), CFG, "omni"))
     assert closest > contact + 0.1
     assert wall >= CFG.robot.radius
-    # the same robot whose retreat sees only the one-period window with constant rollouts keeps
-    # driving, swerves at the door frame and is walked into
+    # the same robot whose retreat sees only the one-period window with constant rollouts (and
+    # cannot step aside) keeps driving, swerves at the door frame and is walked into
     f = PersonFollower(_doorway(), CFG, "omni")
+    f.navigator.aside_dwa = None
     d = f.navigator.retreat_dwa
     d.generator = TrajectoryGenerator(d.limits, CFG.dwa, CFG.sim.dt)
     assert _walked_at_in_a_doorway(f)[0] < contact
+
+
+def _corridor() -> OccupancyGrid:
+    """A 10 m x 1.8 m hallway, 1.56 m between the walls (as h1-corridor-turn-back)."""
+    g = OccupancyGrid.empty((10.0, 1.8), 0.05)
+    for a, b in [((0.06, 0.06), (9.94, 0.06)), ((9.94, 0.06), (9.94, 1.74)),
+                 ((9.94, 1.74), (0.06, 1.74)), ((0.06, 1.74), (0.06, 0.06))]:
+        g.add_wall(a, b, 0.12)
+    return g
+
+
+def _walked_at_in_a_corridor(follower, speed: float, walk: float = 7.5) -> tuple[float, float]:
+    """The person walks down the corridor's centre line at ``speed`` m/s straight at the robot
+    standing 1 m ahead of them, and on for ``walk`` m, by default to the corridor's end (the
+    scripted person never yields).
+    Base as in :func:`_walked_at_in_a_doorway`. Returns the closest centre distance to the person
+    and the least wall clearance, m."""
+    from rldwa.control.follower import FollowerInput
+    from rldwa.types import PersonMeasurement
+
+    grid, dt, tau = follower.navigator.costmap.grid, 0.05, 0.1
+    lim = follower.navigator.retreat_limits
+    acc = np.array([lim.acc_lin, lim.acc_lin, lim.acc_ang]) * dt
+    x, y, th = 7.0, 0.9, 0.0
+    v = np.zeros(3)
+    closest, wall = math.inf, math.inf
+    for k in range(int(walk / speed / dt)):
+        t = dt * k
+        p = (max(8.0 - speed * t, 0.5), 0.9)
+        closest = min(closest, math.hypot(p[0] - x, p[1] - y))
+        wall = min(wall, float(grid.clearance(np.array([[x, y]]))[0]))
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, *v, stamp=t),
+                                          _scan(grid, x, y, th, t), PersonMeasurement(*p, t)))
+        u = np.array([out.command.vx, out.command.vy, out.command.omega])
+        u = v + (u - v) * (1.0 - math.exp(-dt / tau))
+        v = v + np.clip(u - v, -acc, acc)
+        x += (v[0] * math.cos(th) - v[1] * math.sin(th)) * dt
+        y += (v[0] * math.sin(th) + v[1] * math.cos(th)) * dt
+        th += v[2] * dt
+    return closest, wall
+
+
+def test_in_a_corridor_a_person_faster_than_the_robot_is_let_pass_not_walked_into() -> None:
+    from rldwa.control.follower import PersonFollower
+
+    contact = CFG.robot.radius + CFG.person.radius
+    fast = 1.2 * CFG.robot.max_vx  # faster than the base can reverse
+    closest, wall = _walked_at_in_a_corridor(PersonFollower(_corridor(), CFG, "omni"), fast)
+    assert closest > contact
+    assert wall >= CFG.robot.radius
+    # backing off alone (the DWA's 1.7 s rollouts, no step-aside planner): backing away always
+    # looks best over the horizon, and the robot backs down the corridor until caught
+    f = PersonFollower(_corridor(), CFG, "omni")
+    f.navigator.aside_dwa = None
+    assert _walked_at_in_a_corridor(f, fast)[0] < contact
+
+
+def test_held_rollouts_stand_at_the_last_pose_past_the_horizon() -> None:
+    from rldwa.planning.dwa.proximity import held_rollouts
+
+    gen = TrajectoryGenerator(KinematicLimits.from_robot(CFG.robot, holonomic=True), CFG.dwa, 0.05)
+    traj = gen.generate(np.array([2.0, 2.0, 0.3]), np.array([0.3, 0.0, 0.0]), 0.0)
+    held = held_rollouts(traj, 1.0)
+    step = traj.times[-1] - traj.times[-2]
+    n_extra = held.poses.shape[1] - traj.poses.shape[1]
+    assert n_extra == math.ceil(1.0 / step - 1e-9)
+    np.testing.assert_allclose(np.diff(held.times[-n_extra - 1:]), step)
+    assert held.times[-1] == pytest.approx(traj.times[-1] + n_extra * step)
+    assert (held.poses[:, -n_extra:] == traj.poses[:, -1:]).all()
+    with pytest.raises(ValueError, match="hold_time"):
+        PersonProximityCritic(1.0, 0.8, hold_time=-1.0)
+
+
+def test_turned_walks_are_kept_only_where_the_map_leaves_room() -> None:
+    from rldwa.planning.dwa.proximity import turning_hypotheses
+
+    turns = (math.radians(-45), math.radians(45))
+    walker = np.array([[5.0, 0.9, -0.6, 0.0], [3.0, 0.9, 0.0, 0.0]])  # walking, standing
+    rows = turning_hypotheses(walker, _corridor(), turns, 3.6, CFG.person.radius)
+    np.testing.assert_array_equal(rows, walker)  # a 1.56 m corridor: both turns hit a wall
+    room = OccupancyGrid.empty((10.0, 10.0), 0.05)
+    walker[:, 1] = 5.0  # the middle of an empty room
+    rows = turning_hypotheses(walker, room, turns, 3.6, CFG.person.radius)
+    assert len(rows) == 4  # the standing person gets no turned copies
+    v = rows[2:, 2:]
+    np.testing.assert_allclose(np.hypot(v[:, 0], v[:, 1]), 0.6)
+    np.testing.assert_allclose(sorted(np.degrees(np.arctan2(v[:, 1], v[:, 0])) % 360),
+                               [135.0, 225.0])
+
+
+@pytest.mark.parametrize(("speed", "aside"), [(0.3, False), (0.72, True)])
+def test_steps_aside_only_when_backing_off_would_end_in_contact(speed: float, aside: bool) -> None:
+    from rldwa.control.follower import PersonFollower
+
+    f = PersonFollower(_corridor(), CFG, "omni")
+    nav = f.navigator
+    engaged = []
+    plan = nav._retreat
+
+    def spy(*args, **kwargs):
+        res = plan(*args, **kwargs)
+        engaged.append(nav._aside_on)
+        return res
+
+    nav._retreat = spy  # type: ignore[method-assign]
+    closest, _ = _walked_at_in_a_corridor(f, speed, walk=3.0)
+    assert engaged  # the robot retreated in both cases
+    # backing off at up to 0.6 m/s outruns a 0.3 m/s walker down the corridor, not a 0.72 one
+    # (the whole corridor: at its dead end the robot steps aside from the slow walker too)
+    assert any(engaged) == aside
+    assert closest > CFG.robot.radius + CFG.person.radius
+    assert Navigator(_corridor(), CFG, "diff").aside_dwa is None  # a differential base cannot

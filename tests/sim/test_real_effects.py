@@ -13,7 +13,7 @@ from rldwa.sim.gait import GaitPerson
 from rldwa.sim.kinematics import OmniKinematics
 from rldwa.sim.person import WalkingPerson
 from rldwa.sim.simulator import Simulator
-from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MissChain
+from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MapLocalization, MissChain
 from rldwa.types import Command
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute, Scenario
@@ -135,6 +135,57 @@ def test_odometry_drift_is_about_one_percent_of_the_distance():
     assert np.std(errs) == pytest.approx(0.10, rel=0.15)   # 1 % of 10 m
 
 
+def _drive_loop(loc: MapLocalization | None, seed: int, laps: int = 6) -> np.ndarray:
+    """Drive ``laps`` turning laps of a 2 m circle (~75 m, ~38 rad) with 1 % odometry drift;
+    returns the map-frame position error at every 5 cm step, m."""
+    rng = np.random.default_rng(seed)
+    odo = DriftingOdometry(0.01)
+    a = Pose2D(5.0, 5.0, 0.0)
+    odo.reset(a, rng)
+    if loc is not None:
+        loc.reset(odo.pose, a, np.random.default_rng(seed + 1000))
+    err = []
+    n = int(laps * 2 * math.pi * 2.0 / 0.05)
+    for k in range(n):
+        th = (k + 1) * 0.05 / 2.0
+        b = Pose2D(5.0 + 2.0 * math.sin(th), 5.0 + 2.0 * (1.0 - math.cos(th)), th)
+        o = odo.advance(a, b)
+        p = loc.step(o, b) if loc is not None else o
+        err.append(math.hypot(p.x - b.x, p.y - b.y))
+        a = b
+    return np.asarray(err)
+
+
+def test_map_localisation_bounds_the_drift_at_its_sigma():
+    sigma = 0.05
+    runs = [_drive_loop(MapLocalization(0.25, 0.2, sigma, 0.02), s) for s in range(20)]
+    drift = [_drive_loop(None, s) for s in range(20)]
+    # dead reckoning: the error grows with the distance (~1 % of 75 m at the end)
+    assert np.median([d[-1] for d in drift]) > 0.2
+    # localised: a radial error of two N(0, sigma^2) axes (Rayleigh, mean sigma sqrt(pi/2)) on
+    # top of at most 0.25 m of drift since the last update, and no growth over the drive
+    e = np.concatenate(runs)
+    assert np.mean(e) == pytest.approx(sigma * math.sqrt(math.pi / 2), rel=0.15)
+    assert max(r.max() for r in runs) < 6 * sigma
+    half = len(runs[0]) // 2
+    assert np.mean([r[half:].mean() for r in runs]) < 1.2 * np.mean([r[:half].mean() for r in runs])
+
+
+def test_map_localisation_updates_on_travel_and_on_turn_and_is_off_at_zero():
+    loc = MapLocalization(0.25, 0.2, 0.0, 0.0)  # exact fixes: the pose snaps to the truth
+    odo, true = Pose2D(0.0, 0.0, 0.0), Pose2D(1.0, 2.0, 0.5)
+    loc.reset(odo, true, np.random.default_rng(0))
+    assert loc.updates == 1
+    p = loc.step(Pose2D(0.2, 0.0, 0.0), Pose2D(9.0, 9.0, 0.0))  # 0.2 m < 0.25: held
+    assert loc.updates == 1
+    assert (p.x, p.y) == pytest.approx((1.0 + 0.2 * math.cos(0.5), 2.0 + 0.2 * math.sin(0.5)))
+    p = loc.step(Pose2D(0.2, 0.0, 0.25), Pose2D(7.0, 1.0, 2.0))  # turned 0.25 rad: update
+    assert loc.updates == 2 and tuple(p) == pytest.approx((7.0, 1.0, 2.0))
+    off = MapLocalization(0.0, 0.2, 0.05, 0.02)
+    off.reset(odo, true, np.random.default_rng(0))
+    assert not off.active and tuple(off.step(Pose2D(3.0, 0.0, 0.0), true)) == (3.0, 0.0, 0.0)
+
+
 def _walker(cfg: PersonConfig, seed: int) -> GaitPerson:
     route = PersonRoute(np.array([[0.0, 0.0], [100.0, 0.0]]), speed=0.5)
     return GaitPerson(WalkingPerson(route, 0.25), cfg, np.random.default_rng(seed), 150.0)
@@ -249,3 +300,24 @@ def test_false_detections_come_at_their_rate_inside_the_view():
     half = 0.5 * cfg.camera.hfov
     assert all(m.track_id == -1 and m.frame == "base" and abs(math.atan2(m.y, m.x)) <= half
                for m in false)
+
+
+def test_map_localisation_error_wanders_with_its_correlation_length():
+    sigma, corr = 0.05, 2.0
+    errs = []
+    for seed in range(10):
+        loc = MapLocalization(0.25, 0.2, sigma, 0.0, corr_dist=corr)
+        a = Pose2D(0.0, 0.0, 0.0)
+        loc.reset(a, a, np.random.default_rng(seed))
+        e = []
+        for k in range(1, 4001):  # 200 m straight in 5 cm steps, exact odometry
+            b = Pose2D(0.05 * k + 1e-9, 0.0, 0.0)
+            n = loc.updates
+            p = loc.step(b, b)
+            if loc.updates > n:
+                e.append(p.y)
+        errs.append(np.asarray(e))
+    e = np.concatenate(errs)
+    assert np.std(e) == pytest.approx(sigma, rel=0.1)  # stationary spread: sigma
+    lag1 = np.mean([np.corrcoef(x[:-1], x[1:])[0, 1] for x in errs])
+    assert lag1 == pytest.approx(math.exp(-0.25 / corr), abs=0.05)  # one update = 0.25 m

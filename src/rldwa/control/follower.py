@@ -94,6 +94,10 @@ class FollowerInput(NamedTuple):
     others : tuple of PersonMeasurement
         Other people the perception located this step (map frame); the robot keeps its
         personal-space distance from them too (:mod:`rldwa.control.others`).
+    local : Odometry or None
+        The same robot pose in a continuous local frame (ROS ``odom``) when ``odom`` comes from
+        a map localiser that corrects it in steps; the LiDAR people tracker works in it
+        (:mod:`rldwa.control.lidar_people`). None: ``odom`` is continuous.
     """
 
     time: float
@@ -101,6 +105,7 @@ class FollowerInput(NamedTuple):
     scan: LaserScan | None
     person: PersonMeasurement | None = None
     others: tuple[PersonMeasurement, ...] = ()
+    local: Odometry | None = None
 
 
 class FollowerOutput(NamedTuple):
@@ -201,7 +206,7 @@ class PersonFollower:
             return FollowerOutput(STOP, "stop", problem)
         odom: Odometry = inp.odom  # type: ignore[assignment]
         scan: LaserScan = inp.scan  # type: ignore[assignment]
-        self.lidar_people.update(scan, odom)
+        self.lidar_people.update(scan, odom, inp.local)
         self.tracker.observe(odom, inp.person, self._disagrees)
         self.others.update(inp.time, inp.others or ())
         self._hand_over(inp)

@@ -32,6 +32,16 @@ occupancy-based moving-object detection), once per new scan:
    least-squares slope of its positions over the last ``window`` s (at least half of it
    spanned); tracks unseen for ``forget`` s are dropped.
 
+**Frames.** The free-space test compares scans placed with their own poses, so it needs poses
+that are consistent from scan to scan, not ones that are right in the map: a map localiser
+(AMCL, :class:`~rldwa.sim.timing.MapLocalization`) corrects the map-frame pose in steps of
+centimetres and a degree, and a wall 5 m away then moves by ~0.1 m between two scans (measured:
+``real`` with independent 5 cm / 0.02 rad localiser errors, 5 of 64 random apartments had
+person contacts against 1 with dead reckoning). Given the pose in a continuous local frame too
+(ROS's ``odom``, ``local`` in :meth:`update`), the tracker works in that frame and converts at
+its interface with the latest ``map <- local`` transform: everything it returns and takes is in
+the map frame.
+
 A person walking straight away from the sensor does not violate the earlier scan (their surface
 moves into space that was behind them): they are no threat to the personal space. Only tracks
 faster than ``min_speed`` at some point are reported (:meth:`LidarPeopleTracker.states`).
@@ -145,6 +155,27 @@ class LidarPeopleTracker:
         self._next_id = 0
         self._stamp = math.nan
         self._past: deque[tuple[float, tuple[float, float, float], LaserScan]] = deque()
+        #: ``map <- local`` as (x, y, theta) (identity without a local pose).
+        self._frame = (0.0, 0.0, 0.0)
+
+    # ------------------------------------------------------------------ frames
+    def _to_map(self, xy: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
+        """A local-frame point (2,) (and velocity (2,), appended) in the map frame."""
+        x, y, th = self._frame
+        if x == 0.0 and y == 0.0 and th == 0.0:
+            return xy if v is None else np.r_[xy, v]
+        c, s = math.cos(th), math.sin(th)
+        out = np.array([x + c * xy[0] - s * xy[1], y + s * xy[0] + c * xy[1]])
+        return out if v is None else np.r_[out, c * v[0] - s * v[1], s * v[0] + c * v[1]]
+
+    def _to_local(self, xy: np.ndarray) -> np.ndarray:
+        """A map-frame point (2,) in the local frame."""
+        x, y, th = self._frame
+        if x == 0.0 and y == 0.0 and th == 0.0:
+            return np.asarray(xy, dtype=float)
+        c, s = math.cos(th), math.sin(th)
+        dx, dy = float(xy[0]) - x, float(xy[1]) - y
+        return np.array([c * dx + s * dy, -s * dx + c * dy])
 
     @property
     def _lags(self) -> tuple[float, ...]:
@@ -211,8 +242,9 @@ class LidarPeopleTracker:
         return free
 
     def detect(self, scan: LaserScan, odom: Odometry) -> np.ndarray:
-        """Moving person candidates ``[x, y]`` (K, 2) in the map frame, m, from one scan
-        (against the earlier scans :meth:`update` kept)."""
+        """Moving person candidates ``[x, y]`` (K, 2) in the frame of ``odom`` (the tracker's
+        working frame: the local one when :meth:`update` has it), m, from one scan (against the
+        earlier scans :meth:`update` kept)."""
         pose = (float(odom.x), float(odom.y), float(odom.theta))
         pts = scan_points(scan, pose)
         if len(pts) == 0:
@@ -236,14 +268,26 @@ class LidarPeopleTracker:
             out.append(c)
         return np.array(out, dtype=float).reshape(-1, 2)
 
-    def update(self, scan: LaserScan | None, odom: Odometry | None) -> None:
-        """Fuse one scan (a scan already seen, by its stamp, is skipped)."""
+    def update(self, scan: LaserScan | None, odom: Odometry | None,
+               local: Odometry | None = None) -> None:
+        """Fuse one scan (a scan already seen, by its stamp, is skipped).
+
+        ``odom``: the robot pose in the map frame; ``local``: the same pose in a continuous
+        local frame (ROS ``odom``), if the host has one (module docstring, *Frames*).
+        """
         if scan is None or odom is None:
             return
         t = float(scan.stamp)
         if not math.isfinite(t) or t == self._stamp:
             return
         self._stamp = t
+        if local is not None and all(math.isfinite(float(v)) for v in local[:3]):
+            # map <- local = map <- base (odom) composed with base <- local (local^-1)
+            dth = math.remainder(float(odom.theta) - float(local.theta), 2.0 * math.pi)
+            c, s_ = math.cos(dth), math.sin(dth)
+            self._frame = (float(odom.x) - (c * local.x - s_ * local.y),
+                           float(odom.y) - (s_ * local.x + c * local.y), dth)
+            odom = local
         cands = self.detect(scan, odom)
         self._past.append((t, (float(odom.x), float(odom.y), float(odom.theta)), scan))
         keep = max(self._lags)
@@ -291,7 +335,7 @@ class LidarPeopleTracker:
     def states(self, time: float) -> np.ndarray:
         """``[x, y, vx, vy]`` rows (K, 4) of the tracks that have moved, predicted to ``time``
         (s), m and m/s."""
-        rows = [np.r_[tr.x + tr.v * max(0.0, time - tr.t), tr.v]
+        rows = [self._to_map(tr.x + tr.v * max(0.0, time - tr.t), tr.v)
                 for tr in self._tracks if tr.moved]
         return np.array(rows, dtype=float).reshape(-1, 4)
 
@@ -299,6 +343,7 @@ class LidarPeopleTracker:
         """Id of the track (moved or not) whose position predicted to ``time`` lies nearest to
         ``xy`` (m, map frame) and within ``within`` m, if any."""
         best, best_d = None, float(within)
+        xy = self._to_local(xy)
         for tr in self._tracks:
             q = tr.x + tr.v * max(0.0, time - tr.t)
             d = float(np.hypot(q[0] - xy[0], q[1] - xy[1]))
@@ -310,6 +355,7 @@ class LidarPeopleTracker:
                       born_after: float = -math.inf) -> list[int]:
         """Ids of the tracks that have moved, started after ``born_after`` (s), whose latest
         position lies within ``radius`` m of ``xy`` (m, map frame)."""
+        xy = self._to_local(xy)
         return [tr.id for tr in self._tracks
                 if tr.moved and tr.born > born_after
                 and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
@@ -319,7 +365,7 @@ class LidarPeopleTracker:
         None once the track is dropped."""
         for tr in self._tracks:
             if tr.id == track_id:
-                return tr.x + tr.v * (time - tr.t)
+                return self._to_map(tr.x + tr.v * (time - tr.t))
         return None
 
     def last(self, track_id: int) -> tuple[float, float, float] | None:
@@ -327,7 +373,8 @@ class LidarPeopleTracker:
         scan that saw it), or None once the track is dropped."""
         for tr in self._tracks:
             if tr.id == track_id:
-                return float(tr.x[0]), float(tr.x[1]), tr.t
+                q = self._to_map(tr.x)
+                return float(q[0]), float(q[1]), tr.t
         return None
 
 

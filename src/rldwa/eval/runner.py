@@ -114,7 +114,8 @@ def run_episode(
     trace = FollowTrace()
 
     def control(obs: Any) -> Any:
-        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person, obs.others))
+        out = follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person, obs.others,
+                                          obs.local_odom))
         est = out.target
         trace.append(out.mode, out.reason, None if est is None else est[:2],
                      float("nan") if est is None else est.age)

@@ -43,8 +43,16 @@ from rldwa.config import Config
 from rldwa.geometry import bearing_error
 from rldwa.planning.costmap import Costmap, scan_points
 from rldwa.planning.dwa.critics import ObstacleCritic
+from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.dwa.planner import DifferentialDWA, DwaResult, HolonomicDWA, OmniDWA
-from rldwa.planning.dwa.proximity import PersonProximityCritic, SpeedCritic, threatened
+from rldwa.planning.dwa.proximity import (
+    ContinuityCritic,
+    PersonProximityCritic,
+    SpeedCritic,
+    held_rollouts,
+    predicted_distances,
+    threatened,
+)
 from rldwa.planning.global_planner import GlobalPlanner, PlanResult
 from rldwa.planning.path import project_onto_path, prune_path, truncate_path
 from rldwa.types import Command, Drive, LaserScan, Odometry, scan_problem
@@ -57,6 +65,23 @@ RETREAT_SPEED_SCALE = 1.0
 #: Retreat samples per linear axis over the whole reachable window (odd: 0 is one of them; 0.086
 #: m/s apart at 0.6 m/s); its yaw samples: the DWA's for ``diff``, 5 for ``omni-dwa``.
 RETREAT_SAMPLES = 15
+#: Look-ahead of the retreat's contact check, s: a person walking at 0.5 m/s needs 3.6 s from
+#: ``truncate_distance`` (1 m) ahead of the robot to clear a personal space of 0.8 m behind it.
+RETREAT_LOOKAHEAD = 3.6
+#: A retreat whose chosen motion, driven on until a wall, would bring a person this close to
+#: contact (centre distance below ``robot.radius + person.radius`` plus this, m) within
+#: :data:`RETREAT_LOOKAHEAD` hands over to the step-aside planner.
+RETREAT_CONTACT_MARGIN = 0.1
+#: Rollout horizon of the step-aside planner (holonomic bases), s: long enough to step aside
+#: across half a corridor (0.5 m at 0.6 m/s after the 0.4 s ramp), short enough that doing so at
+#: that speed is a constant-velocity sample that does not run into the wall beyond (over the
+#: DWA's 1.7 s only lateral speeds <= 0.3 m/s stay admissible in a 1.56 m corridor); its
+#: person-proximity critic scores the robot standing at the rollout's end for the rest of the
+#: look-ahead (:mod:`rldwa.planning.dwa.proximity`).
+ASIDE_TIME = 1.0
+#: Weight of the step-aside planner's continuity critic, per m/s (a tie-breaker that keeps the
+#: side once chosen).
+ASIDE_CONTINUITY_SCALE = 1.0
 
 
 class NavOutput(NamedTuple):
@@ -116,15 +141,26 @@ class Navigator:
         retreat_samples = replace(
             c.dwa, vx_samples=RETREAT_SAMPLES, vy_samples=RETREAT_SAMPLES,
             vtheta_samples=c.dwa.vtheta_samples if self.drive == Drive.DIFF else 5)
+        obstacle = ObstacleCritic(c.dwa.obstacle_scale, c.robot.radius,
+                                  c.costmap.inflation_radius, c.costmap.cost_scaling_factor)
+        person_scale = max(c.dwa.person_scale, 1.0)
         self.retreat_dwa = DRIVES[drive](
             c.robot, retreat_samples, c.costmap, dt=c.sim.dt, min_vx=-c.robot.max_vx, ramp=True,
-            critics=(
-                ObstacleCritic(c.dwa.obstacle_scale, c.robot.radius, c.costmap.inflation_radius,
-                               c.costmap.cost_scaling_factor),
-                PersonProximityCritic(max(c.dwa.person_scale, 1.0), m),
-                SpeedCritic(RETREAT_SPEED_SCALE),
-            ),
+            critics=(obstacle, PersonProximityCritic(person_scale, m),
+                     SpeedCritic(RETREAT_SPEED_SCALE)),
         )
+        #: The step-aside planner (holonomic bases; None for ``diff``, which can only back off).
+        self.aside_dwa = None
+        if self.drive.holonomic:
+            self.aside_dwa = DRIVES[drive](
+                c.robot, replace(retreat_samples, sim_time=ASIDE_TIME), c.costmap, dt=c.sim.dt,
+                min_vx=-c.robot.max_vx, ramp=True,
+                critics=(obstacle,
+                         PersonProximityCritic(person_scale, m,
+                                               hold_time=RETREAT_LOOKAHEAD - ASIDE_TIME),
+                         SpeedCritic(RETREAT_SPEED_SCALE),
+                         ContinuityCritic(ASIDE_CONTINUITY_SCALE)))
+            self._continuity = self.aside_dwa.critics[-1]
         #: The limits of a ``retreat`` command: as :attr:`limits`, but any base may reverse.
         self.retreat_limits = self.retreat_dwa.limits
         self.reset()
@@ -135,6 +171,7 @@ class Navigator:
         self._plan_time = -math.inf
         self._plan_goal = np.full(2, np.nan)
         self._path = np.empty((0, 3))
+        self._end_aside()
 
     # ------------------------------------------------------------------ helpers
     def _stop(self, status: str, omega: float = 0.0) -> NavOutput:
@@ -160,6 +197,62 @@ class Navigator:
         if d > f.truncate_distance + f.goal_tolerance:
             return False
         return bool(self.costmap.grid.line_of_sight(xy, goal))
+
+    def look_ahead_gaps(self, res: DwaResult, times: np.ndarray,
+                        person: np.ndarray) -> np.ndarray:
+        """Per candidate of ``res`` (N,): the closest centre distance (m) to any person row over
+        :data:`RETREAT_LOOKAHEAD` if the robot takes that rollout (sampled at ``times``) and then
+        drives on at its last velocity until a wall stops it
+        (:func:`~rldwa.planning.dwa.proximity.held_rollouts`); ``-inf`` for the candidates the
+        DWA rejected."""
+        traj = Trajectories(res.twists, res.trajectories, times, res.trajectories[0, 0])
+        rest = RETREAT_LOOKAHEAD - float(times[-1])
+        if rest > 0:
+            traj = held_rollouts(traj, rest, self.costmap, self.config.robot.radius)
+        gaps = predicted_distances(traj, person).min(axis=1)
+        return np.where(np.isfinite(res.scores), gaps, -np.inf)
+
+    def _retreat(self, pose: np.ndarray, vel: np.ndarray, pts: np.ndarray,
+                 w_exec: float | None, person: np.ndarray) -> DwaResult:
+        """The retreat: back off (:attr:`retreat_dwa`); but when no back-off motion, driven on
+        until a wall, keeps the person :data:`RETREAT_CONTACT_MARGIN` clear of contact over the
+        look-ahead (the person walks faster than the base reverses, or the robot would back
+        into a dead end) and the base can, step aside (:attr:`aside_dwa`) if that keeps them
+        farther. Once stepping aside, keep doing so until the retreat ends: re-deciding every
+        period between the two alternates between them and leaves the robot in the way."""
+        if self.aside_dwa is not None and self._aside_on:
+            aside = self.aside_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
+                                        person=person)
+            if aside.status == "ok":
+                self._continuity.commit(aside.twists[aside.best_index], float(pose[2]))
+                return aside
+            self._end_aside()
+        res = self.retreat_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
+                                    person=person)
+        if self.aside_dwa is None:
+            return res
+        c = self.config
+        contact = c.robot.radius + c.person.radius + RETREAT_CONTACT_MARGIN
+        best = (float(self.look_ahead_gaps(res, self.retreat_dwa.generator.times, person).max())
+                if res.status == "ok" else -math.inf)
+        if best >= contact:
+            return res
+        aside = self.aside_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
+                                    person=person)
+        if aside.status != "ok":
+            return res
+        gaps = self.look_ahead_gaps(aside, self.aside_dwa.generator.times, person)
+        if gaps[aside.best_index] <= best:
+            return res
+        self._aside_on = True
+        self._continuity.commit(aside.twists[aside.best_index], float(pose[2]))
+        return aside
+
+    def _end_aside(self) -> None:
+        """The step-aside manoeuvre is over (or never began)."""
+        self._aside_on = False
+        if self.aside_dwa is not None:
+            self._continuity.reset()
 
     # ------------------------------------------------------------------ main
     def compute(
@@ -222,8 +315,7 @@ class Navigator:
         w_exec = (self.limits.executed_omega(vel[2], w_keep, self.config.sim.dt)
                   if external else None)
         if person is not None and threatened(xy, person, m, self.config.dwa.sim_time):
-            res = self.retreat_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
-                                        person=person)
+            res = self._retreat(pose, vel, pts, w_exec, person)
             if res.status == "ok":
                 cmd = res.command
                 if external:
@@ -234,6 +326,9 @@ class Navigator:
                     w = min(max(self.config.navigation.rotate_gain * err, -lim), lim)
                     cmd = Command(cmd.vx, cmd.vy, w)
                 return NavOutput(cmd, self._path, "retreat", res, self._plan)
+            self._end_aside()
+        else:
+            self._end_aside()
         if self.arrived(xy, goal):
             if not external:
                 err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))

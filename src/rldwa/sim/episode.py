@@ -25,7 +25,7 @@ def follower_controller(follower: PersonFollower) -> Controller:
 
     def control(obs: Observation) -> Command:
         return follower.step(FollowerInput(obs.time, obs.odom, obs.scan, obs.person,
-                                           obs.others)).command
+                                           obs.others, obs.local_odom)).command
 
     return control
 

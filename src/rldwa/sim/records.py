@@ -34,6 +34,9 @@ class Observation(NamedTuple):
     others : tuple of PersonMeasurement
         The other people the ``keypoints`` perception located this step (empty without
         others in the scenario).
+    local_odom : Odometry or None
+        With a map localiser (``robot.loc_update_dist > 0``): the pose in the continuous
+        odometry frame (ROS ``odom``; ``odom`` is then the localised map-frame pose); else None.
     """
 
     time: float
@@ -43,6 +46,7 @@ class Observation(NamedTuple):
     person: PersonMeasurement | None
     collided: bool
     others: tuple[PersonMeasurement, ...] = ()
+    local_odom: Odometry | None = None
 
 
 _LOG_COLUMNS = 15  # t, robot x y th, vel vx vy w, person x y heading, cmd vx vy w, visible, coll

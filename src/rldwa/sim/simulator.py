@@ -79,7 +79,7 @@ from rldwa.sim.pedestrians import ScriptedWalker, make_walker
 from rldwa.sim.people import People, localizer_options
 from rldwa.sim.person import PersonState, WalkingPerson
 from rldwa.sim.records import Observation, SimLog
-from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MissChain
+from rldwa.sim.timing import DelayLine, DriftingOdometry, FrameClock, MapLocalization, MissChain
 from rldwa.types import Command, LaserScan, Odometry, PersonMeasurement
 from rldwa.world.scenario import Scenario
 
@@ -125,7 +125,7 @@ class Simulator:
         cfg = self.config
         pc, rc, lc, cc = cfg.perception, cfg.robot, cfg.lidar, cfg.camera
         self._timed = (pc.rate_hz > 0 or pc.latency_s > 0 or pc.miss_prob > 0
-                       or pc.false_prob > 0 or rc.odom_drift > 0)
+                       or pc.false_prob > 0 or rc.odom_drift > 0 or rc.loc_update_dist > 0)
         self._depth_fx = cc.depth_frame_corr > 0 or cc.depth_hole_prob > 0
         self._effects = (self._timed or lc.rate_hz > 0 or lc.noise_frac > 0
                          or has_gait(cfg.person) or self._depth_fx)
@@ -151,6 +151,9 @@ class Simulator:
         self.misses = MissChain(pc.miss_prob, pc.miss_burst_s * frame_rate)
         self.delay = DelayLine(pc.latency_s)
         self.odometry = DriftingOdometry(rc.odom_drift)
+        self.localization = MapLocalization(rc.loc_update_dist, rc.loc_update_angle,
+                                            rc.loc_sigma_xy, rc.loc_sigma_theta,
+                                            rc.loc_corr_dist)
         self.lidar_clock = FrameClock(lc.rate_hz)
         self._fx: np.random.Generator | None = None
         self._scan: LaserScan | None = None
@@ -280,6 +283,10 @@ class Simulator:
                 self.people.walkers[0] = ScriptedWalker.of(self.walker)
             self.misses.reset(self._fx)
             self.odometry.reset(self._pose, self._fx)
+            # its own stream (spawned, not drawn from the effects' one: their draws stay as
+            # without a localiser)
+            seq = self._fx.bit_generator.seed_seq.spawn(1)[0]  # type: ignore[attr-defined]
+            self.localization.reset(self.odometry.pose, self._pose, np.random.default_rng(seq))
         self.frames.reset()
         self.lidar_clock.reset()
         self.delay.reset()
@@ -350,10 +357,14 @@ class Simulator:
         o = pose
         if self.odometry.drift > 0:
             o = self.odometry.advance(prev, pose) if prev is not None else self.odometry.pose
+        local = None
+        if self.localization.active:
+            local = Odometry(o[0], o[1], o[2], vel[0], vel[1], vel[2], t)
+            o = self.localization.step(o, pose)
         odom = Odometry(o[0], o[1], o[2], vel[0], vel[1], vel[2], t)
         others = tuple(self.localizer.others) if self.localizer is not None and \
             self.people.others else ()
-        return Observation(t, odom, scan, visible, meas, bool(collided), others)
+        return Observation(t, odom, scan, visible, meas, bool(collided), others, local)
 
     def _range_noise(self, scan: LaserScan) -> LaserScan:
         """Add ``N(0, (noise_frac r)^2)`` to every finite range (REP 117 limits re-applied)."""
@@ -388,6 +399,8 @@ class Simulator:
             odom_c = pose_c
             if self.odometry.drift > 0 and prev is not None:
                 odom_c = self.odometry.at(prev, pose_c)
+            if self.localization.active:
+                odom_c = self.localization.apply(odom_c)
             missed = self.misses.step(fx)
             seen = vis_c and not missed
             m = self._frame(pose_c, odom_c, person_c, seen, tc)

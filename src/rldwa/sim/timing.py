@@ -1,4 +1,5 @@
-"""Sensor timing of the ``real`` profile: frame clocks, bursty misses, latency, drifting odometry.
+"""Sensor timing of the ``real`` profile: frame clocks, bursty misses, latency, drifting odometry,
+map localisation.
 
 - :class:`FrameClock`: capture times ``k / rate`` of a sensor running at its own rate, also
   between control steps.
@@ -10,6 +11,8 @@
 - :class:`DriftingOdometry`: integrates the true body motion with per-run scale errors on the
   travelled distance and on the turned angle (``1 + N(0, drift^2)`` each), as a visual odometry
   (the paper's RealSense T265, < 1 % drift) reports it.
+- :class:`MapLocalization`: an AMCL-like map localiser that bounds the drift: the map-frame
+  pose is re-anchored to the true pose plus a fresh error at each update.
 
 All randomness comes from the generator passed in; nothing is drawn when an effect is off.
 """
@@ -170,5 +173,93 @@ class DriftingOdometry:
         return self.pose
 
 
-__all__ = ["DelayLine", "DriftingOdometry", "FrameClock", "MissChain", "compose",
-           "relative_pose"]
+class MapLocalization:
+    """A map localiser (Nav2 AMCL's role) on top of the drifting odometry.
+
+    A robot that plans against a static map needs its pose *in the map*; odometry alone drifts
+    without bound (measured: random-42, ``real``, 1 % scale drift, 0.23 m off after 29 m, the
+    planner then believes furniture 0.3 m closer than it is and the robot is cornered by the
+    person it backs away from). Nav2 runs AMCL, which re-estimates the ``map -> odom`` correction
+    each time the odometry has moved ``update_dist`` or turned ``update_angle``. Modelled here:
+    at each update the corrected pose is the true pose plus an error ``e`` with stationary
+    distribution ``(N(0, sigma_xy^2), N(0, sigma_xy^2), N(0, sigma_theta^2))``, correlated from
+    update to update as a particle filter's estimate is (its particles move with the odometry
+    and are only reweighted by each scan): ``e_k = rho e_{k-1} + sqrt(1 - rho^2) sigma n_k``
+    with ``rho = exp(-s / corr_dist)``, ``s`` the odometry travel since the last update and
+    ``n_k`` 3 normals from the generator given to :meth:`reset` (``corr_dist = 0``: a fresh
+    error at every update). Between updates the correction is held, so the odometry's drift
+    since the last update is on top of it. The corrected pose is what the follower gets.
+
+    Parameters
+    ----------
+    update_dist : float
+        Odometry translation that triggers an update, m (0: no localiser, the odometry as is).
+    update_angle : float
+        Odometry rotation that triggers an update, rad.
+    sigma_xy : float
+        Position error after an update, per axis, m.
+    sigma_theta : float
+        Heading error after an update, rad.
+    corr_dist : float, optional
+        Correlation length of the error along the travelled distance, m (0: independent).
+    """
+
+    def __init__(self, update_dist: float, update_angle: float, sigma_xy: float,
+                 sigma_theta: float, corr_dist: float = 0.0) -> None:
+        self.update_dist = float(update_dist)
+        self.update_angle = float(update_angle)
+        self.sigma = np.array([sigma_xy, sigma_xy, sigma_theta], dtype=float)
+        self.corr_dist = float(corr_dist)
+        self._err = np.zeros(3)
+        self._rng: np.random.Generator | None = None
+        self._corr = Pose2D(0.0, 0.0, 0.0)
+        self._anchor = Pose2D(0.0, 0.0, 0.0)
+        #: Number of updates since :meth:`reset` (the first one at reset).
+        self.updates = 0
+
+    @property
+    def active(self) -> bool:
+        """Whether a localiser runs (``update_dist > 0``)."""
+        return self.update_dist > 0
+
+    def reset(self, odom: Pose2D, true: Pose2D, rng: np.random.Generator | None) -> None:
+        """Localise at the start (the odometry pose ``odom``, the true pose ``true``)."""
+        self._rng = rng
+        self._corr = Pose2D(0.0, 0.0, 0.0)
+        self._err = np.zeros(3)
+        self.updates = 0
+        if self.active:
+            self._update(odom, true, math.inf)
+
+    def _update(self, odom: Pose2D, true: Pose2D, travel: float) -> None:
+        n = self._rng.standard_normal(3) if self._rng is not None else np.zeros(3)
+        rho = math.exp(-travel / self.corr_dist) if self.corr_dist > 0 else 0.0
+        self._err = rho * self._err + math.sqrt(1.0 - rho * rho) * self.sigma * n
+        e = self._err
+        target = (true[0] + float(e[0]), true[1] + float(e[1]), true[2] + float(e[2]))
+        # corr such that compose(corr, odom) == target: corr = target (+) odom^-1
+        inv = relative_pose(odom, Pose2D(0.0, 0.0, 0.0))
+        self._corr = compose(target, inv)
+        self._anchor = Pose2D(float(odom[0]), float(odom[1]), float(odom[2]))
+        self.updates += 1
+
+    def step(self, odom: Pose2D, true: Pose2D) -> Pose2D:
+        """The map-frame pose for the odometry pose ``odom`` now (true pose ``true``); updates
+        the correction first if the odometry moved far enough since the last update."""
+        if not self.active:
+            return Pose2D(float(odom[0]), float(odom[1]), float(odom[2]))
+        dx, dy, dth = relative_pose(self._anchor, odom)
+        travel = math.hypot(dx, dy)
+        if travel >= self.update_dist or abs(dth) >= self.update_angle:
+            self._update(odom, true, travel)
+        return self.apply(odom)
+
+    def apply(self, odom: Pose2D) -> Pose2D:
+        """The map-frame pose for the odometry pose ``odom`` with the current correction."""
+        if not self.active:
+            return Pose2D(float(odom[0]), float(odom[1]), float(odom[2]))
+        return compose(self._corr, (odom[0], odom[1], odom[2]))
+
+
+__all__ = ["DelayLine", "DriftingOdometry", "FrameClock", "MapLocalization", "MissChain",
+           "compose", "relative_pose"]

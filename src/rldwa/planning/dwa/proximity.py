@@ -11,9 +11,22 @@ would intrude into the person's personal space of radius ``m`` (``follow.min_dis
 
 the worst intrusion over the horizon (so the robot picks the motion that keeps the largest
 distance when it cannot keep ``m``) plus the mean intrusion (so that among motions with the same
-worst case the one that is close for a shorter time wins). The critic is soft (never ``inf``):
-the obstacle critic alone decides what is admissible, so a retreat never goes into a wall and a
-robot cornered between a wall and the person still picks its best move instead of stopping.
+worst case the one that is close for a shorter time wins).
+
+**Looking past the rollout** (``hold_time``, the retreat planner's): a person who walks at the
+robot for longer than the DWA horizon is not gone when the rollout ends. Scored over the horizon
+alone, backing away always looks best, even when the person walks faster than the robot can
+reverse or the robot is backing into a dead end, and the run ends in contact (measured, ``real``:
+h1-corridor-turn-back, the person at 0.6-0.7 m/s against the base's 0.6 m/s, and random-42,
+cornered between the target and another walker). With ``hold_time = H`` the rollout's last pose
+``p_i(T)`` is also scored at the times ``T + dt_s, ..., T + H`` (``dt_s`` the rollout's step)
+against the person's continued prediction: the robot is assumed to *stop* there (braking is
+always possible; driving on is not, a wall may be next). A motion that steps aside out of the
+person's way then scores better than one that only delays the contact.
+
+The critic is soft (never ``inf``): the obstacle critic alone decides what is admissible, so a
+retreat never goes into a wall and a robot cornered between a wall and the person still picks
+its best move instead of stopping.
 
 The default ``m = 0.8`` m lies in Hall's *personal* zone (0.45-1.2 m; E. T. Hall, *The Hidden
 Dimension*, 1966), the zone socially-aware navigation keeps clear of a person it is not
@@ -23,6 +36,8 @@ Socially-Aware Navigation: A Survey", Int. J. Social Robotics 7:137-153, 2015).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -68,21 +83,68 @@ class PersonProximityCritic(Critic):
         Weight.
     min_distance : float
         Personal-space radius ``m`` between body centres, m.
+    hold_time : float, optional
+        Also score the robot past the rollout for this long, s (module docstring; 0: the
+        horizon only).
+    drive_on_radius : float, optional
+        > 0: past the rollout the robot drives on at its last velocity until its footprint of
+        this radius (m) would touch the costmap's obstacles, then stands (:func:`held_rollouts`);
+        0: it stands at the rollout's last pose.
     """
 
     name: ClassVar[str] = "person_proximity"
     reason: ClassVar[str] = "too close to the person"
 
-    def __init__(self, scale: float, min_distance: float) -> None:
+    def __init__(self, scale: float, min_distance: float, hold_time: float = 0.0,
+                 drive_on_radius: float = 0.0) -> None:
         super().__init__(scale)
         self.min_distance = float(min_distance)
+        if not (math.isfinite(hold_time) and hold_time >= 0):
+            raise ValueError(f"hold_time must be >= 0 s, got {hold_time!r}")
+        self.hold_time = float(hold_time)
+        self.drive_on_radius = float(drive_on_radius)
 
     def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """Raw scores (N,), m."""
         person = getattr(ctx, "person", None)
         if person is None or self.min_distance <= 0:
             return np.zeros(len(traj.twists))
+        if self.hold_time > 0 and traj.poses.shape[1] > 0:
+            costmap = ctx.costmap if self.drive_on_radius > 0 else None
+            traj = held_rollouts(traj, self.hold_time, costmap, self.drive_on_radius)
         return intrusion(predicted_distances(traj, person), self.min_distance)
+
+
+def held_rollouts(traj: Trajectories, hold_time: float, costmap=None,
+                  radius: float = 0.0) -> Trajectories:
+    """The rollouts extended by ``hold_time`` s past their last pose.
+
+    The extra times continue the rollout's last step ``times[-1] - times[-2]`` (or ``times[-1]``
+    for a one-pose rollout) up to ``times[-1] + hold_time``. Without ``costmap`` the robot stands
+    at its last pose. With it, the robot drives on at its last step's velocity until the next
+    pose would bring its footprint (a disc of ``radius``, m) closer to an obstacle than
+    ``radius`` (``costmap.clearance_at``), and stands at the last free pose. Poses (N, T + H, 3).
+    """
+    t = traj.times
+    step = float(t[-1] - t[-2]) if len(t) > 1 else float(t[-1])
+    if not step > 0:
+        return traj
+    h = max(1, math.ceil(hold_time / step - 1e-9))
+    extra = t[-1] + step * np.arange(1, h + 1)
+    n = len(traj.poses)
+    last = traj.poses[:, -1, :]
+    ext = np.broadcast_to(last[:, None, :], (n, h, last.shape[1])).copy()
+    if costmap is not None and traj.poses.shape[1] > 1 and n:
+        v = (traj.poses[:, -1, :2] - traj.poses[:, -2, :2]) / float(t[-1] - t[-2])
+        k = step * np.arange(1, h + 1)
+        xy = last[:, None, :2] + v[:, None, :] * k[None, :, None]
+        blocked = costmap.clearance_at(xy.reshape(-1, 2)).reshape(n, h) < radius
+        free = np.where(blocked.any(axis=1), blocked.argmax(axis=1), h)  # poses before a block
+        src = np.minimum(np.arange(h)[None, :], free[:, None] - 1)
+        moved = np.take_along_axis(xy, np.maximum(src, 0)[..., None], axis=1)
+        ext[..., :2] = np.where((src >= 0)[..., None], moved, last[:, None, :2])
+    poses = np.concatenate([traj.poses, ext], axis=1)
+    return traj._replace(poses=poses, times=np.concatenate([t, extra]))
 
 
 class SpeedCritic(Critic):
@@ -99,6 +161,103 @@ class SpeedCritic(Critic):
         return np.hypot(traj.twists[:, 0], traj.twists[:, 1])
 
 
+class ContinuityCritic(Critic):
+    """Change of the planar motion from the previous cycle's choice, in the map frame, m/s:
+    ``|R(theta_0) (vx_i, vy_i) - u_prev|``.
+
+    A stateful tie-breaker for the retreat planner, the soft form of Nav2 DWB's
+    ``OscillationCritic``: when the person walks straight at the robot, stepping aside to the
+    left and to the right score alike, and a planner that re-decides every period alternates
+    between them, so the base, ramping toward each in turn, never leaves the person's way
+    (measured: a person walking down a corridor's centre line at 0.72 m/s was backed away from
+    at 0.6 m/s, ``vy`` commands alternating +-0.34 m/s, until contact). Scoring the change from
+    the last choice keeps the side once chosen; at a weight of 1 per m/s a reversal costs what
+    ~1 cm of intrusion costs in the person-proximity critic (weight 100 per m), so it never
+    outweighs a real difference in the person's space.
+
+    Call :meth:`commit` with the chosen twist after each cycle and :meth:`reset` when the
+    manoeuvre ends; without a previous choice the scores are 0.
+    """
+
+    name: ClassVar[str] = "continuity"
+
+    def __init__(self, scale: float) -> None:
+        super().__init__(scale)
+        self.previous: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the previous choice."""
+        self.previous = None
+
+    def commit(self, twist: np.ndarray, theta: float) -> None:
+        """Remember the chosen body twist ``[vx, vy, ...]`` (m/s) at heading ``theta`` (rad)."""
+        c, s = math.cos(theta), math.sin(theta)
+        self.previous = np.array([c * twist[0] - s * twist[1], s * twist[0] + c * twist[1]])
+
+    def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
+        """Raw scores (N,), m/s."""
+        if self.previous is None:
+            return np.zeros(len(traj.twists))
+        th = float(traj.start[2])
+        c, s = math.cos(th), math.sin(th)
+        vx, vy = traj.twists[:, 0], traj.twists[:, 1]
+        return np.hypot(c * vx - s * vy - self.previous[0], s * vx + c * vy - self.previous[1])
+
+
+def turning_hypotheses(people: np.ndarray, grid, angles: Sequence[float], horizon: float,
+                       body_radius: float, min_speed: float = 0.1) -> np.ndarray:
+    """The people rows ``[x, y, vx, vy]`` (K, 4) plus, for each walking row, the same walk turned
+    by each of ``angles`` (rad), where the static map leaves room for it.
+
+    Constant velocity is a good guess over the DWA horizon but not over the retreat's look-ahead:
+    a person who turns back also turns at their next waypoint, and a retreat that steps aside off
+    their current heading may step into their new one (measured: random-22, ``real``, the robot
+    stepped aside from a person walking along +x, who then turned 50 deg toward it; 29 contact
+    steps). Scoring the nearest of the hypotheses makes the retreat keep away from the plausible
+    turns too. A turned walk is kept only if the map is free along it for ``horizon`` s plus the
+    body radius (``grid.line_of_sight``): people walk in free space, so in a corridor the turns
+    into the walls drop out and stepping aside stays possible.
+
+    Parameters
+    ----------
+    people : ndarray, shape (K, 4)
+        Map frame, m and m/s.
+    grid : OccupancyGrid
+        The static map.
+    angles : sequence of float
+        Turn angles, rad.
+    horizon : float
+        Look-ahead, s.
+    body_radius : float
+        The person's body radius, m.
+    min_speed : float, optional
+        Rows slower than this (m/s) get no turned copies.
+
+    Returns
+    -------
+    ndarray, shape (K + J, 4)
+        The rows given first, then the turned walks kept.
+    """
+    rows = np.asarray(people, dtype=float).reshape(-1, 4)
+    speed = np.hypot(rows[:, 2], rows[:, 3])
+    walk = rows[speed >= min_speed]
+    if len(walk) == 0 or len(angles) == 0:
+        return rows
+    a = np.asarray(angles, dtype=float)
+    c, s = np.cos(a)[None, :], np.sin(a)[None, :]
+    vx = c * walk[:, 2:3] - s * walk[:, 3:4]
+    vy = s * walk[:, 2:3] + c * walk[:, 3:4]
+    x0 = np.broadcast_to(walk[:, 0:1], vx.shape)
+    y0 = np.broadcast_to(walk[:, 1:2], vx.shape)
+    reach = np.hypot(vx, vy) * horizon + body_radius
+    unit = reach / np.maximum(np.hypot(vx, vy), 1e-12)
+    start = np.stack([x0, y0], axis=-1)
+    end = start + np.stack([vx * unit, vy * unit], axis=-1)
+    free = grid.line_of_sight(start, end)
+    turned = np.stack([x0, y0, vx, vy], axis=-1)[free]
+    return np.concatenate([rows, turned]) if len(turned) else rows
+
+
 def threatened(xy: np.ndarray, person: np.ndarray | None, min_distance: float,
                horizon: float, steps: int = 18) -> bool:
     """Whether a robot standing at ``xy`` would have a person (rows of ``person``) within
@@ -113,5 +272,5 @@ def threatened(xy: np.ndarray, person: np.ndarray | None, min_distance: float,
     return bool(d.min() < min_distance)
 
 
-__all__ = ["PersonProximityCritic", "SpeedCritic", "intrusion", "predicted_distances",
-           "predicted_person", "threatened"]
+__all__ = ["ContinuityCritic", "PersonProximityCritic", "SpeedCritic", "held_rollouts", "intrusion",
+           "predicted_distances", "predicted_person", "threatened", "turning_hypotheses"]
