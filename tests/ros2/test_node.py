@@ -325,3 +325,23 @@ def test_node_camera_topics_find_the_person_and_drive_to_them(monkeypatch, tmp_p
     late = sent[len(sent) // 2:-1]  # the last one is the stop on shutdown
     assert (late[:, 0] > 0.05).all() and (late[:, 5] > 0.0).all()  # forward, turning left
     assert (sent[-1] == 0.0).all()
+
+
+def test_core_hands_the_raw_odometry_as_the_local_frame_when_planning_in_the_map() -> None:
+    from rldwa.geometry import Pose2D
+    from rldwa.ros2.core import FrameNames
+
+    f = StubFollower()
+    core = FollowerCore(f, frames=FrameNames(world="map"),  # type: ignore[arg-type]
+                        initial_pose=Pose2D(5.0, 2.0, math.pi / 2))
+    core.on_odom(Odometry(1.0, 0.0, 0.0, stamp=0.0), "odom", "base_link")
+    core.on_scan(_scan(0.0))
+    core.tick(0.05)
+    inp = f.inputs[-1]
+    assert (inp.odom.x, inp.odom.y) == pytest.approx((5.0, 2.0))  # placed in the map
+    assert inp.local is not None and (inp.local.x, inp.local.y) == (1.0, 0.0)  # as measured
+    g = StubFollower()
+    plain = FollowerCore(g)  # type: ignore[arg-type]
+    plain.on_odom(Odometry(1.0, 0.0, 0.0, stamp=0.0))
+    plain.tick(0.05)
+    assert g.inputs[-1].local is None  # planning in odom: the odometry is continuous already

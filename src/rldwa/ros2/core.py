@@ -256,7 +256,12 @@ class FollowerCore:
         self._update_scan(now)
         self._update_person(now)
         person, self.person = self.person, None
-        out = self.follower.step(FollowerInput(float(now), self.odom, self.scan, person))
+        # the raw odometry is the continuous local frame when the world pose comes through a
+        # map -> odom transform (AMCL's, corrected in steps): the LiDAR people tracker uses it
+        local = (self._raw_odom if self.odom is not None and self._raw_odom is not None
+                 and self.frames.world != self.odom_frame else None)
+        out = self.follower.step(FollowerInput(float(now), self.odom, self.scan, person,
+                                               local=local))
         if self.problems and (out.mode == "stop" or out.reason == "person never seen"):
             out = out._replace(reason=f"{out.reason}: {'; '.join(self.problems.values())}")
         self.last_time = float(now)
