@@ -154,7 +154,7 @@ BUCKET_FRACTION = 0.25
 _NO_BOUND = 1e300
 
 
-@njit_cached(fastmath=True)
+@njit_cached(fastmath=True, error_model="numpy")
 def _bucketed_clearances(
     poses: np.ndarray, edt_cells: np.ndarray, ox: float, oy: float, res: float,
     outside_blocks: bool, cap: float, bx: np.ndarray, by: np.ndarray, starts: np.ndarray,
@@ -297,7 +297,7 @@ def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
     return vals[0]
 
 
-@njit_cached()
+@njit_cached(error_model="numpy")  # divisions only by cap > 0, res > 0 and T >= 1
 def obstacle_scores(
     poses: np.ndarray, start: np.ndarray, points: np.ndarray, edt_cells: np.ndarray,
     ox: float, oy: float, res: float, outside_blocks: bool, cap: float, radius: float,
