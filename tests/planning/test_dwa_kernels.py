@@ -38,12 +38,15 @@ def test_linspace_degenerate_windows() -> None:
                                   kernels.linspace_grid_reference(w, c, 0.3, mode))
 
 
+def _rollouts_and_path(rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random rollout poses (N, T, 3), a start (3,) and a path (P, 2)."""
+    n, t, p = rng.integers(1, 60), rng.integers(1, 20), rng.integers(1, 80)
+    return rng.normal(0, 2, (n, t, 3)), rng.normal(0, 2, 3), rng.normal(0, 3, (p, 2))
+
+
 def test_path_and_obstacle_kernels_bitwise(rng) -> None:
     for _ in range(40):
-        n, t, p = rng.integers(1, 60), rng.integers(1, 20), rng.integers(1, 80)
-        poses = rng.normal(0, 2, (n, t, 3))
-        start = rng.normal(0, 2, 3)
-        path = rng.normal(0, 3, (p, 2))
+        poses, start, path = _rollouts_and_path(rng)
         q = np.ascontiguousarray(poses[:, -1, :2])
         j, d = kernels.nearest_vertex(q, path)
         jr, dr = kernels.nearest_vertex_reference(q, path)
@@ -52,7 +55,7 @@ def test_path_and_obstacle_kernels_bitwise(rng) -> None:
             assert np.array_equal(kernels.forward_points(poses, start, 0.325, heading),
                                   kernels.forward_points_reference(poses, start, 0.325, heading))
         still = poses.copy()
-        still[:, -1] = still[:, -2] if t > 1 else still[:, -1]
+        still[:, -1] = still[:, -2] if poses.shape[1] > 1 else still[:, -1]
         assert np.array_equal(kernels.forward_points(still, start, 0.325, False),
                               kernels.forward_points_reference(still, start, 0.325, False))
         pts = rng.normal(0, 4, (rng.integers(0, 300), 2))
@@ -237,10 +240,7 @@ def arc_length_reference(p: np.ndarray) -> np.ndarray:
 
 def test_fused_path_queries_bitwise(rng) -> None:
     for _ in range(40):
-        n, t, p = rng.integers(1, 60), rng.integers(1, 20), rng.integers(1, 80)
-        poses = rng.normal(0, 2, (n, t, 3))
-        start = rng.normal(0, 2, 3)
-        path = rng.normal(0, 3, (p, 2))
+        poses, start, path = _rollouts_and_path(rng)
         s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))))
         j, d = kernels.end_nearest_vertex(poses, path)
         jr, dr = kernels.nearest_vertex_reference(np.ascontiguousarray(poses[:, -1, :2]), path)

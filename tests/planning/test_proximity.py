@@ -86,23 +86,24 @@ def _doorway() -> OccupancyGrid:
     return g
 
 
-def _walked_at_in_a_doorway(follower) -> tuple[float, float]:
-    """The robot drives at 0.6 m/s into the doorway, 0.35 m from the wall, while the person walks
-    back through it at 1 m/s and on past where the robot stands. The base executes commands with
-    the ``real`` profile's first-order lag (0.1 s) and the acceleration limit. Returns the closest
-    centre distance to the person and the least clearance to the walls, m."""
+def _drive(follower, start: tuple[float, float, float], v0: tuple[float, float, float],
+           person, steps: int) -> tuple[float, float]:
+    """Close the loop for ``steps`` periods of 0.05 s: the follower sees the person at
+    ``person(t)`` every period; the base executes its commands with the ``real`` profile's
+    first-order lag (0.1 s) and the acceleration limit. Returns the closest centre distance to
+    the person and the least clearance to the walls, m."""
     from rldwa.control.follower import FollowerInput
     from rldwa.types import PersonMeasurement
 
     grid, dt, tau = follower.navigator.costmap.grid, 0.05, 0.1
     lim = follower.navigator.retreat_limits
     acc = np.array([lim.acc_lin, lim.acc_lin, lim.acc_ang]) * dt
-    x, y, th = 3.6, 3.1, 0.0
-    v = np.array([0.6, 0.0, 0.0])
+    x, y, th = start
+    v = np.array(v0, dtype=float)
     closest, wall = math.inf, math.inf
-    for k in range(100):
+    for k in range(steps):
         t = dt * k
-        p = (5.4 - 1.0 * t, 3.0)
+        p = person(t)
         closest = min(closest, math.hypot(p[0] - x, p[1] - y))
         wall = min(wall, float(grid.clearance(np.array([[x, y]]))[0]))
         out = follower.step(FollowerInput(t, Odometry(x, y, th, *v, stamp=t),
@@ -114,6 +115,13 @@ def _walked_at_in_a_doorway(follower) -> tuple[float, float]:
         y += (v[0] * math.sin(th) + v[1] * math.cos(th)) * dt
         th += v[2] * dt
     return closest, wall
+
+
+def _walked_at_in_a_doorway(follower) -> tuple[float, float]:
+    """The robot drives at 0.6 m/s into the doorway, 0.35 m from the wall, while the person walks
+    back through it at 1 m/s and on past where the robot stands (:func:`_drive`)."""
+    return _drive(follower, (3.6, 3.1, 0.0), (0.6, 0.0, 0.0), lambda t: (5.4 - 1.0 * t, 3.0),
+                  100)
 
 
 def test_in_a_doorway_the_robot_brakes_and_backs_off_from_a_person_walking_at_it() -> None:
@@ -145,32 +153,9 @@ def _corridor() -> OccupancyGrid:
 def _walked_at_in_a_corridor(follower, speed: float, walk: float = 7.5) -> tuple[float, float]:
     """The person walks down the corridor's centre line at ``speed`` m/s straight at the robot
     standing 1 m ahead of them, and on for ``walk`` m, by default to the corridor's end (the
-    scripted person never yields).
-    Base as in :func:`_walked_at_in_a_doorway`. Returns the closest centre distance to the person
-    and the least wall clearance, m."""
-    from rldwa.control.follower import FollowerInput
-    from rldwa.types import PersonMeasurement
-
-    grid, dt, tau = follower.navigator.costmap.grid, 0.05, 0.1
-    lim = follower.navigator.retreat_limits
-    acc = np.array([lim.acc_lin, lim.acc_lin, lim.acc_ang]) * dt
-    x, y, th = 7.0, 0.9, 0.0
-    v = np.zeros(3)
-    closest, wall = math.inf, math.inf
-    for k in range(int(walk / speed / dt)):
-        t = dt * k
-        p = (max(8.0 - speed * t, 0.5), 0.9)
-        closest = min(closest, math.hypot(p[0] - x, p[1] - y))
-        wall = min(wall, float(grid.clearance(np.array([[x, y]]))[0]))
-        out = follower.step(FollowerInput(t, Odometry(x, y, th, *v, stamp=t),
-                                          _scan(grid, x, y, th, t), PersonMeasurement(*p, t)))
-        u = np.array([out.command.vx, out.command.vy, out.command.omega])
-        u = v + (u - v) * (1.0 - math.exp(-dt / tau))
-        v = v + np.clip(u - v, -acc, acc)
-        x += (v[0] * math.cos(th) - v[1] * math.sin(th)) * dt
-        y += (v[0] * math.sin(th) + v[1] * math.cos(th)) * dt
-        th += v[2] * dt
-    return closest, wall
+    scripted person never yields; :func:`_drive`)."""
+    return _drive(follower, (7.0, 0.9, 0.0), (0.0, 0.0, 0.0),
+                  lambda t: (max(8.0 - speed * t, 0.5), 0.9), int(walk / speed / 0.05))
 
 
 def test_in_a_corridor_a_person_faster_than_the_robot_is_let_pass_not_walked_into() -> None:

@@ -21,12 +21,32 @@ import numpy as np
 
 from rldwa.jit import njit_cached
 from rldwa.planning.costmap import Costmap
+from rldwa.planning.dwa.kernels import farthest2, within_disc
 
 __all__ = ["clearances_kernel", "clearances_reference", "obstacle_scores",
            "obstacle_scores_reference", "pairwise_sum", "pose_clearances", "sorted_points"]
 
 #: Above this many scan points the points are sorted by x and scanned in a window.
 SORT_ABOVE = 16
+
+
+@njit_cached(fastmath=True)
+def _map_clearance(x: float, y: float, edt_cells: np.ndarray, res: float, ox: float, oy: float,
+                   h: int, w: int, cap: float, outside_blocks: bool) -> float:
+    """The static map's clearance at ``(x, y)`` capped at ``cap``, m: ``max(e res - res / 2, 0)``
+    from the cell's distance ``e`` (cells) to the nearest obstacle cell; off the map 0 if the
+    unknown blocks, else ``cap``; ``cap`` without a map (``h == 0``)."""
+    c = cap
+    if h > 0:
+        col = math.floor((x - ox) / res)
+        row = math.floor((y - oy) / res)
+        if 0 <= row < h and 0 <= col < w:
+            e = edt_cells[row, col]
+            c = max(e * res - 0.5 * res, 0.0) if e > 0.0 else 0.0
+            c = min(c, cap)
+        elif outside_blocks:
+            c = 0.0
+    return c
 
 
 @njit_cached(fastmath=True)
@@ -57,16 +77,7 @@ def clearances_kernel(
         for t in range(t_len):
             x = xs[i, t]
             y = ys[i, t]
-            c = cap
-            if h > 0:
-                col = math.floor((x - ox) / res)
-                row = math.floor((y - oy) / res)
-                if 0 <= row < h and 0 <= col < w:
-                    e = edt_cells[row, col]
-                    c = max(e * res - 0.5 * res, 0.0) if e > 0.0 else 0.0
-                    c = min(c, cap)
-                elif outside_blocks:
-                    c = 0.0
+            c = _map_clearance(x, y, edt_cells, res, ox, oy, h, w, cap, outside_blocks)
             c2 = c * c
             half = c * 1.000001 + 1e-9  # |dx| beyond this gives dx^2 > c2
             lo = np.searchsorted(px, x - half) if sorted_x else 0
@@ -182,16 +193,7 @@ def _bucketed_clearances(
             y = poses[i, k, 1]
             if bound < _NO_BOUND:
                 bound = bound + math.hypot(x - poses[i, k - 1, 0], y - poses[i, k - 1, 1])
-            c = cap
-            if h > 0:
-                col = math.floor((x - ox) / res)
-                row = math.floor((y - oy) / res)
-                if 0 <= row < h and 0 <= col < w:
-                    e = edt_cells[row, col]
-                    c = max(e * res - 0.5 * res, 0.0) if e > 0.0 else 0.0
-                    c = min(c, cap)
-                elif outside_blocks:
-                    c = 0.0
+            c = _map_clearance(x, y, edt_cells, res, ox, oy, h, w, cap, outside_blocks)
             c2 = c * c
             found = -1.0
             if nx > 0:
@@ -321,31 +323,15 @@ def obstacle_scores(
     sx = start[0]
     sy = start[1]
     # relevant_points: the disc of reach max |p - start| + cap around the start.
-    far = 0.0
-    for i in range(n):
-        for k in range(t_len):
-            dx = poses[i, k, 0] - sx
-            dy = poses[i, k, 1] - sy
-            d2 = dx * dx + dy * dy
-            if d2 > far or d2 != d2:  # NaN propagates as in the reference's max
-                far = d2
-                if d2 != d2:
-                    break
-        if far != far:
-            break
-    reach = math.sqrt(far) + cap
-    r2 = reach * reach
+    reach = math.sqrt(farthest2(poses, sx, sy)) + cap
     m = points.shape[0]
-    keep = np.empty(m, dtype=np.bool_)
+    keep = within_disc(points, sx, sy, reach * reach)
     count = 0
     x0 = math.inf
     y0 = math.inf
     x1 = -math.inf
     y1 = -math.inf
     for k in range(m):
-        dx = points[k, 0] - sx
-        dy = points[k, 1] - sy
-        keep[k] = dx * dx + dy * dy <= r2
         if keep[k]:
             count += 1
             x0 = min(x0, points[k, 0])

@@ -315,29 +315,45 @@ def forward_points_reference(poses: np.ndarray, start: np.ndarray, distance: flo
 
 # ---------------------------------------------------------------------------- obstacle critic
 @njit_cached()
-def relevant_points(poses: np.ndarray, start: np.ndarray, points: np.ndarray, cap: float
-                    ) -> np.ndarray:
-    """The points (M', 2) within ``max_i,t |p_i(t) - start| + cap`` of ``start``, in order."""
-    n, t_len = poses.shape[0], poses.shape[1]
-    sx = start[0]
-    sy = start[1]
+def farthest2(poses: np.ndarray, sx: float, sy: float) -> float:
+    """``max_i,t |p_i(t) - (sx, sy)|^2`` over the rollout poses (N, T, >=2), m^2; NaN if any
+    pose is NaN (as NumPy's ``max``); 0 for no pose."""
     far = 0.0
-    for i in range(n):
-        for k in range(t_len):
+    for i in range(poses.shape[0]):
+        for k in range(poses.shape[1]):
             dx = poses[i, k, 0] - sx
             dy = poses[i, k, 1] - sy
             d2 = dx * dx + dy * dy
-            if d2 > far:
+            if d2 > far or d2 != d2:
                 far = d2
-    reach = math.sqrt(far) + cap
-    r2 = reach * reach
+                if d2 != d2:
+                    return far
+    return far
+
+
+@njit_cached()
+def within_disc(points: np.ndarray, sx: float, sy: float, r2: float) -> np.ndarray:
+    """Which points (M, >=2) lie within ``sqrt(r2)`` of ``(sx, sy)`` (M,) bool (NaN: none)."""
     m = points.shape[0]
     keep = np.empty(m, dtype=np.bool_)
-    count = 0
     for k in range(m):
         dx = points[k, 0] - sx
         dy = points[k, 1] - sy
         keep[k] = dx * dx + dy * dy <= r2
+    return keep
+
+
+@njit_cached()
+def relevant_points(poses: np.ndarray, start: np.ndarray, points: np.ndarray, cap: float
+                    ) -> np.ndarray:
+    """The points (M', 2) within ``max_i,t |p_i(t) - start| + cap`` of ``start``, in order."""
+    sx = start[0]
+    sy = start[1]
+    reach = math.sqrt(farthest2(poses, sx, sy)) + cap
+    keep = within_disc(points, sx, sy, reach * reach)
+    m = points.shape[0]
+    count = 0
+    for k in range(m):
         if keep[k]:
             count += 1
     out = np.empty((count, 2))
