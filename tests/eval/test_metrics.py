@@ -84,3 +84,19 @@ def test_metrics_carry_profile_and_uwb_keys() -> None:
     assert math.isfinite(m.dtheta_uwb_mae_deg) and m.dtheta_uwb_mae_deg != m.dtheta_mae_deg
     (row,) = summarise([m])
     assert row["profile"] == "real" and "dtheta_uwb_rmse_deg" in row
+
+
+def test_markdown_tables_have_as_many_cells_in_every_row_as_in_the_header() -> None:
+    """A '|' inside a header cell (``mean |d omega|``) splits the column in a paper's table."""
+    from rldwa.eval.sweep import format_sweep
+    from rldwa.scale.sweep import seed_table
+
+    row = {"value": 0.1, "controller": "omni-rl", "dtheta_mae_deg": 1.0,
+           "dtheta_uwb_mae_deg": 2.0, "mean_abs_domega": 0.01, "in_view_fraction": 1.0,
+           "wall_collisions": 0.0, "person_contacts": 0.0}
+    seeds = [{"seed": 0, "steps": 100, "resumed_from": 0, "wall_time_s": 5.0,
+              "dtheta_mae_deg": 1.0, "domega_abs_mean": 0.01, "val_reward": -1.0}]
+    for text in (format_sweep([row], "perception.latency_s"), seed_table(seeds)):
+        lines = [ln for ln in text.splitlines() if ln.startswith("|")]
+        cells = {ln.count("|") for ln in lines}
+        assert len(lines) >= 3 and len(cells) == 1, text

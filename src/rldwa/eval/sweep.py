@@ -101,7 +101,7 @@ def run_sweep(
 
 def format_sweep(rows: Sequence[dict[str, Any]], key: str) -> str:
     """A Markdown table: one line per value and controller."""
-    head = [key, "Controller", "MAE deg", "UWB MAE deg", "mean |d omega| rad/s", "In view",
+    head = [key, "Controller", "MAE deg", "UWB MAE deg", "mean abs d omega rad/s", "In view",
             "Wall", "Contact"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:

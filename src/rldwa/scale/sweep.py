@@ -32,10 +32,10 @@ from rldwa.errors import RldwaError
 from rldwa.scale.cluster import connect, ray_map
 
 #: The per-seed quality columns of the training table (key in the row, label).
-QUALITY = (("dtheta_mae_deg", "mean |dtheta| deg, ground truth"),
-           ("dtheta_mae_profile_deg", "mean |dtheta| deg, profile"),
-           ("dtheta_mae_latest_deg", "mean |dtheta| deg, latest@0.2s"),
-           ("domega_abs_mean", "mean |d omega| rad/s"), ("val_reward", "validation reward"))
+QUALITY = (("dtheta_mae_deg", "mean abs dtheta deg, ground truth"),
+           ("dtheta_mae_profile_deg", "mean abs dtheta deg, profile"),
+           ("dtheta_mae_latest_deg", "mean abs dtheta deg, latest@0.2s"),
+           ("domega_abs_mean", "mean abs d omega rad/s"), ("val_reward", "validation reward"))
 
 
 def card_quality(card: Mapping[str, Any]) -> dict[str, float | None]:
