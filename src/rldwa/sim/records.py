@@ -22,7 +22,9 @@ class Observation(NamedTuple):
     time : float
         Simulation time, s.
     odom : Odometry
-        True robot pose (m, rad) and body velocity (m/s, rad/s).
+        Robot pose in the map frame (m, rad) and body velocity (m/s, rad/s): the true pose
+        without odometry drift and map localiser (``ideal``), else the odometry's pose corrected
+        by the localiser (``robot.odom_drift``, ``robot.loc_*``).
     scan : LaserScan
         The LiDAR scan.
     person_visible : bool

@@ -43,8 +43,10 @@ locates). All come from the Generator passed in, so the same seed gives bitwise 
 its ``ideal`` value and then draws nothing, so ``ideal`` runs are bitwise those above):
 
 - the base lags and slips (:mod:`rldwa.sim.kinematics`); the odometry drifts
-  (:class:`~rldwa.sim.timing.DriftingOdometry`); the person sways, varies its speed and stops
-  (:class:`~rldwa.sim.gait.GaitPerson`);
+  (:class:`~rldwa.sim.timing.DriftingOdometry`) and a map localiser corrects it in steps
+  (:class:`~rldwa.sim.timing.MapLocalization`, its own stream spawned from the effects' seed:
+  ``Observation.odom`` is the localised pose, ``Observation.local_odom`` the odometry's); the
+  person sways, varies its speed and stops (:class:`~rldwa.sim.gait.GaitPerson`);
 - the LiDAR scans at ``lidar.rate_hz`` (a scan at the first step at or after each scan time,
   held until the next) with extra range noise ``noise_frac * r``;
 - **timed perception** (any of ``perception.rate_hz``, ``latency_s``, ``miss_prob``,
