@@ -24,22 +24,18 @@ from typing import Any
 
 from tqdm import tqdm
 
-from rldwa.config import load_config
+from rldwa.cli_args import config_from_args, profile_args
+from rldwa.config import Config
 from rldwa.errors import RldwaError
 from rldwa.eval.follow_metrics import NEAR_END, follow_summary
 from rldwa.eval.runner import run_episode
-from rldwa.eval.sweep import parse_assignment, set_key
 from rldwa.world.registry import load_scenario
 
 HOME = ("h1-corridor-turn-back", "h2-walk-past", "h3-crossing", "h4-door-and-back")
 
 
-def _run(job: tuple[str, int, str, str, tuple[str, ...]]) -> Any:
-    name, seed, controller, profile, sets = job
-    cfg = load_config({}, profile=profile)
-    for item in sets:
-        key, value = parse_assignment(item)
-        cfg = set_key(cfg, key, value)
+def _run(job: tuple[str, int, str, Config]) -> Any:
+    name, seed, controller, cfg = job
     return run_episode(load_scenario(name, seed=seed), controller, seed, cfg).metrics
 
 
@@ -47,16 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", nargs=2, type=int, default=[0, 32], metavar=("FIRST", "END"))
     ap.add_argument("--controllers", nargs="+", default=["omni-rl"])
-    ap.add_argument("--profile", choices=("ideal", "real"), default="real")
     ap.add_argument("--homes", action="store_true", help="also h1-h4, seed 0")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--json", help="write the per-run metrics and the rows here")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override one parameter, e.g. robot.odom_drift=0 (repeatable)")
+    profile_args(ap, "real")  # --profile, --params FILE, --set KEY=VALUE (as rldwa evaluate)
     args = ap.parse_args(argv)
     try:
-        for item in args.set:
-            parse_assignment(item)
+        cfg = config_from_args(args)
     except RldwaError as e:
         ap.error(str(e))
     if args.jobs < 1:
@@ -64,8 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     places = [("random", s) for s in range(*args.seeds)]
     if args.homes:
         places += [(h, 0) for h in HOME]
-    jobs = [(n, s, c, args.profile, tuple(args.set)) for n, s in places
-            for c in args.controllers]
+    jobs = [(n, s, c, cfg) for n, s in places for c in args.controllers]
     runs: list[Any] = []
     pool = get_context("spawn").Pool(args.jobs) if args.jobs > 1 else None
     try:

@@ -189,23 +189,6 @@ def test_held_rollouts_stand_at_the_last_pose_past_the_horizon() -> None:
         PersonProximityCritic(1.0, 0.8, hold_time=-1.0)
 
 
-def test_turned_walks_are_kept_only_where_the_map_leaves_room() -> None:
-    from rldwa.planning.dwa.proximity import turning_hypotheses
-
-    turns = (math.radians(-45), math.radians(45))
-    walker = np.array([[5.0, 0.9, -0.6, 0.0], [3.0, 0.9, 0.0, 0.0]])  # walking, standing
-    rows = turning_hypotheses(walker, _corridor(), turns, 3.6, CFG.person.radius)
-    np.testing.assert_array_equal(rows, walker)  # a 1.56 m corridor: both turns hit a wall
-    room = OccupancyGrid.empty((10.0, 10.0), 0.05)
-    walker[:, 1] = 5.0  # the middle of an empty room
-    rows = turning_hypotheses(walker, room, turns, 3.6, CFG.person.radius)
-    assert len(rows) == 4  # the standing person gets no turned copies
-    v = rows[2:, 2:]
-    np.testing.assert_allclose(np.hypot(v[:, 0], v[:, 1]), 0.6)
-    np.testing.assert_allclose(sorted(np.degrees(np.arctan2(v[:, 1], v[:, 0])) % 360),
-                               [135.0, 225.0])
-
-
 @pytest.mark.parametrize(("speed", "aside"), [(0.3, False), (0.72, True)])
 def test_steps_aside_only_when_backing_off_would_end_in_contact(speed: float, aside: bool) -> None:
     from rldwa.control.follower import PersonFollower

@@ -56,6 +56,7 @@ from collections import deque
 import numpy as np
 
 from rldwa.control import lidar_kernels
+from rldwa.geometry import Pose2D
 from rldwa.planning.costmap import scan_points
 from rldwa.types import LaserScan, Odometry
 
@@ -155,27 +156,23 @@ class LidarPeopleTracker:
         self._next_id = 0
         self._stamp = math.nan
         self._past: deque[tuple[float, tuple[float, float, float], LaserScan]] = deque()
-        #: ``map <- local`` as (x, y, theta) (identity without a local pose).
-        self._frame = (0.0, 0.0, 0.0)
+        #: ``map <- local`` (None: the identity, no local pose given).
+        self._frame: Pose2D | None = None
 
     # ------------------------------------------------------------------ frames
     def _to_map(self, xy: np.ndarray, v: np.ndarray | None = None) -> np.ndarray:
         """A local-frame point (2,) (and velocity (2,), appended) in the map frame."""
-        x, y, th = self._frame
-        if x == 0.0 and y == 0.0 and th == 0.0:
-            return xy if v is None else np.r_[xy, v]
-        c, s = math.cos(th), math.sin(th)
-        out = np.array([x + c * xy[0] - s * xy[1], y + s * xy[0] + c * xy[1]])
-        return out if v is None else np.r_[out, c * v[0] - s * v[1], s * v[0] + c * v[1]]
+        f = self._frame
+        if f is not None:
+            xy = f.transform_points(xy)[0]
+            if v is not None:
+                v = Pose2D(0.0, 0.0, f.theta).transform_points(v)[0]
+        return xy if v is None else np.r_[xy, v]
 
     def _to_local(self, xy: np.ndarray) -> np.ndarray:
         """A map-frame point (2,) in the local frame."""
-        x, y, th = self._frame
-        if x == 0.0 and y == 0.0 and th == 0.0:
-            return np.asarray(xy, dtype=float)
-        c, s = math.cos(th), math.sin(th)
-        dx, dy = float(xy[0]) - x, float(xy[1]) - y
-        return np.array([c * dx + s * dy, -s * dx + c * dy])
+        f = self._frame
+        return np.asarray(xy, dtype=float) if f is None else f.to_local(xy)[0]
 
     @property
     def _lags(self) -> tuple[float, ...]:
@@ -285,8 +282,8 @@ class LidarPeopleTracker:
             # map <- local = map <- base (odom) composed with base <- local (local^-1)
             dth = math.remainder(float(odom.theta) - float(local.theta), 2.0 * math.pi)
             c, s_ = math.cos(dth), math.sin(dth)
-            self._frame = (float(odom.x) - (c * local.x - s_ * local.y),
-                           float(odom.y) - (s_ * local.x + c * local.y), dth)
+            self._frame = Pose2D(float(odom.x) - (c * local.x - s_ * local.y),
+                                 float(odom.y) - (s_ * local.x + c * local.y), dth)
             odom = local
         cands = self.detect(scan, odom)
         self._past.append((t, (float(odom.x), float(odom.y), float(odom.theta)), scan))

@@ -326,9 +326,7 @@ class Navigator:
                     w = min(max(self.config.navigation.rotate_gain * err, -lim), lim)
                     cmd = Command(cmd.vx, cmd.vy, w)
                 return NavOutput(cmd, self._path, "retreat", res, self._plan)
-            self._end_aside()
-        else:
-            self._end_aside()
+        self._end_aside()
         if self.arrived(xy, goal):
             if not external:
                 err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))

@@ -11,8 +11,8 @@ map localisation.
 - :class:`DriftingOdometry`: integrates the true body motion with per-run scale errors on the
   travelled distance and on the turned angle (``1 + N(0, drift^2)`` each), as a visual odometry
   (the paper's RealSense T265, < 1 % drift) reports it.
-- :class:`MapLocalization`: an AMCL-like map localiser that bounds the drift: the map-frame
-  pose is re-anchored to the true pose plus a fresh error at each update.
+- :class:`MapLocalization`: an AMCL-like map localiser that bounds the drift: at each update
+  the map-frame pose is re-anchored to the true pose plus an error that wanders along the path.
 
 All randomness comes from the generator passed in; nothing is drawn when an effect is off.
 """

@@ -37,11 +37,11 @@ Socially-Aware Navigation: A Survey", Int. J. Social Robotics 7:137-153, 2015).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
+from rldwa.planning.costmap import Costmap
 from rldwa.planning.dwa import kernels
 from rldwa.planning.dwa.critics import Critic, CriticContext
 from rldwa.planning.dwa.generator import Trajectories
@@ -84,25 +84,19 @@ class PersonProximityCritic(Critic):
     min_distance : float
         Personal-space radius ``m`` between body centres, m.
     hold_time : float, optional
-        Also score the robot past the rollout for this long, s (module docstring; 0: the
-        horizon only).
-    drive_on_radius : float, optional
-        > 0: past the rollout the robot drives on at its last velocity until its footprint of
-        this radius (m) would touch the costmap's obstacles, then stands (:func:`held_rollouts`);
-        0: it stands at the rollout's last pose.
+        Also score the robot standing at the rollout's last pose for this long past the
+        horizon, s (module docstring; 0: the horizon only).
     """
 
     name: ClassVar[str] = "person_proximity"
     reason: ClassVar[str] = "too close to the person"
 
-    def __init__(self, scale: float, min_distance: float, hold_time: float = 0.0,
-                 drive_on_radius: float = 0.0) -> None:
+    def __init__(self, scale: float, min_distance: float, hold_time: float = 0.0) -> None:
         super().__init__(scale)
         self.min_distance = float(min_distance)
         if not (math.isfinite(hold_time) and hold_time >= 0):
             raise ValueError(f"hold_time must be >= 0 s, got {hold_time!r}")
         self.hold_time = float(hold_time)
-        self.drive_on_radius = float(drive_on_radius)
 
     def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """Raw scores (N,), m."""
@@ -110,12 +104,11 @@ class PersonProximityCritic(Critic):
         if person is None or self.min_distance <= 0:
             return np.zeros(len(traj.twists))
         if self.hold_time > 0 and traj.poses.shape[1] > 0:
-            costmap = ctx.costmap if self.drive_on_radius > 0 else None
-            traj = held_rollouts(traj, self.hold_time, costmap, self.drive_on_radius)
+            traj = held_rollouts(traj, self.hold_time)
         return intrusion(predicted_distances(traj, person), self.min_distance)
 
 
-def held_rollouts(traj: Trajectories, hold_time: float, costmap=None,
+def held_rollouts(traj: Trajectories, hold_time: float, costmap: Costmap | None = None,
                   radius: float = 0.0) -> Trajectories:
     """The rollouts extended by ``hold_time`` s past their last pose.
 
@@ -135,7 +128,7 @@ def held_rollouts(traj: Trajectories, hold_time: float, costmap=None,
     last = traj.poses[:, -1, :]
     ext = np.broadcast_to(last[:, None, :], (n, h, last.shape[1])).copy()
     if costmap is not None and traj.poses.shape[1] > 1 and n:
-        v = (traj.poses[:, -1, :2] - traj.poses[:, -2, :2]) / float(t[-1] - t[-2])
+        v = (traj.poses[:, -1, :2] - traj.poses[:, -2, :2]) / step
         k = step * np.arange(1, h + 1)
         xy = last[:, None, :2] + v[:, None, :] * k[None, :, None]
         blocked = costmap.clearance_at(xy.reshape(-1, 2)).reshape(n, h) < radius
@@ -204,60 +197,6 @@ class ContinuityCritic(Critic):
         return np.hypot(c * vx - s * vy - self.previous[0], s * vx + c * vy - self.previous[1])
 
 
-def turning_hypotheses(people: np.ndarray, grid, angles: Sequence[float], horizon: float,
-                       body_radius: float, min_speed: float = 0.1) -> np.ndarray:
-    """The people rows ``[x, y, vx, vy]`` (K, 4) plus, for each walking row, the same walk turned
-    by each of ``angles`` (rad), where the static map leaves room for it.
-
-    Constant velocity is a good guess over the DWA horizon but not over the retreat's look-ahead:
-    a person who turns back also turns at their next waypoint, and a retreat that steps aside off
-    their current heading may step into their new one (measured: random-22, ``real``, the robot
-    stepped aside from a person walking along +x, who then turned 50 deg toward it; 29 contact
-    steps). Scoring the nearest of the hypotheses makes the retreat keep away from the plausible
-    turns too. A turned walk is kept only if the map is free along it for ``horizon`` s plus the
-    body radius (``grid.line_of_sight``): people walk in free space, so in a corridor the turns
-    into the walls drop out and stepping aside stays possible.
-
-    Parameters
-    ----------
-    people : ndarray, shape (K, 4)
-        Map frame, m and m/s.
-    grid : OccupancyGrid
-        The static map.
-    angles : sequence of float
-        Turn angles, rad.
-    horizon : float
-        Look-ahead, s.
-    body_radius : float
-        The person's body radius, m.
-    min_speed : float, optional
-        Rows slower than this (m/s) get no turned copies.
-
-    Returns
-    -------
-    ndarray, shape (K + J, 4)
-        The rows given first, then the turned walks kept.
-    """
-    rows = np.asarray(people, dtype=float).reshape(-1, 4)
-    speed = np.hypot(rows[:, 2], rows[:, 3])
-    walk = rows[speed >= min_speed]
-    if len(walk) == 0 or len(angles) == 0:
-        return rows
-    a = np.asarray(angles, dtype=float)
-    c, s = np.cos(a)[None, :], np.sin(a)[None, :]
-    vx = c * walk[:, 2:3] - s * walk[:, 3:4]
-    vy = s * walk[:, 2:3] + c * walk[:, 3:4]
-    x0 = np.broadcast_to(walk[:, 0:1], vx.shape)
-    y0 = np.broadcast_to(walk[:, 1:2], vx.shape)
-    reach = np.hypot(vx, vy) * horizon + body_radius
-    unit = reach / np.maximum(np.hypot(vx, vy), 1e-12)
-    start = np.stack([x0, y0], axis=-1)
-    end = start + np.stack([vx * unit, vy * unit], axis=-1)
-    free = grid.line_of_sight(start, end)
-    turned = np.stack([x0, y0, vx, vy], axis=-1)[free]
-    return np.concatenate([rows, turned]) if len(turned) else rows
-
-
 def threatened(xy: np.ndarray, person: np.ndarray | None, min_distance: float,
                horizon: float, steps: int = 18) -> bool:
     """Whether a robot standing at ``xy`` would have a person (rows of ``person``) within
@@ -273,4 +212,4 @@ def threatened(xy: np.ndarray, person: np.ndarray | None, min_distance: float,
 
 
 __all__ = ["ContinuityCritic", "PersonProximityCritic", "SpeedCritic", "held_rollouts", "intrusion",
-           "predicted_distances", "predicted_person", "threatened", "turning_hypotheses"]
+           "predicted_distances", "predicted_person", "threatened"]
