@@ -189,6 +189,36 @@ def test_held_rollouts_stand_at_the_last_pose_past_the_horizon() -> None:
         PersonProximityCritic(1.0, 0.8, hold_time=-1.0)
 
 
+def test_held_rollouts_drive_on_until_a_wall_and_the_retreat_keeps_a_reserve() -> None:
+    from rldwa.planning.costmap import Costmap
+    from rldwa.planning.dwa.proximity import held_rollouts
+
+    costmap = Costmap.from_grid(_corridor(), CFG.robot, CFG.costmap)
+    gen = TrajectoryGenerator(KinematicLimits.from_robot(CFG.robot, holonomic=True), CFG.dwa, 0.05)
+    traj = gen.generate(np.array([1.5, 0.9, 0.0]), np.array([-0.3, 0.0, 0.0]), 0.0)
+    held = held_rollouts(traj, 4.0, costmap, CFG.robot.radius)
+    i = int(np.argmin(traj.twists[:, 0]))  # the fastest back-off, toward the wall at x = 0.12
+    v = (traj.poses[i, -1, 0] - traj.poses[i, -2, 0]) / (traj.times[-1] - traj.times[-2])
+    x = held.poses[i, traj.poses.shape[1]:, 0]
+    assert v < -0.3 and x[0] < traj.poses[i, -1, 0]  # it drives on ...
+    assert costmap.clearance_at(held.poses[i, :, :2]).min() >= CFG.robot.radius  # ... never in
+    assert x[-1] == pytest.approx(x.min()) and x.min() > 0.12 + CFG.robot.radius - 0.05
+    # a person walking at 0.5 m/s 1.2 m ahead: over the horizon alone backing at 0.3 m/s keeps
+    # the 0.8 m; driven on past it, only backing at about the person's speed does
+    ctx = CriticContext(np.empty((0, 2)), np.empty((0, 2)), costmap,
+                        person=np.array([2.7 + 3.0, 0.9, -0.5, 0.0]))
+    traj = gen.generate(np.array([4.5, 0.9, 0.0]), np.array([-0.3, 0.0, 0.0]), 0.0)
+    slow = int(np.argmin(np.abs(traj.twists[:, 0] + 0.3) + np.abs(traj.twists[:, 1])))
+    fast = int(np.argmin(np.abs(traj.twists[:, 0] + 0.45) + np.abs(traj.twists[:, 1])))
+    horizon = PersonProximityCritic(100.0, 0.8).score(traj, ctx)
+    on = PersonProximityCritic(100.0, 0.8, hold_time=1.9,
+                               drive_on=CFG.robot.radius).score(traj, ctx)
+    assert horizon[slow] == pytest.approx(horizon[fast], abs=1e-9)
+    assert on[slow] > on[fast] + 0.05
+    with pytest.raises(ValueError, match="drive_on"):
+        PersonProximityCritic(1.0, 0.8, hold_time=1.0, drive_on=-0.1)
+
+
 @pytest.mark.parametrize(("speed", "aside"), [(0.3, False), (0.72, True)])
 def test_steps_aside_only_when_backing_off_would_end_in_contact(speed: float, aside: bool) -> None:
     from rldwa.control.follower import PersonFollower

@@ -162,7 +162,10 @@ class Navigator:
         person_scale = max(c.dwa.person_scale, 1.0)
         self.retreat_dwa = DRIVES[drive](
             c.robot, retreat_samples, c.costmap, dt=c.sim.dt, min_vx=-c.robot.max_vx, ramp=True,
-            critics=(obstacle, PersonProximityCritic(person_scale, m),
+            critics=(obstacle,
+                     PersonProximityCritic(person_scale, m,
+                                           hold_time=RETREAT_LOOKAHEAD - c.dwa.sim_time,
+                                           drive_on=c.robot.radius),
                      SpeedCritic(RETREAT_SPEED_SCALE)),
         )
         #: The step-aside planner (holonomic bases; None for ``diff``, which can only back off).

@@ -104,17 +104,25 @@ class PersonProximityCritic(Critic):
     hold_time : float, optional
         Also score the robot standing at the rollout's last pose for this long past the
         horizon, s (module docstring; 0: the horizon only).
+    drive_on : float, optional
+        With ``hold_time``: the robot does not stand but drives on at its last velocity until
+        a wall (:func:`held_rollouts` with ``ctx.costmap``), its footprint a disc of this
+        radius, m (0: it stands).
     """
 
     name: ClassVar[str] = "person_proximity"
     reason: ClassVar[str] = "too close to the person"
 
-    def __init__(self, scale: float, min_distance: float, hold_time: float = 0.0) -> None:
+    def __init__(self, scale: float, min_distance: float, hold_time: float = 0.0,
+                 drive_on: float = 0.0) -> None:
         super().__init__(scale)
         self.min_distance = float(min_distance)
         if not (math.isfinite(hold_time) and hold_time >= 0):
             raise ValueError(f"hold_time must be >= 0 s, got {hold_time!r}")
+        if not (math.isfinite(drive_on) and drive_on >= 0):
+            raise ValueError(f"drive_on must be a radius >= 0 m, got {drive_on!r}")
         self.hold_time = float(hold_time)
+        self.drive_on = float(drive_on)
 
     def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """Raw scores (N,), m."""
@@ -122,7 +130,8 @@ class PersonProximityCritic(Critic):
         if person is None or self.min_distance <= 0:
             return np.zeros(len(traj.twists))
         if self.hold_time > 0 and traj.poses.shape[1] > 0:
-            traj = held_rollouts(traj, self.hold_time)
+            costmap = getattr(ctx, "costmap", None) if self.drive_on > 0 else None
+            traj = held_rollouts(traj, self.hold_time, costmap, self.drive_on)
         off = space_offsets(getattr(ctx, "person_space", None), self.min_distance)
         return intrusion(predicted_distances(traj, person, off), self.min_distance)
 
