@@ -79,6 +79,27 @@ def test_person_walking_into_standing_robot_collides(box_world):
     np.testing.assert_allclose(log["robot"], np.tile([1.0, 3.0, 0.0], (len(d), 1)))
 
 
+@pytest.mark.parametrize("away", [True, False])
+def test_robot_a_person_walked_into_may_back_out_but_not_push_in(box_world, away):
+    sc = _scenario(box_world, Pose2D(2.0, 3.0, 0.0), [[3.5, 3.0], [0.4, 3.0]], speed=0.5)
+    sim = Simulator(sc, rng=np.random.default_rng(0))
+    while not sim.step(Command()).collided:  # the person walks into the standing robot
+        assert sim.time < 10.0
+    x0 = sim.robot_pose.x
+    cmd = Command(-0.3 if away else 0.3, 0.0, 0.0)
+    log0 = len(sim.log.to_arrays()["t"])
+    for _ in range(10):
+        sim.step(cmd)
+    log = sim.log.to_arrays()
+    if away:  # it backs out of the contact; the step is still counted while they overlap
+        assert sim.robot_pose.x < x0 - 0.05
+        assert np.all(np.diff(log["robot"][log0 - 1:, 0]) < 0)
+        assert sim.collisions >= 2
+    else:  # pushing into the person is refused: it stays where it was touched
+        assert sim.robot_pose.x == pytest.approx(x0)
+        assert np.all(log["robot"][log0 - 1:, 0] == pytest.approx(x0))
+
+
 def _run(sc: Scenario, seed: int, steps: int = 120, drive: str = "omni") -> Simulator:
     sim = Simulator(sc, drive=drive, rng=np.random.default_rng(seed))
     for _ in range(steps):

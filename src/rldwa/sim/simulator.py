@@ -11,9 +11,11 @@ One :meth:`Simulator.step` advances the world by ``config.sim.dt`` (0.05 s, 20 H
    are closer than ``robot.radius + person.radius``. On a collision the robot does **not** enter
    the obstacle: it keeps its previous pose, its velocity becomes zero, and the step is counted
    (``collisions`` is the number of colliding steps, so pushing into a wall for 10 steps counts
-   10). A person walking into a standing robot is a collision too. The clearance is looked up
-   per cell, so "contact" is resolved to about half a cell (0.025 m at 0.05 m/cell); after a
-   collision the robot restarts from rest and may creep that much closer;
+   10). A person walking into a standing robot is a collision too; a robot that overlaps only
+   people may still move if the move brings it no closer to any of them (it backs out of a
+   contact a person walked into instead of being held in it until they have passed). The
+   clearance is looked up per cell, so "contact" is resolved to about half a cell (0.025 m at
+   0.05 m/cell); after a collision the robot restarts from rest and may creep that much closer;
 4. the sensors read the new state: the LiDAR scan (walls, furniture and the person as a disc),
    the camera's "in view" flag, and the person measurement, by ``config.sim.perception``:
 
@@ -248,6 +250,16 @@ class Simulator:
             code += 2
         return code
 
+    def _separating(self, prev: Pose2D, pose: Pose2D) -> bool:
+        """Whether moving the robot disc from ``prev`` to ``pose`` brings it no closer to any
+        walker it overlaps at ``pose`` (the walkers at the new time): a robot a person walked
+        into may still move away from them."""
+        discs = self.people.discs()
+        d_new = np.hypot(discs[:, 0] - pose[0], discs[:, 1] - pose[1])
+        d_old = np.hypot(discs[:, 0] - prev[0], discs[:, 1] - prev[1])
+        touching = d_new < discs[:, 2] + self._r_robot
+        return bool(np.all(d_new[touching] >= d_old[touching]))
+
     # ------------------------------------------------------------------ stepping
     def reset(
         self, rng: np.random.Generator | None = None, robot_start: Pose2D | None = None
@@ -313,6 +325,7 @@ class Simulator:
         collided = code > 0
         if collided:
             self._collisions += 1
+        if collided and (code & 1 or not self._separating(prev, pose)):
             vel = Command(0.0, 0.0, 0.0)
         else:
             self._pose = pose
