@@ -10,7 +10,7 @@ import pytest
 from rldwa.config import CameraConfig
 from rldwa.geometry import Pose2D
 from rldwa.perception.keypoints import Keypoints
-from rldwa.perception.pipeline import PersonLocalizer
+from rldwa.perception.pipeline import START_WAIT, PersonLocalizer
 from rldwa.sim.camera import Camera
 
 CAM = Camera(CameraConfig())
@@ -29,7 +29,7 @@ def test_localises_within_a_few_cm(rng, dist, facing):
     bearing = pose.theta - 0.3
     target = (pose.x + dist * math.cos(bearing), pose.y + dist * math.sin(bearing),
               bearing + math.pi + facing)
-    loc = PersonLocalizer(CAM.config)
+    loc = PersonLocalizer(CAM.config, start_wait=0.0)  # a lone person off the centre
     errs = []
     for k in range(20):
         m = loc.update(*_frame(pose, [target], rng), pose, 0.05 * k)
@@ -114,7 +114,7 @@ def test_distractor_does_not_steal_the_lock(rng):
 def test_reacquires_the_target_not_the_distractor(rng):
     """The target disappears for 0.5 s (its track dies); the distractor stays in view."""
     pose = Pose2D(0.0, 0.0, 0.0)
-    loc = PersonLocalizer(CAM.config)
+    loc = PersonLocalizer(CAM.config, start_wait=0.0)  # a lone person off the centre
     other = (3.0, 1.1, math.pi)
     first_id = None
     got_after = 0
@@ -133,23 +133,27 @@ def test_reacquires_the_target_not_the_distractor(rng):
     assert loc.locked_id is not None and loc.locked_id != first_id  # a new track, re-acquired
 
 
-def test_the_first_lock_moves_to_the_person_in_front_when_they_were_missed_at_first(rng):
-    """random-42: the target, in front of the robot, was missed in the first frame, and a walker
-    18 deg to the side took the first lock; it moves to the person in front when they appear
-    (within START_WAIT), and from then on only the target is measured."""
+def test_the_first_lock_waits_for_the_person_in_front_when_they_were_missed_at_first(rng):
+    """random-42: the target, in front of the robot, was missed in the first frames, and a
+    walker 18 deg to the side took the first lock. Within START_WAIT of the first detection
+    only a track near the image centre may take the first lock: the walker is never measured,
+    and from the target's appearance on only the target is."""
     pose = Pose2D(0.0, 0.0, 0.0)
     loc = PersonLocalizer(CAM.config)
     target, other = (1.3, 0.0, math.pi), (3.9, 1.25, math.pi)
-    ms = [loc.update(*_frame(pose, [other] if k == 0 else [target, other], rng), pose, 0.033 * k)
+    ms = [loc.update(*_frame(pose, [other] if k < 3 else [target, other], rng), pose, 0.033 * k)
           for k in range(15)]
-    assert ms[0] is not None and abs(ms[0].y - 1.25) < 0.1  # the walker, the only one seen
-    later = [m for m in ms[4:] if m is not None]
-    assert len(later) >= 8 and all(abs(m.y) < 0.1 and abs(m.x - 1.3) < 0.1 for m in later)
-    # after START_WAIT a lock to the side stays where it is
+    assert all(m is None for m in ms[:3])  # the walker, the only one seen: no lock yet
+    got = [m for m in ms if m is not None]
+    assert len(got) >= 8 and all(abs(m.y) < 0.1 and abs(m.x - 1.3) < 0.1 for m in got)
+    # nobody near the centre within START_WAIT: the walker to the side takes the lock then,
+    # and keeps it when someone appears in front later
     loc = PersonLocalizer(CAM.config)
     ms = [loc.update(*_frame(pose, [other] if k < 40 else [target, other], rng), pose, 0.033 * k)
           for k in range(50)]
-    assert all(abs(m.y - 1.25) < 0.1 for m in ms[42:] if m is not None)
+    first = next(k for k, m in enumerate(ms) if m is not None)
+    assert 0.033 * first >= START_WAIT - 0.04
+    assert all(abs(m.y - 1.25) < 0.1 for m in ms if m is not None)
 
 
 def test_reset_forgets_the_lock(rng):
@@ -169,7 +173,7 @@ def test_rotating_robot_keeps_the_track(rng):
     yaw-stabilised columns SORT's IoU association fails (measured: 2 of 12 frames measured).
     """
     target = (6.0, 0.0, math.pi)
-    loc = PersonLocalizer(CAM.config)
+    loc = PersonLocalizer(CAM.config, start_wait=0.0)  # a lone person off the centre
     hfov = CAM.config.hfov
     frames, measured, ids = 0, 0, set()
     for k in range(40):

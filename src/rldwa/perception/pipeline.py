@@ -17,8 +17,9 @@
 
    - at start the reported track whose box centre is nearest the image centre column (the robot
      is started facing the person it must follow); for the first ``START_WAIT`` s after
-     someone was first seen, a lock farther than ``START_HALF_ANGLE`` from the centre moves to a
-     track that appears within it;
+     someone was first seen, only a track within ``START_HALF_ANGLE`` of the centre may take
+     it (no measurement meanwhile): the person in front may be missed in the first frames, and
+     a walker to the side locked meanwhile is followed for a frame or more;
    - while the locked track lives (reported, or coasting up to SORT's ``max_age``) nothing else
      is considered; a coasting frame gives no measurement;
    - once SORT deletes it, the lock goes to the reported track whose measured position is
@@ -73,10 +74,12 @@ from rldwa.types import PersonMeasurement
 
 #: Default distance from the chest surface seen at C to the body axis, m (half a chest depth).
 SURFACE_OFFSET = 0.11
-#: For this long after the first detection (s), a first lock on a track farther than
-#: ``START_HALF_ANGLE`` (rad) from the image centre moves to a track within it when one appears
-#: (the robot starts facing the person). random-42, omni-rl: the target was missed in the first
-#: frame and a walker 18 deg to the side kept the lock (7 target switches in the run).
+#: For this long after the first detection (s), no track farther than ``START_HALF_ANGLE``
+#: (rad) from the image centre may take the first lock (the robot starts facing the person).
+#: random-42, omni-rl: the target was missed in the first frame and a walker 18 deg to the side
+#: kept the lock (7 target switches in the run); moving such a lock once a centred track
+#: appeared still published the walker's position for a frame (``real`` random-42: one switch
+#: at 0.2 s, the estimate on a walker 4.5 m away).
 START_WAIT = 1.0
 START_HALF_ANGLE = math.radians(12.0)
 #: The predicted position of a lost target moves on with its velocity for at most this long, s.
@@ -124,6 +127,10 @@ class PersonLocalizer:
     report_others : bool
         Locate the reported tracks other than the target every frame (``others``); off, no
         depth is read for them.
+    start_wait : float
+        For this long after the first detection (s), only a track within ``START_HALF_ANGLE`` of
+        the image centre may take the first lock (module docstring; 0: the track nearest the
+        centre takes it at once).
 
     Attributes
     ----------
@@ -153,7 +160,11 @@ class PersonLocalizer:
         tracking: TrackingConfig | None = None,
         output_frame: str = "map",
         report_others: bool = True,
+        start_wait: float = START_WAIT,
     ) -> None:
+        if not (math.isfinite(start_wait) and start_wait >= 0):
+            raise ValueError(f"start_wait must be >= 0 s, got {start_wait!r}")
+        self.start_wait = float(start_wait)
         self.camera = camera
         self.min_score = float(min_score)
         self.depth_window = int(depth_window)
@@ -385,16 +396,6 @@ class PersonLocalizer:
         robot_pose: tuple[float, float, float],
     ) -> PersonMeasurement | None:
         """The lock and the followed person's measurement (module docstring, step 3)."""
-        if (self._locked is not None and len(ids) > 1 and self._first_frame is not None
-                and float(stamp) - self._first_frame < START_WAIT):
-            off = np.abs(0.5 * (tracks[:, 0] + tracks[:, 2]) - centre_col)
-            near = self.camera.fx * math.tan(START_HALF_ANGLE)
-            mine = np.flatnonzero(ids == self._locked)
-            best = int(np.argmin(off))
-            if int(ids[best]) != self._locked and off[best] <= near and (
-                    not len(mine) or off[mine[0]] > near):
-                self._locked, self._last_xy, self._signature = None, None, None  # start over
-                self._velocity = np.zeros(2)
         if self._locked is not None:
             hit = np.flatnonzero(ids == self._locked)
             if len(hit):
@@ -412,8 +413,13 @@ class PersonLocalizer:
         if len(ids) == 0:
             return None
         if self._last_xy is None:
-            order = np.argsort(np.abs(0.5 * (tracks[:, 0] + tracks[:, 2]) - centre_col))
-            for j in order:
+            off = np.abs(0.5 * (tracks[:, 0] + tracks[:, 2]) - centre_col)
+            waiting = (self._first_frame is not None
+                       and float(stamp) - self._first_frame < self.start_wait)
+            near = self.camera.fx * math.tan(START_HALF_ANGLE)
+            for j in np.argsort(off):
+                if waiting and off[j] > near:
+                    break  # no one near the centre yet: wait for the person in front
                 p = measure(int(j))
                 if p is not None:
                     self._locked = int(ids[j])
