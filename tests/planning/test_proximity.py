@@ -13,7 +13,7 @@ from rldwa.limits import KinematicLimits
 from rldwa.planning.dwa.critics import CriticContext
 from rldwa.planning.dwa.generator import TrajectoryGenerator
 from rldwa.planning.dwa.proximity import PersonProximityCritic, intrusion, threatened
-from rldwa.planning.navigator import Navigator
+from rldwa.planning.navigator import ASIDE_TIME, Navigator
 from rldwa.types import LaserScan, Odometry
 from rldwa.world.grid import OccupancyGrid
 
@@ -241,3 +241,27 @@ def test_steps_aside_only_when_backing_off_would_end_in_contact(speed: float, as
     assert any(engaged) == aside
     assert closest > CFG.robot.radius + CFG.person.radius
     assert Navigator(_corridor(), CFG, "diff").aside_dwa is None  # a differential base cannot
+
+
+def test_a_bystander_walking_at_the_robot_is_given_way_the_target_is_backed_away_from() -> None:
+    """The same walker, 1.2 m ahead and walking at the robot at 0.5 m/s in open space: as a
+    bystander (the followed person standing 3 m to the side) the robot steps out of their way
+    (backing away along their path leads them on: ``real`` random-10, 14 s backing from a
+    walker while the target, unseen, was 2-3 m away); as the followed person it backs off."""
+    grid = worlds.box_world()
+    pose = (2.0, 1.5, 0.0)
+    walker = np.array([3.2, 1.5, -0.5, 0.0])
+    target = np.array([2.0, 4.5, 0.0, 0.0])
+    odom = Odometry(*pose, stamp=0.0)
+    nav = Navigator(grid, CFG, "omni")
+    out = nav.compute(0.0, odom, _scan(grid, *pose), target[:2], omega=0.0,
+                      person=np.vstack((target, walker)), target_rows=1)
+    assert out.status == "retreat" and nav._aside_on
+    traj = out.dwa.trajectories[out.dwa.best_index]
+    gap = np.hypot(*(traj[-1, :2] - (walker[:2] + walker[2:] * ASIDE_TIME)))
+    assert abs(traj[-1, 1] - pose[1]) > 0.15 and gap > 0.5  # out of the walker's line
+    nav = Navigator(grid, CFG, "omni")
+    out = nav.compute(0.0, odom, _scan(grid, *pose), walker[:2], omega=0.0,
+                      person=walker, target_rows=1)
+    assert out.status == "retreat" and not nav._aside_on and out.command.vx < 0
+

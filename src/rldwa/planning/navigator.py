@@ -30,6 +30,14 @@ base may reverse in a retreat (its kinematics allow it; Nav2's ``min_vel_x: 0`` 
 forward driving only): the follower clamps a retreat command to
 :attr:`Navigator.retreat_limits`.
 
+Giving way: when only bystanders (rows from ``target_rows`` on, or everyone while the followed
+person is lost) threaten the personal space, a holonomic base steps aside at once if that keeps
+them clear of contact over the look-ahead, instead of backing away along their path (measured,
+``real`` random-10: the robot backed 14 s ahead of a walker, who led it away while the
+followed person, unseen, was 2-3 m off; the run ended 11.8 m from them). The followed person
+is still backed away from first: the robot follows them, and stepping aside in a corridor
+passes them at ~0.5 m.
+
 Bystanders (``target_rows``): the personal space is kept from everyone, so a bystander who
 stands beside a doorway the path goes through would hold the robot forever: passing them costs
 intrusion, waiting costs nothing (measured, ``real`` random-146: the robot stood 14 s in a
@@ -237,13 +245,15 @@ class Navigator:
 
     def _retreat(self, pose: np.ndarray, vel: np.ndarray, pts: np.ndarray,
                  w_exec: float | None, person: np.ndarray,
-                 space: np.ndarray | None = None) -> DwaResult:
+                 space: np.ndarray | None = None, give_way: bool = False) -> DwaResult:
         """The retreat: back off (:attr:`retreat_dwa`); but when no back-off motion, driven on
         until a wall, keeps the person :data:`RETREAT_CONTACT_MARGIN` clear of contact over the
         look-ahead (the person walks faster than the base reverses, or the robot would back
         into a dead end) and the base can, step aside (:attr:`aside_dwa`) if that keeps them
         farther. Once stepping aside, keep doing so until the retreat ends: re-deciding every
-        period between the two alternates between them and leaves the robot in the way."""
+        period between the two alternates between them and leaves the robot in the way.
+        ``give_way`` (only bystanders threaten): step aside first whenever that keeps them
+        :data:`RETREAT_CONTACT_MARGIN` clear of contact (module docstring)."""
         if self.aside_dwa is not None and self._aside_on:
             aside = self.aside_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
                                         person=person, person_space=space)
@@ -251,12 +261,20 @@ class Navigator:
                 self._continuity.commit(aside.twists[aside.best_index], float(pose[2]))
                 return aside
             self._end_aside()
+        c = self.config
+        contact = c.robot.radius + c.person.radius + RETREAT_CONTACT_MARGIN
+        if give_way and self.aside_dwa is not None:
+            aside = self.aside_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
+                                        person=person, person_space=space)
+            if aside.status == "ok" and self.look_ahead_gaps(
+                    aside, self.aside_dwa.generator.times, person)[aside.best_index] >= contact:
+                self._aside_on = True
+                self._continuity.commit(aside.twists[aside.best_index], float(pose[2]))
+                return aside
         res = self.retreat_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
                                     person=person, person_space=space)
         if self.aside_dwa is None:
             return res
-        c = self.config
-        contact = c.robot.radius + c.person.radius + RETREAT_CONTACT_MARGIN
         best = (float(self.look_ahead_gaps(res, self.retreat_dwa.generator.times, person).max())
                 if res.status == "ok" else -math.inf)
         if best >= contact:
@@ -388,7 +406,11 @@ class Navigator:
         if person is not None and threatened(xy, person, m, self.config.dwa.sim_time,
                                              space=space):
             self._patience(time, xy)  # a retreat that stays in place is still being held
-            res = self._retreat(pose, vel, pts, w_exec, person, space)
+            k = target_rows if target_rows is not None else len(person)
+            give_way = k < len(person) and (k == 0 or not threatened(
+                xy, person[:k], m, self.config.dwa.sim_time,
+                space=None if space is None else space[:k]))
+            res = self._retreat(pose, vel, pts, w_exec, person, space, give_way)
             if res.status == "ok":
                 cmd = res.command
                 if external:
