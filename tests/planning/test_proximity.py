@@ -260,6 +260,10 @@ def test_a_bystander_walking_at_the_robot_is_given_way_the_target_is_backed_away
     traj = out.dwa.trajectories[out.dwa.best_index]
     gap = np.hypot(*(traj[-1, :2] - (walker[:2] + walker[2:] * ASIDE_TIME)))
     assert abs(traj[-1, 1] - pose[1]) > 0.15 and gap > 0.5  # out of the walker's line
+    # the next period the walker is the followed person (the rows changed): back off again
+    out = nav.compute(0.05, odom, _scan(grid, *pose, 0.05), walker[:2], omega=0.0,
+                      person=walker, target_rows=1)
+    assert out.status == "retreat" and not nav._aside_on and out.command.vx < 0
     nav = Navigator(grid, CFG, "omni")
     out = nav.compute(0.0, odom, _scan(grid, *pose), walker[:2], omega=0.0,
                       person=walker, target_rows=1)

@@ -253,7 +253,11 @@ class Navigator:
         farther. Once stepping aside, keep doing so until the retreat ends: re-deciding every
         period between the two alternates between them and leaves the robot in the way.
         ``give_way`` (only bystanders threaten): step aside first whenever that keeps them
-        :data:`RETREAT_CONTACT_MARGIN` clear of contact (module docstring)."""
+        :data:`RETREAT_CONTACT_MARGIN` clear of contact (module docstring); a step-aside begun
+        so ends once the followed person threatens (``real`` random-20: the give-way held for
+        one period, and the step-aside it began carried the robot into the person)."""
+        if self._aside_on and self._aside_give_way and not give_way:
+            self._end_aside()  # the followed person threatens now: back off first again
         if self.aside_dwa is not None and self._aside_on:
             aside = self.aside_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
                                         person=person, person_space=space)
@@ -268,7 +272,7 @@ class Navigator:
                                         person=person, person_space=space)
             if aside.status == "ok" and self.look_ahead_gaps(
                     aside, self.aside_dwa.generator.times, person)[aside.best_index] >= contact:
-                self._aside_on = True
+                self._aside_on = self._aside_give_way = True
                 self._continuity.commit(aside.twists[aside.best_index], float(pose[2]))
                 return aside
         res = self.retreat_dwa.plan(pose, vel, None, pts, self.costmap, omega=w_exec,
@@ -286,13 +290,13 @@ class Navigator:
         gaps = self.look_ahead_gaps(aside, self.aside_dwa.generator.times, person)
         if gaps[aside.best_index] <= best:
             return res
-        self._aside_on = True
+        self._aside_on, self._aside_give_way = True, False
         self._continuity.commit(aside.twists[aside.best_index], float(pose[2]))
         return aside
 
     def _end_aside(self) -> None:
         """The step-aside manoeuvre is over (or never began)."""
-        self._aside_on = False
+        self._aside_on = self._aside_give_way = False
         if self.aside_dwa is not None:
             self._continuity.reset()
 
