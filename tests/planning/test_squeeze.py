@@ -87,3 +87,22 @@ def test_the_followed_persons_space_never_shrinks() -> None:
     # both rows are the followed person's (target_rows=None): held, as without squeezing
     x, closest, _ = _follow((4.45, 2.5), CFG.follow.squeeze_after, target_rows=None, steps=300)
     assert x < 4.0 and closest == pytest.approx(CFG.follow.min_distance, abs=0.02)
+
+
+@pytest.mark.parametrize(("speed", "away", "squeezes"), [
+    (0.07, 0.4, True),    # creeping beside a bystander while the person walks away (random-146)
+    (0.5, 0.0, False),    # following at the person's pace past a bystander: not held
+    (0.0, 0.0, True),     # standing (the displacement test)
+])
+def test_held_is_standing_or_losing_ground(speed: float, away: float, squeezes: bool) -> None:
+    nav = Navigator(_doorway(), CFG, "omni")
+    fired = math.inf
+    for k in range(121):  # 6 s at 20 Hz, a bystander near all along
+        t = 0.05 * k
+        nav._bystander_near = True
+        nav._patience(t, np.array([2.0 + speed * t, 3.0]), 2.0 + away * t)
+        if nav._squeeze and not math.isfinite(fired):
+            fired = t
+    assert math.isfinite(fired) == squeezes
+    if squeezes:
+        assert CFG.follow.squeeze_after <= fired <= CFG.follow.squeeze_after + 0.6

@@ -200,6 +200,7 @@ class Navigator:
         self._path = np.empty((0, 3))
         self._stand_since = math.inf
         self._stand_xy = (math.nan, math.nan)
+        self._ground_since, self._ground_least = math.inf, math.inf
         self._squeeze = self._bystander_near = False
         self._keep_out: np.ndarray | None = None
         self._end_aside()
@@ -312,6 +313,7 @@ class Navigator:
         self._bystander_near = bool(near.any())
         if not self._bystander_near:
             self._stand_since, self._squeeze = math.inf, False
+            self._ground_since = math.inf
             return None
         if not self._squeeze:
             return None
@@ -322,19 +324,33 @@ class Navigator:
         self._keep_out = np.column_stack((by[near, :2], np.full(int(near.sum()), r)))  # type: ignore[index]
         return space
 
-    def _patience(self, time: float, xy: np.ndarray) -> None:
-        """Count how long the robot has stayed within :data:`HELD_RADIUS` of where it began to
-        wait with a bystander near (:meth:`_person_space` of this period); squeeze after
+    def _patience(self, time: float, xy: np.ndarray, goal_distance: float = math.nan) -> None:
+        """Whether the robot is held with a bystander near (:meth:`_person_space` of this
+        period): it has stayed within :data:`HELD_RADIUS` of where it began to wait, or it has
+        been losing ground, its distance to the goal (m) :data:`HELD_RADIUS` above its least
+        value of the wait and that least value ``follow.squeeze_after`` s old; squeeze after
         ``follow.squeeze_after`` s. (A speed threshold does not tell: a held DWA dithers at
-        0.01-0.07 m/s.)"""
+        0.01-0.07 m/s. Nor does the displacement alone: ``real`` random-146 crept beside a
+        bystander at 0.05-0.07 m/s, more than 0.2 m in 3 s, while the person walked from 2 to
+        5.5 m away.)"""
         if not (self._bystander_near and math.isfinite(time)):
-            self._stand_since = math.inf
+            self._stand_since = self._ground_since = math.inf
             return
+        squeeze_after = self.config.follow.squeeze_after
+        held = False
         if not math.isfinite(self._stand_since) or time < self._stand_since \
                 or math.hypot(xy[0] - self._stand_xy[0], xy[1] - self._stand_xy[1]) > HELD_RADIUS:
             self._stand_since, self._stand_xy = time, (float(xy[0]), float(xy[1]))
-            return
-        if time - self._stand_since >= self.config.follow.squeeze_after and not self._squeeze:
+        else:
+            held = time - self._stand_since >= squeeze_after
+        if math.isfinite(goal_distance):
+            if not math.isfinite(self._ground_since) or time < self._ground_since \
+                    or goal_distance < self._ground_least:
+                self._ground_since, self._ground_least = time, goal_distance
+            elif time - self._ground_since >= squeeze_after \
+                    and goal_distance - self._ground_least >= HELD_RADIUS:
+                held = True
+        if held and not self._squeeze:
             self._squeeze = True
             self._plan_time = -math.inf  # replan around them next period
 
@@ -409,7 +425,8 @@ class Navigator:
                   if external else None)
         if person is not None and threatened(xy, person, m, self.config.dwa.sim_time,
                                              space=space):
-            self._patience(time, xy)  # a retreat that stays in place is still being held
+            # a retreat that stays in place is still being held
+            self._patience(time, xy, float(np.hypot(*(goal - xy))))
             k = target_rows if target_rows is not None else len(person)
             give_way = k < len(person) and (k == 0 or not threatened(
                 xy, person[:k], m, self.config.dwa.sim_time,
@@ -427,7 +444,7 @@ class Navigator:
                 return NavOutput(cmd, self._path, "retreat", res, self._plan)
         self._end_aside()
         if self.arrived(xy, goal):
-            self._stand_since = math.inf
+            self._stand_since = self._ground_since = math.inf
             if not external:
                 err = bearing_error((pose[0], pose[1], pose[2]), (goal[0], goal[1]))
                 m = self.limits.max_omega  # a saturating P law, as Nav2's RotateToGoal
@@ -446,7 +463,7 @@ class Navigator:
         self._path = prune_path(self._path, xy)
         res = self.dwa.plan(pose, vel, self._path, pts, self.costmap, omega=w_exec,
                             person=person, person_space=space)
-        self._patience(time, xy)
+        self._patience(time, xy, float(np.hypot(*(goal - xy))))
         if res.status != "ok":
             return NavOutput(Command(0.0, 0.0, w_keep), self._path, res.status, res, self._plan)
         cmd = res.command
