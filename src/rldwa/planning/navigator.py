@@ -43,8 +43,9 @@ stands beside a doorway the path goes through would hold the robot forever: pass
 intrusion, waiting costs nothing (measured, ``real`` random-146: the robot stood 14 s in a
 1.2 m doorway 0.8 m from a standing walker, its commands 0.01-0.05 m/s, and lost the person it
 followed). Once the robot has stayed within :data:`HELD_RADIUS` for ``follow.squeeze_after`` s
-with a bystander within :data:`SQUEEZE_NEAR` (not arrived; a retreat that stays in place still
-counts), the bystanders' personal space shrinks to ``follow.squeeze_distance`` until no
+with a bystander within :data:`SQUEEZE_NEAR`, or has been losing ground to its goal that long
+(:meth:`Navigator._patience`; not arrived; a retreat that stays in place still counts), the
+bystanders' personal space shrinks to ``follow.squeeze_distance`` until no
 bystander is that near (the followed person's stays ``min_distance``): the robot squeezes past
 as a person would, at the least intrusion the geometry leaves, and the obstacle critic still
 keeps it off their body.
