@@ -135,6 +135,25 @@ def test_obstacle_critic_grazing_may_leave_not_creep() -> None:
     assert math.isfinite(raw[2])  # sideways: the clearance grows
 
 
+def test_obstacle_critic_grazing_rule_holds_for_map_and_scan_each(box_world) -> None:
+    """random-259: the localised pose off by a few cm put the map's wall nearer (0.125 m) than
+    the wall the scan saw on the other side (0.2 m); against the nearer one, creeping toward
+    the scanned wall was admissible. Each source's clearance may not shrink on its own."""
+    cm = Costmap.from_grid(box_world, ROBOT)
+    critic = _obstacle_critic()
+    start = (2.5 - 0.125 - 0.025, 2.0, 0.0)  # the block at x >= 2.5 ~0.125 m ahead (a cell)
+    c_map = float(pose_clearances(np.array([[start]]), cm, np.empty((0, 2)), 1.0)[0, 0])
+    assert c_map < 0.22
+    pts = np.array([[start[0] + 0.02 * k, start[1] - 0.2] for k in range(-5, 6)])  # y - 0.2
+    # along the block (clearance to it unchanged), toward the scanned wall, away from both
+    # 0.02 m/s toward the scanned wall: 0.034 m over the horizon, still farther than c_map
+    traj = _traj([[0.0, -0.02, 0.0], [0.0, 0.05, 0.0], [-0.3, 0.0, 0.0]], start)
+    ctx = CriticContext(np.empty((0, 2)), pts, cm)
+    for raw in (critic.score(traj, ctx), critic.score_reference(traj, ctx)):
+        assert math.isinf(raw[0])  # closer to the scan's wall: never, though still > c_map
+        assert math.isfinite(raw[1]) and math.isfinite(raw[2])
+
+
 def test_clearances_kernel_equals_reference(box_world: OccupancyGrid, rng) -> None:
     cm = Costmap.from_grid(box_world, ROBOT)
     poses = np.concatenate((rng.uniform([-0.5, -0.5], [6.5, 4.5], (9, 6, 2)),

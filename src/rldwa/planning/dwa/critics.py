@@ -159,7 +159,12 @@ class ObstacleCritic(Critic):
 
     * infeasible (``inf``, reason ``collision``) if ``min_t c_i(t) < min(r + margin, c_0)``,
       ``c_0`` the clearance of the start pose: a robot already closer than ``r + margin`` (grazing)
-      may move only where its clearance does not shrink, so it can leave but never creep closer.
+      may move only where its clearance does not shrink, so it can leave but never creep closer;
+      the rule holds for the map and for the scan points each on its own (a localised pose a few
+      cm off puts the map's wall nearer than it is; against that minimum a robot could creep
+      toward the wall the scan sees on the other side: measured, ``real`` random-259, the pose
+      8 cm off, the map's wall 0.125 m away, the scan's closed from 0.2 to 0.17 m, wall
+      collisions).
     * otherwise the Nav2 inflation cost ``C(c) = 252 exp(-k (c - r))`` for ``c <= R_infl`` (0
       beyond) is aggregated over the poses: ``mean_t C(c_i(t))`` (``aggregate="mean"``) or the end
       pose's ``C(c_i(t_T))`` (``"last"``, DWB's default ``sum_scores: false``).
@@ -231,10 +236,29 @@ class ObstacleCritic(Critic):
         else:
             edt, ox, oy, res, ob = (cm.distance_cells, float(cm.origin[0]), float(cm.origin[1]),
                                     float(cm.resolution), bool(cm.outside_blocks))
-        return obstacle_scores(traj.poses, np.ascontiguousarray(traj.start, dtype=float),
-                               ctx.obstacles, edt, ox, oy, res, ob,
-                               self.cap, self.robot_radius, self.margin, self.inflation_radius,
-                               self.cost_scaling_factor, self.aggregate == "last")
+        raw = obstacle_scores(traj.poses, np.ascontiguousarray(traj.start, dtype=float),
+                              ctx.obstacles, edt, ox, oy, res, ob,
+                              self.cap, self.robot_radius, self.margin, self.inflation_radius,
+                              self.cost_scaling_factor, self.aggregate == "last")
+        return self._grazing(traj, ctx, raw)
+
+    def _grazing(self, traj: Trajectories, ctx: CriticContext, raw: np.ndarray) -> np.ndarray:
+        """``raw`` with ``inf`` where a grazing robot (start clearance below ``r + margin``)
+        would come closer to the map's obstacles or to the scan points than it is to each of
+        them (the class docstring's rule, applied to each source on its own)."""
+        limit = self.robot_radius + self.margin
+        pts = self.relevant_points(traj, ctx.obstacles)
+        start = np.asarray(traj.start, dtype=float)[None, None, :]
+        empty = np.empty((0, 2))
+        sources = [(ctx.costmap, empty)] if ctx.costmap is not None else []
+        if len(pts):
+            sources.append((None, pts))
+        bad = np.zeros(len(raw), dtype=bool)
+        for costmap, p in sources:
+            c0 = float(pose_clearances(start, costmap, p, self.cap)[0, 0])
+            if c0 < limit:
+                bad |= pose_clearances(traj.poses, costmap, p, self.cap).min(axis=1) < c0
+        return np.where(bad, np.inf, raw)
 
     def score_reference(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """NumPy reference of :meth:`score`: relevant points, :func:`pose_clearances` of the
@@ -247,7 +271,7 @@ class ObstacleCritic(Critic):
         bad = c.min(axis=1) < limit
         cost = self.cost_of(c)
         raw = cost.mean(axis=1) if self.aggregate == "mean" else cost[:, -1]
-        return np.where(bad, np.inf, raw)
+        return self._grazing(traj, ctx, np.where(bad, np.inf, raw))
 
 
 # ---------------------------------------------------------------------------- path critics
