@@ -223,25 +223,3 @@ def test_the_motion_gate_widens_with_the_time_unseen() -> None:
     assert est.estimate(t + 0.5).x == 0.0  # plausible, but more than one frame explains
     est.update(PersonMeasurement(0.82, 0.0, t + 0.55))  # the next frame agrees: fused
     assert est.estimate(t + 0.55).x > 0.3
-
-
-def test_the_scan_is_placed_with_the_pose_at_its_stamp(room: OccupancyGrid) -> None:
-    """A 5.5 Hz LiDAR's scan is up to 0.18 s old; a robot turning at 1.1 rad/s meanwhile would
-    see it rotated by 0.2 rad if it were placed with the present pose (``real`` random-259).
-    The navigator gets the pose at the scan's stamp from the odometry history."""
-    f = PersonFollower(room, Config(), "omni")
-    seen = []
-    compute = f.navigator.compute
-
-    def spy(*args, **kwargs):
-        seen.append(kwargs.get("scan_pose"))
-        return compute(*args, **kwargs)
-
-    f.navigator.compute = spy  # type: ignore[method-assign]
-    scan = _scan(0.0)
-    for k in range(4):  # turning at 1 rad/s, the scan of t = 0 held
-        t = 0.05 * k
-        odom = Odometry(2.0, 3.0, 1.0 * t, 0.0, 0.0, 1.0, stamp=t)
-        f.step(FollowerInput(t, odom, scan, PersonMeasurement(3.5, 3.0, t)))
-    assert seen and all(p is not None for p in seen)
-    assert seen[-1] == pytest.approx((2.0, 3.0, 0.0))  # the pose at t = 0, not 0.15 rad

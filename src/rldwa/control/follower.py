@@ -251,8 +251,7 @@ class PersonFollower:
         person = people if len(people) else None
         # omni: the navigator carries this omega (non-finite -> 0) beside the DWA's (vx, vy)
         nav = self.navigator.compute(inp.time, odom, scan, goal, omega=omega, person=person,
-                                     target_rows=0 if lost else 1,
-                                     scan_pose=self.tracker.history.lookup(scan.stamp))
+                                     target_rows=0 if lost else 1)
         self._nav_status = nav.status
         if nav.status == "no_scan":  # REP 117: only NaN / out-of-range beams, nothing usable
             self._last = STOP
@@ -379,9 +378,8 @@ class PersonFollower:
         xy = np.array([odom.x, odom.y])
         if len(people) and threatened(xy, people, self.config.follow.min_distance,
                                       self.config.dwa.sim_time):
-            nav = self.navigator.compute(
-                inp.time, odom, inp.scan, xy, omega=omega, person=people,  # type: ignore[arg-type]
-                target_rows=0, scan_pose=self.tracker.history.lookup(inp.scan.stamp))  # type: ignore[union-attr]
+            nav = self.navigator.compute(inp.time, odom, inp.scan, xy, omega=omega,  # type: ignore[arg-type]
+                                         person=people, target_rows=0)
             if nav.status == "retreat":
                 cmd = self.navigator.retreat_limits.clamp(nav.command)
                 self._last = cmd

@@ -365,7 +365,6 @@ class Navigator:
         omega: float | None = None,
         person: np.ndarray | None = None,
         target_rows: int | None = None,
-        scan_pose: tuple[float, float, float] | None = None,
     ) -> NavOutput:
         """The command for this control period.
 
@@ -389,12 +388,6 @@ class Navigator:
             How many leading rows of ``person`` are the followed person (0 while they are lost);
             the rest are bystanders, whose personal space shrinks while the robot squeezes past
             them (module docstring). None: every row is the followed person's (never squeeze).
-        scan_pose : tuple of float, optional
-            The robot pose ``(x, y, theta)`` (m, rad) at the scan's stamp, which places the scan
-            in the map (a ``tf2`` lookup at the message stamp). None: ``odom``'s pose. A scan
-            ``dt`` old placed with the present pose of a robot turning at ``omega`` is rotated
-            by ``omega dt`` (0.2 rad at 1.1 rad/s and a 5.5 Hz LiDAR): 5 cm at 0.25 m, and the
-            robot grazes the wall it sees there (``real`` random-259, searching while turning).
 
         Returns
         -------
@@ -412,10 +405,7 @@ class Navigator:
         goal = np.asarray(goal_xy, dtype=float).reshape(-1)
         if goal.size != 2 or not np.isfinite(goal).all():
             return self._stop("invalid_goal")
-        at = (pose[0], pose[1], pose[2])
-        if scan_pose is not None and all(math.isfinite(v) for v in scan_pose):
-            at = (float(scan_pose[0]), float(scan_pose[1]), float(scan_pose[2]))
-        pts = scan_points(scan, at)
+        pts = scan_points(scan, (pose[0], pose[1], pose[2]))
         if len(pts) == 0 and scan_problem(scan):  # all +inf (nothing in range) is usable
             return self._stop("no_scan")
         xy = pose[:2]
