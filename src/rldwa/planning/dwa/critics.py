@@ -11,6 +11,7 @@ local path has vertices ``v_0..v_{P-1}`` with arc length ``s_j``; ``j*(q) = argm
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import numpy as np
@@ -247,9 +248,15 @@ class ObstacleCritic(Critic):
         would come closer to the map's obstacles or to the scan points than it is to each of
         them (the class docstring's rule, applied to each source on its own)."""
         limit = self.robot_radius + self.margin
-        pts = self.relevant_points(traj, ctx.obstacles)
         start = np.asarray(traj.start, dtype=float)[None, None, :]
         empty = np.empty((0, 2))
+        obs = np.asarray(ctx.obstacles, dtype=float).reshape(-1, 2)
+        near = (np.hypot(obs[:, 0] - start[0, 0, 0], obs[:, 1] - start[0, 0, 1]).min()
+                if len(obs) else math.inf)
+        if near >= limit and (ctx.costmap is None or float(pose_clearances(
+                start, ctx.costmap, empty, self.cap)[0, 0]) >= limit):
+            return raw  # not grazing: the combined test was the whole rule
+        pts = self.relevant_points(traj, ctx.obstacles)
         sources = [(ctx.costmap, empty)] if ctx.costmap is not None else []
         if len(pts):
             sources.append((None, pts))
