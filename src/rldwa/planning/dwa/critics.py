@@ -11,14 +11,18 @@ local path has vertices ``v_0..v_{P-1}`` with arc length ``s_j``; ``j*(q) = argm
 
 from __future__ import annotations
 
-import math
 from typing import ClassVar
 
 import numpy as np
 
 from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
 from rldwa.planning.dwa import kernels
-from rldwa.planning.dwa.clearance import obstacle_scores, pose_clearances, sorted_points
+from rldwa.planning.dwa.clearance import (
+    clearances_kernel,
+    obstacle_scores,
+    pose_clearances,
+    sorted_points,
+)
 from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.path import arc_length
 
@@ -152,6 +156,9 @@ class Critic:
 
 
 # ---------------------------------------------------------------------------- obstacle
+_NO_POINTS = np.empty(0)
+
+
 class ObstacleCritic(Critic):
     """Clearance of the footprint along the trajectory (DWB ``BaseObstacle`` with a disc robot).
 
@@ -243,6 +250,25 @@ class ObstacleCritic(Critic):
                               self.cost_scaling_factor, self.aggregate == "last")
         return self._grazing(traj, ctx, raw)
 
+    def _start_clearance(self, costmap: Costmap | None, points: np.ndarray | None, x: float,
+                         y: float) -> float:
+        """The clearance at ``(x, y)`` (m, at most ``cap``) to the map alone (``points`` None)
+        or to the points alone (``costmap`` None), as :func:`pose_clearances` computes it (its
+        kernel, points unsorted)."""
+        if costmap is None:
+            edt, ox, oy, res, ob = np.zeros((0, 0)), 0.0, 0.0, 1.0, False
+        else:
+            edt, ox, oy, res, ob = (costmap.distance_cells, float(costmap.origin[0]),
+                                    float(costmap.origin[1]), float(costmap.resolution),
+                                    bool(costmap.outside_blocks))
+        if points is None or len(points) == 0:
+            px = py = _NO_POINTS
+        else:
+            px = np.ascontiguousarray(points[:, 0], dtype=float)
+            py = np.ascontiguousarray(points[:, 1], dtype=float)
+        return float(clearances_kernel(np.array([[x]]), np.array([[y]]), edt, ox, oy, res, ob,
+                                       px, py, float(self.cap), False)[0, 0])
+
     def _grazing(self, traj: Trajectories, ctx: CriticContext, raw: np.ndarray) -> np.ndarray:
         """``raw`` with ``inf`` where a grazing robot (start clearance below ``r + margin``)
         would come closer to the map's obstacles or to the scan points than it is to each of
@@ -250,11 +276,9 @@ class ObstacleCritic(Critic):
         limit = self.robot_radius + self.margin
         start = np.asarray(traj.start, dtype=float)[None, None, :]
         empty = np.empty((0, 2))
-        obs = np.asarray(ctx.obstacles, dtype=float).reshape(-1, 2)
-        near = (np.hypot(obs[:, 0] - start[0, 0, 0], obs[:, 1] - start[0, 0, 1]).min()
-                if len(obs) else math.inf)
-        if near >= limit and (ctx.costmap is None or float(pose_clearances(
-                start, ctx.costmap, empty, self.cap)[0, 0]) >= limit):
+        sx, sy = float(start[0, 0, 0]), float(start[0, 0, 1])
+        if self._start_clearance(None, ctx.obstacles, sx, sy) >= limit and (
+                ctx.costmap is None or self._start_clearance(ctx.costmap, None, sx, sy) >= limit):
             return raw  # not grazing: the combined test was the whole rule
         pts = self.relevant_points(traj, ctx.obstacles)
         sources = [(ctx.costmap, empty)] if ctx.costmap is not None else []
