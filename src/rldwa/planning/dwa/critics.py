@@ -157,6 +157,7 @@ class Critic:
 
 # ---------------------------------------------------------------------------- obstacle
 _NO_POINTS = np.empty(0)
+_NO_XY = np.empty((0, 2))
 
 
 class ObstacleCritic(Critic):
@@ -274,22 +275,17 @@ class ObstacleCritic(Critic):
         would come closer to the map's obstacles or to the scan points than it is to each of
         them (the class docstring's rule, applied to each source on its own)."""
         limit = self.robot_radius + self.margin
-        start = np.asarray(traj.start, dtype=float)[None, None, :]
-        empty = np.empty((0, 2))
-        sx, sy = float(start[0, 0, 0]), float(start[0, 0, 1])
-        if self._start_clearance(None, ctx.obstacles, sx, sy) >= limit and (
-                ctx.costmap is None or self._start_clearance(ctx.costmap, None, sx, sy) >= limit):
-            return raw  # not grazing: the combined test was the whole rule
-        pts = self.relevant_points(traj, ctx.obstacles)
-        sources = [(ctx.costmap, empty)] if ctx.costmap is not None else []
-        if len(pts):
-            sources.append((None, pts))
+        sx, sy = float(traj.start[0]), float(traj.start[1])
         bad = np.zeros(len(raw), dtype=bool)
-        for costmap, p in sources:
-            c0 = float(pose_clearances(start, costmap, p, self.cap)[0, 0])
+        if ctx.costmap is not None:
+            c0 = self._start_clearance(ctx.costmap, None, sx, sy)
             if c0 < limit:
-                bad |= pose_clearances(traj.poses, costmap, p, self.cap).min(axis=1) < c0
-        return np.where(bad, np.inf, raw)
+                bad |= pose_clearances(traj.poses, ctx.costmap, _NO_XY, self.cap).min(axis=1) < c0
+        c0 = self._start_clearance(None, ctx.obstacles, sx, sy)
+        if c0 < limit:  # the nearest point lies within reach: it is among the relevant ones
+            pts = self.relevant_points(traj, ctx.obstacles)
+            bad |= pose_clearances(traj.poses, None, pts, self.cap).min(axis=1) < c0
+        return np.where(bad, np.inf, raw) if bad.any() else raw
 
     def score_reference(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """NumPy reference of :meth:`score`: relevant points, :func:`pose_clearances` of the
