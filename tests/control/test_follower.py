@@ -223,3 +223,16 @@ def test_the_motion_gate_widens_with_the_time_unseen() -> None:
     assert est.estimate(t + 0.5).x == 0.0  # plausible, but more than one frame explains
     est.update(PersonMeasurement(0.82, 0.0, t + 0.55))  # the next frame agrees: fused
     assert est.estimate(t + 0.55).x > 0.3
+
+
+def test_a_measurement_a_few_ms_after_the_last_does_not_flip_the_velocity() -> None:
+    """Another source's measurement 17 ms after a camera frame, 0.1 m behind the walking
+    person (its offset from the camera, not motion): ``beta / dt`` made that 0.6 m/s of
+    velocity the other way; the velocity correction divides by at least ``min_dt``."""
+    dt = 1.0 / 30.0
+    for min_dt, ok in ((0.03, True), (0.0, False)):
+        est = TargetEstimator(min_dt=min_dt)
+        t = _walk(est, 30, dt, v=-0.45)
+        e = est.estimate(t + 0.017)
+        est.update(PersonMeasurement(e.x + 0.1, e.y, t + 0.017))
+        assert (est.estimate(t + 0.017).vx < -0.05) is ok

@@ -305,3 +305,33 @@ def test_a_searching_robot_looks_at_someone_moving_past_it() -> None:
     ahead = _searching_while_someone_walks_past(blind)
     assert looked > math.radians(60)
     assert abs(ahead) < math.radians(10)
+
+
+def _hand_over_velocity_error(follower: PersonFollower) -> float:
+    """A person walks across in front of the robot, seen by the scan and by a camera whose
+    measurements lie 0.2 m nearer the robot (the depth of the front surface); the camera loses
+    them at 1.5 s. Returns the largest error of the estimate's velocity after that, m/s."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 2.0, 3.0, 0.0
+    worst = 0.0
+    for k in range(int(2.6 / dt)):
+        t = dt * k
+        p = (4.0, 2.2 + 0.6 * t)
+        seen = PersonMeasurement(p[0] - 0.2, p[1], stamp=t) if t < 1.5 else None
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, [p]), seen))
+        if t >= 1.5:
+            e = out.target
+            worst = max(worst, math.hypot(e.vx, e.vy - 0.6))
+    return worst
+
+
+def test_the_hand_over_to_the_scan_track_keeps_the_camera_s_offset(monkeypatch) -> None:
+    """Fed to the estimate as they are, the scan's positions step it by the two sensors'
+    offset, and the step becomes a velocity (h4-door-and-back seed 6: the walking person's
+    velocity flipped and the search went the wrong way)."""
+    f = PersonFollower(_room(), Config(), "omni")
+    assert _hand_over_velocity_error(f) < 0.12
+    assert f.target_track is not None and abs(f._scan_offset[0] + 0.2) < 0.05
+    monkeypatch.setattr(PersonFollower, "_learn_offset", lambda self, at: None)
+    assert _hand_over_velocity_error(PersonFollower(_room(), Config(), "omni")) > 0.2

@@ -71,6 +71,15 @@ OTHER_SEEN = 0.5
 #: then the camera wins and the link is dropped.
 DISAGREE = 1.0
 TRACK_FRESH = 0.3
+#: The scan and the camera measure different points of the body (the mean of a segment of
+#: returns moved back by ``pi w / 8``, the depth at the shoulders' centre C), so a linked
+#: track lies up to ~0.2 m from the camera's estimate, and the hand-over would step the
+#: estimate by that much (``real`` h4-door-and-back seed 6: 0.1 m across the line of sight and
+#: up to 0.17 m along it, growing as the person walked away). While the camera measures the
+#: target, the offset ``camera - scan`` is averaged over the linked track's new scans (a
+#: running mean, then this gain per scan) and added to the scan positions fed after the
+#: hand-over; bounded by ``LINK_GATE``.
+OFFSET_GAIN = 0.3
 VETO_FOR = 0.3
 #: While searching, the camera turns toward the nearest moving LiDAR track within this distance
 #: (m) that is not someone the camera sees (``OTHER_SEEN``): it may be the target.
@@ -190,6 +199,10 @@ class PersonFollower:
         self._camera_xy = np.zeros(2)
         self._veto_t = math.inf
         self.target_track: int | None = None
+        self._offset_track: int | None = None
+        self._scan_offset = np.zeros(2)
+        self._offset_n = 0
+        self._offset_t = -math.inf
 
     # ------------------------------------------------------------------ safety
     def _check_inputs(self, inp: FollowerInput) -> str:
@@ -309,6 +322,7 @@ class PersonFollower:
                 self._camera_xy = np.array([at.x, at.y])
                 self.target_track = self.lidar_people.nearest(np.array([now.x, now.y]),
                                                               inp.time, LINK_GATE)
+                self._learn_offset(at)
             return
         since = inp.time - self._camera_t
         if since <= HANDOVER_AFTER or f.last_seen is None:
@@ -331,7 +345,27 @@ class PersonFollower:
             self.target_track = None  # the camera sees someone else there: not the target
         row = None if self.target_track is None else self.lidar_people.last(self.target_track)
         if row is not None and row[2] > f.last_seen:
-            f.update(PersonMeasurement(row[0], row[1], row[2]))
+            off = self._scan_offset if self._offset_track == self.target_track else (0.0, 0.0)
+            f.update(PersonMeasurement(row[0] + off[0], row[1] + off[1], row[2]))
+
+    def _learn_offset(self, at: TargetEstimate) -> None:
+        """Follow ``OFFSET_GAIN``'s camera - scan offset of the linked track with the estimate
+        ``at`` the camera's latest measurement."""
+        if self.target_track != self._offset_track:  # a new link: a new offset
+            self._offset_track, self._offset_n, self._offset_t = self.target_track, 0, -math.inf
+            self._scan_offset = np.zeros(2)
+        row = None if self.target_track is None else self.lidar_people.last(self.target_track)
+        if row is None or row[2] <= self._offset_t or abs(row[2] - self.target.last_seen) \
+                > TRACK_FRESH:
+            return
+        dt = row[2] - float(self.target.last_seen)  # the estimate moved to the scan's stamp
+        sample = np.array([at.x + at.vx * dt - row[0], at.y + at.vy * dt - row[1]])
+        self._offset_n += 1
+        self._offset_t = row[2]
+        gain = max(OFFSET_GAIN, 1.0 / self._offset_n)
+        off = self._scan_offset + gain * (sample - self._scan_offset)
+        n = float(np.hypot(*off))
+        self._scan_offset = off if n <= LINK_GATE else off * (LINK_GATE / n)
 
     def _candidate(self, inp: FollowerInput) -> np.ndarray | None:
         """While the person is lost: the nearest moving LiDAR track within ``LOOK_WITHIN`` m

@@ -85,6 +85,16 @@ class TargetEstimator:
     gate_floor : float or None
         Gate at ``dt = 0``, m; the gate grows with ``max_speed * dt`` up to ``gate`` (None: the
         fixed ``gate``, the behaviour before the motion gate).
+    min_dt : float
+        Shortest interval the velocity correction ``beta * r / dt`` divides by, s. The gains
+        are those of a filter sampled at the camera's frame period (1/30 s in ``real``, 1/20 s
+        in ``ideal``: unchanged by the floor); a measurement from another source a few ms after
+        the last one (the target's LiDAR track, :class:`rldwa.control.follower.PersonFollower`)
+        carries that source's offset, not motion, and ``beta / dt`` would turn it into a
+        velocity (``real`` h4-door-and-back seed 6, candidate policy: 0.13 m at 17 ms flipped
+        the walking person's 0.45 m/s to 0.32 m/s the other way, and the search went the wrong
+        way). A Kalman filter's velocity gain is likewise set by the sampling history, not by
+        the last interval.
     """
 
     def __init__(
@@ -95,8 +105,10 @@ class TargetEstimator:
         max_speed: float = 1.5,
         gate: float = 1.5,
         gate_floor: float | None = 0.35,
+        min_dt: float = 0.03,
     ) -> None:
         self.alpha, self.beta = alpha, beta
+        self.min_dt = float(min_dt)
         self.gate_floor = gate_floor
         self.predict_horizon = predict_horizon
         self.max_speed = max_speed
@@ -147,7 +159,7 @@ class TargetEstimator:
             self._x, self._v = zx, np.zeros(2)
         elif dt > 0:
             self._x = pred + self.alpha * r
-            self._v = self._v + (self.beta / dt) * r
+            self._v = self._v + (self.beta / max(dt, self.min_dt)) * r
             speed = float(np.hypot(*self._v))
             if speed > self.max_speed:
                 self._v *= self.max_speed / speed
