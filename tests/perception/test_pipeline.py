@@ -221,3 +221,43 @@ def test_cost_and_velocity_in_scalars_equal_the_array_forms(rng) -> None:
             assert np.array_equal(loc._velocity, want_v, equal_nan=True)
         else:
             assert np.array_equal(loc._velocity, np.zeros(2))
+
+
+def _turns_back_close(loc: PersonLocalizer, rng, stranger: bool = False) -> list:
+    """A person 0.9 m ahead walks across and turns back at frame 20 (30 Hz); SORT's box
+    prediction misses them and a new track starts. ``stranger``: someone else steps into view
+    2 m away at the same time. Returns (frame, measurement) pairs."""
+    pose, out = Pose2D(0.0, 0.0, 0.0), []
+    pos, v = np.array([0.9, 0.0]), np.array([-0.3, 0.5])
+    for k in range(45):
+        if k == 20:
+            v = -v
+        pos = pos + v / 30.0
+        people = [(pos[0], pos[1], math.atan2(v[1], v[0]))]
+        if stranger and k >= 20:
+            people.append((2.2, -0.6, math.pi))
+        out.append((k, loc.update(*_frame(pose, people, rng), pose, k / 30.0)))
+    return out
+
+
+def test_a_new_track_of_the_person_takes_over_a_coasting_lock(rng):
+    """random-147: the lock waited 0.4 s for the coasting track of a person who turned back at
+    close range, though the new track was them; the estimate ran off and the robot lost them."""
+    from rldwa.config import load_config
+
+    tracking = load_config({}, profile="real").tracking
+    first = {}
+    for take_over in (True, False):
+        loc = PersonLocalizer(CAM.config, tracking=tracking, start_wait=0.0)
+        if not take_over:
+            loc._take_over = lambda *a, **k: None  # type: ignore[method-assign]
+        meas = _turns_back_close(loc, np.random.default_rng(0))
+        assert meas[5][1] is not None and meas[5][1].track_id == 1
+        after = [(k, m) for k, m in meas if k >= 20 and m is not None and m.track_id != 1]
+        first[take_over] = after[0][0]
+        assert all(math.hypot(m.x - 0.9, m.y) < 1.0 for _, m in after)  # the person, ~0.9 m
+    assert first[True] + 6 <= first[False]
+    # a stranger appearing at the same time, 1.3 m from where the person is predicted: not them
+    loc = PersonLocalizer(CAM.config, tracking=tracking, start_wait=0.0)
+    meas = _turns_back_close(loc, np.random.default_rng(0), stranger=True)
+    assert all(m is None or math.hypot(m.x - 2.2, m.y + 0.6) > 0.5 for _, m in meas)

@@ -195,6 +195,7 @@ class PersonLocalizer:
         self._locked: int | None = None
         self._last_xy: np.ndarray | None = None
         self._last_stamp = -math.inf
+        self._new_from = 0
         self._first_frame: float | None = None  # stamp of the first frame with a detection
         self._velocity = np.zeros(2)  # smoothed target velocity, m/s
         self._signature: np.ndarray | None = None
@@ -407,7 +408,8 @@ class PersonLocalizer:
                 self.rejected_switches += 1  # SORT gave the track to someone else
                 self._locked = None
             elif np.any(self.tracker.track_ids == self._locked):
-                return None  # coasting: SORT may still re-associate it
+                # coasting: SORT may still re-associate it, unless a new track is the person
+                return self._take_over(ids, measure, look, stamp, robot_pose)
             else:
                 self._locked = None
         if len(ids) == 0:
@@ -440,6 +442,34 @@ class PersonLocalizer:
         self._look = look(best)
         return self._emit(best_p, self._locked, stamp, robot_pose)
 
+    def _take_over(
+        self,
+        ids: np.ndarray,
+        measure: Callable[[int], np.ndarray | None],
+        look: Callable[[int], np.ndarray | None],
+        stamp: float,
+        robot_pose: tuple[float, float, float],
+    ) -> PersonMeasurement | None:
+        """While the locked track coasts: the only track born since its last hit that passes
+        the gates of :meth:`_cost` takes the lock (else None: wait for the coasting track).
+
+        SORT's constant-velocity box prediction misses a person who turns back at close range
+        (the box grows and moves the other way): the detection starts a new track and the lock
+        waited for the coasting one until ``max_age`` ended it (``real`` random-147: 0.5 s with
+        the person in view 0.9 m away; the estimate ran on the old way meanwhile, the robot
+        turned after it and lost them). Only tracks born after the locked one was last hit
+        qualify (a walker tracked all along is someone else), and only when one does.
+        """
+        found = [(j, p) for j in range(len(ids)) if int(ids[j]) >= self._new_from
+                 and (p := measure(j)) is not None
+                 and math.isfinite(self._cost(p, look(j), stamp))]
+        if len(found) != 1:
+            return None
+        j, p = found[0]
+        self._locked = int(ids[j])
+        self._look = look(j)
+        return self._emit(p, self._locked, stamp, robot_pose)
+
     def _emit(self, p: np.ndarray | None, track_id: int, stamp: float,
               robot_pose: tuple[float, float, float]) -> PersonMeasurement | None:
         if p is None:
@@ -463,6 +493,7 @@ class PersonLocalizer:
                 (1.0 - self.appearance_rate) * self._signature + self.appearance_rate * sig
         self._last_xy = p
         self._last_stamp = float(stamp)
+        self._new_from = self.tracker.next_id  # tracks born after this hit have ids from here
         if self.output_frame == "base":
             dx, dy = float(p[0]) - robot_pose[0], float(p[1]) - robot_pose[1]
             c, s = math.cos(robot_pose[2]), math.sin(robot_pose[2])

@@ -334,6 +334,11 @@ class SortTracker:
         """Ids of every live track (reported or not), in creation order."""
         return self._ids.copy()
 
+    @property
+    def next_id(self) -> int:
+        """The id the next new track will get (ids grow by one per new track)."""
+        return int(self._next_id)
+
     def __len__(self) -> int:
         return len(self._ids)
 
