@@ -20,8 +20,10 @@
      someone was first seen, only a track within ``START_HALF_ANGLE`` of the centre may take
      it (no measurement meanwhile): the person in front may be missed in the first frames, and
      a walker to the side locked meanwhile is followed for a frame or more;
-   - while the locked track lives (reported, or coasting up to SORT's ``max_age``) nothing else
-     is considered; a coasting frame gives no measurement;
+   - while the locked track lives (reported, or coasting up to SORT's ``max_age``) no older
+     track is considered; a coasting frame gives no measurement, unless exactly one track born
+     since the lock's last hit passes the gates below: it takes the lock (a person turning back
+     at close range breaks SORT's box prediction and starts a new track; ``real`` random-147);
    - once SORT deletes it, the lock goes to the reported track whose measured position is
      nearest the target's **predicted** position (the last locked position moved on at the
      target's smoothed velocity, at most ``max_person_speed``, for at most ``PREDICT_FOR`` s:
