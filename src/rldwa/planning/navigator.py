@@ -425,10 +425,12 @@ class Navigator:
         m = self.config.follow.min_distance
         w_exec = (self.limits.executed_omega(vel[2], w_keep, self.config.sim.dt)
                   if external else None)
+        waited = False  # whether _patience ran this period
         if person is not None and threatened(xy, person, m, self.config.dwa.sim_time,
                                              space=space):
             # a retreat that stays in place is still being held
             self._patience(time, xy, goal_distance)
+            waited = True
             k = target_rows if target_rows is not None else len(person)
             give_way = k < len(person) and (k == 0 or not threatened(
                 xy, person[:k], m, self.config.dwa.sim_time,
@@ -465,7 +467,8 @@ class Navigator:
         self._path = prune_path(self._path, xy)
         res = self.dwa.plan(pose, vel, self._path, pts, self.costmap, omega=w_exec,
                             person=person, person_space=space)
-        self._patience(time, xy, goal_distance)
+        if not waited:
+            self._patience(time, xy, goal_distance)
         if res.status != "ok":
             return NavOutput(Command(0.0, 0.0, w_keep), self._path, res.status, res, self._plan)
         cmd = res.command
