@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 from hypothesis import given, settings
@@ -234,23 +235,34 @@ def test_a_walker_the_camera_sees_is_not_taken_for_the_lost_target(monkeypatch) 
     assert to_walker < to_target
 
 
-def _one_wrong_depth_frame(follower: PersonFollower, bad_from: float, bad_to: float) -> float:
-    """A person walks across in front of the robot, seen by camera and scan; the camera frames
-    stamped in [bad_from, bad_to) have the depth of someone 1.4 m behind them. Returns the
-    largest distance of the estimate from the person after the first bad frame, m."""
+def _walk_across(follower: PersonFollower, duration: float, camera) -> Iterator[tuple]:
+    """A robot standing at (2, 3) facing +x; a person walks across in front of it,
+    ``p(t) = (4.0, 2.2 + 0.6 t)``, seen by the scan; ``camera(t, p)`` gives the camera's
+    measurement (map frame) or None. Yields ``(t, p, output)`` every 50 ms for ``duration`` s."""
     grid, dt = follower.navigator.costmap.grid, 0.05
     x, y, th = 2.0, 3.0, 0.0
-    worst = 0.0
-    for k in range(int(3.0 / dt)):
+    for k in range(int(duration / dt)):
         t = dt * k
         p = (4.0, 2.2 + 0.6 * t)
+        yield t, p, follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                                _scan(grid, (x, y, th), t, [p]), camera(t, p)))
+
+
+def _one_wrong_depth_frame(follower: PersonFollower, bad_from: float, bad_to: float) -> float:
+    """A person walks across in front of the robot (:func:`_walk_across`), seen by camera and
+    scan; the camera frames stamped in [bad_from, bad_to) have the depth of someone 1.4 m behind
+    them. Returns the largest distance of the estimate from the person after the first bad
+    frame, m."""
+
+    def camera(t: float, p: tuple) -> PersonMeasurement:
         z = p
         if bad_from <= t < bad_to:
-            u = np.array(p) - (x, y)
+            u = np.array(p) - (2.0, 3.0)
             z = tuple(np.array(p) + 1.4 * u / np.hypot(*u))
-        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
-                                          _scan(grid, (x, y, th), t, [p]),
-                                          PersonMeasurement(*z, stamp=t)))
+        return PersonMeasurement(*z, stamp=t)
+
+    worst = 0.0
+    for t, p, out in _walk_across(follower, 3.0, camera):
         if t >= bad_from and out.target is not None:
             worst = max(worst, math.hypot(out.target.x - p[0], out.target.y - p[1]))
     return worst
@@ -308,21 +320,18 @@ def test_a_searching_robot_looks_at_someone_moving_past_it() -> None:
 
 
 def _hand_over_velocity_error(follower: PersonFollower) -> float:
-    """A person walks across in front of the robot, seen by the scan and by a camera whose
-    measurements lie 0.2 m nearer the robot (the depth of the front surface); the camera loses
-    them at 1.5 s. Returns the largest error of the estimate's velocity after that, m/s."""
-    grid, dt = follower.navigator.costmap.grid, 0.05
-    x, y, th = 2.0, 3.0, 0.0
+    """A person walks across in front of the robot (:func:`_walk_across`), seen by the scan and
+    by a camera whose measurements lie 0.2 m nearer the robot (the depth of the front surface);
+    the camera loses them at 1.5 s. Returns the largest error of the estimate's velocity after
+    that, m/s."""
+
+    def camera(t: float, p: tuple) -> PersonMeasurement | None:
+        return PersonMeasurement(p[0] - 0.2, p[1], stamp=t) if t < 1.5 else None
+
     worst = 0.0
-    for k in range(int(2.6 / dt)):
-        t = dt * k
-        p = (4.0, 2.2 + 0.6 * t)
-        seen = PersonMeasurement(p[0] - 0.2, p[1], stamp=t) if t < 1.5 else None
-        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
-                                          _scan(grid, (x, y, th), t, [p]), seen))
+    for t, _, out in _walk_across(follower, 2.6, camera):
         if t >= 1.5:
-            e = out.target
-            worst = max(worst, math.hypot(e.vx, e.vy - 0.6))
+            worst = max(worst, math.hypot(out.target.vx, out.target.vy - 0.6))
     return worst
 
 
