@@ -236,3 +236,21 @@ def test_a_measurement_a_few_ms_after_the_last_does_not_flip_the_velocity() -> N
         e = est.estimate(t + 0.017)
         est.update(PersonMeasurement(e.x + 0.1, e.y, t + 0.017))
         assert (est.estimate(t + 0.017).vx < -0.05) is ok
+
+
+def test_two_false_detections_a_second_apart_do_not_confirm_a_jump() -> None:
+    """random-40: 3 s after the person was lost, two false detections 1 s and 0.6 m apart
+    confirmed each other (within the motion gate of a second) and moved the estimate onto a
+    walker. A person seen again is seen in the next frames: that still confirms at once."""
+    dt = 1.0 / 30.0
+    est = TargetEstimator()
+    t = _walk(est, 30, dt, v=0.3)
+    held = est.estimate(t + 4.0)
+    est.update(PersonMeasurement(-1.0, 2.0, t + 3.0))
+    est.update(PersonMeasurement(-1.4, 2.45, t + 4.0))  # 0.6 m from the first, 1 s later
+    e = est.estimate(t + 4.0)
+    assert (e.x, e.y) == (held.x, held.y)  # not taken
+    est.update(PersonMeasurement(3.0, 1.0, t + 5.0))  # the person, then the next frame
+    est.update(PersonMeasurement(3.01, 1.0, t + 5.0 + dt))
+    e = est.estimate(t + 5.0 + dt)
+    assert math.hypot(e.x - 3.01, e.y - 1.0) < 0.05

@@ -11,8 +11,9 @@ measurement (``gate_floor`` covers the measurement's own error: depth and pixel 
 shoulders/hips switch of C, gait sway). An isolated jump (a false detection, or a reading on a
 walker in front of or beside the target: ``real`` random-11 and random-18, omni-rl, one frame
 0.44-0.75 m off at 30 Hz, a target switch each under the fixed gate) is ignored; the track
-restarts there only when ``CONFIRM_HITS`` measurements confirm it (each within the motion gate
-of the one before, all within ``CONFIRM_WITHIN`` s of the first), also once the estimate is
+restarts there only when ``CONFIRM_HITS`` measurements confirm it (each within ``CONFIRM_GAP``
+s and the motion gate of the one before, all within ``CONFIRM_WITHIN`` s of the first), also
+once the estimate is
 older than ``predict_horizon``, whatever the distance (a person found again costs one more
 frame). A single false detection after a loss, taken at once, sent the robot to a phantom
 (``real`` random-10, omni-rl, followed phantoms inside walls for 60 s; random-11, one false
@@ -41,6 +42,14 @@ from rldwa.types import Odometry, PersonMeasurement
 CONFIRM_WITHIN = 1.0
 #: Measurements of a jump, each in walking reach of the one before, that confirm it.
 CONFIRM_HITS = 2
+#: Each confirming measurement comes at most this long after the one before, s: a person seen
+#: again is seen in the next frames (30 Hz; 10 Hz with a burst of misses: 0.3 s), two false
+#: detections seldom are. Chained over the whole ``CONFIRM_WITHIN``, any two readings within the
+#: 1.5 m gate of one second confirmed each other: ``real`` random-40, two false detections 1 s
+#: and 0.6 m apart, 3 s after the person was lost, moved the estimate onto a walker (a target
+#: switch). With false detections uniform over the camera's view to 5 m (``perception.false_prob``)
+#: that is ~5 % of them against ~1 % with this gap.
+CONFIRM_GAP = 0.4
 #: After a gap, a measurement farther from the prediction than the motion gate of this gap (s)
 #: needs a confirmation too (inside the wider gate of the whole gap: ``real`` random-18, one
 #: false detection 0.7 m from an estimate unseen for 1 s, between the target and a walker,
@@ -148,8 +157,9 @@ class TargetEstimator:
         if dist > self.motion_gate(min(dt, FRAME_GAP)) or dt > self.predict_horizon:
             t = float(z.stamp)
             chain = self._jumps
-            if chain and (t - chain[0][0] > CONFIRM_WITHIN or float(np.hypot(
-                    *(zx - chain[-1][1]))) > self.motion_gate(t - chain[-1][0])):
+            if chain and (t - chain[0][0] > CONFIRM_WITHIN or t - chain[-1][0] > CONFIRM_GAP
+                          or float(np.hypot(*(zx - chain[-1][1])))
+                          > self.motion_gate(t - chain[-1][0])):
                 chain.clear()  # does not continue the chain: a new candidate
             chain.append((t, zx))
             if len(chain) < CONFIRM_HITS:
