@@ -47,8 +47,8 @@ CONFIRM_HITS = 2
 #: detections seldom are. Chained over the whole ``CONFIRM_WITHIN``, any two readings within the
 #: 1.5 m gate of one second confirmed each other: ``real`` random-40, two false detections 1 s
 #: and 0.6 m apart, 3 s after the person was lost, moved the estimate onto a walker (a target
-#: switch). With false detections uniform over the camera's view to 5 m (``perception.false_prob``)
-#: that is ~5 % of them against ~1 % with this gap.
+#: switch). Computed (0.15 false detections per s, uniform over the 19 m^2 of the view to 5 m):
+#: ~5 % of them found a partner that way, ~1 % with this gap.
 CONFIRM_GAP = 0.4
 #: After a gap, a measurement farther from the prediction than the motion gate of this gap (s)
 #: needs a confirmation too (inside the wider gate of the whole gap: ``real`` random-18, one
