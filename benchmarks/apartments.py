@@ -11,6 +11,8 @@ figures on 500 apartments::
 
     python benchmarks/apartments.py --seeds 0 32 --controllers omni-rl omni-p diff --homes --jobs 2
 
+``--policy P.npz`` runs ``omni-rl`` with that yaw policy instead of the shipped one (a candidate).
+
 The counts are :func:`rldwa.eval.follow_metrics.follow_summary` (one definition with the tests).
 """
 
@@ -34,9 +36,10 @@ from rldwa.world.registry import load_scenario
 HOME = ("h1-corridor-turn-back", "h2-walk-past", "h3-crossing", "h4-door-and-back")
 
 
-def _run(job: tuple[str, int, str, Config]) -> Any:
-    name, seed, controller, cfg = job
-    return run_episode(load_scenario(name, seed=seed), controller, seed, cfg).metrics
+def _run(job: tuple[str, int, str, Config, str | None]) -> Any:
+    name, seed, controller, cfg, policy = job
+    return run_episode(load_scenario(name, seed=seed), controller, seed, cfg,
+                       policy=policy).metrics
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--homes", action="store_true", help="also h1-h4, seed 0")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--json", help="write the per-run metrics and the rows here")
+    ap.add_argument("--policy", help="yaw policy .npz for omni-rl (default: the shipped one)")
     profile_args(ap, "real")  # --profile, --params FILE, --set KEY=VALUE (as rldwa evaluate)
     args = ap.parse_args(argv)
     try:
@@ -54,10 +58,17 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(str(e))
     if args.jobs < 1:
         ap.error("--jobs must be >= 1")
+    if args.policy is not None:
+        from rldwa.control.controllers import load_policy
+
+        try:
+            load_policy(args.policy)  # a bad file fails here, before any run
+        except RldwaError as e:
+            ap.error(f"--policy: {e}")
     places = [("random", s) for s in range(*args.seeds)]
     if args.homes:
         places += [(h, 0) for h in HOME]
-    jobs = [(n, s, c, cfg) for n, s in places for c in args.controllers]
+    jobs = [(n, s, c, cfg, args.policy) for n, s in places for c in args.controllers]
     runs: list[Any] = []
     pool = get_context("spawn").Pool(args.jobs) if args.jobs > 1 else None
     try:
