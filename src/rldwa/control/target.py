@@ -13,11 +13,10 @@ walker in front of or beside the target: ``real`` random-11 and random-18, omni-
 0.44-0.75 m off at 30 Hz, a target switch each under the fixed gate) is ignored; the track
 restarts there only when ``CONFIRM_HITS`` measurements confirm it (each within ``CONFIRM_GAP``
 s and the motion gate of the one before, all within ``CONFIRM_WITHIN`` s of the first), also
-once the estimate is
-older than ``predict_horizon``, whatever the distance (a person found again costs one more
-frame). A single false detection after a loss, taken at once, sent the robot to a phantom
-(``real`` random-10, omni-rl, followed phantoms inside walls for 60 s; random-11, one false
-detection 1.1 m from an estimate held for 9 s, inside the gate, did the same). Three hits
+once the estimate is older than ``predict_horizon``, whatever the distance (a person found again
+costs one more frame). A single false detection after a loss, taken at once, sent the robot to
+a phantom (``real`` random-10, omni-rl, followed phantoms inside walls for 60 s; random-11, one
+false detection 1.1 m from an estimate held for 9 s, inside the gate, did the same). Three hits
 instead of two were not needed there and broke the re-acquisition of the h4 door test (diff).
 After a gap in the measurements, one farther from the prediction than a person moves in
 ``FRAME_GAP`` needs the same confirmation: a single frame can move the estimate only by what

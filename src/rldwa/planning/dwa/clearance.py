@@ -23,11 +23,22 @@ from rldwa.jit import njit_cached
 from rldwa.planning.costmap import Costmap
 from rldwa.planning.dwa.kernels import farthest2, within_disc
 
-__all__ = ["clearances_kernel", "clearances_reference", "obstacle_scores",
+__all__ = ["clearances_kernel", "clearances_reference", "costmap_arrays", "obstacle_scores",
            "obstacle_scores_reference", "pairwise_sum", "pose_clearances", "sorted_points"]
 
 #: Above this many scan points the points are sorted by x and scanned in a window.
 SORT_ABOVE = 16
+
+_NO_MAP = np.zeros((0, 0))
+
+
+def costmap_arrays(costmap: Costmap | None) -> tuple[np.ndarray, float, float, float, bool]:
+    """The map arguments of the kernels, ``(edt_cells, origin_x, origin_y, resolution,
+    outside_blocks)``; an empty distance transform for no map (scan points only)."""
+    if costmap is None:
+        return _NO_MAP, 0.0, 0.0, 1.0, False
+    return (costmap.distance_cells, float(costmap.origin[0]), float(costmap.origin[1]),
+            float(costmap.resolution), bool(costmap.outside_blocks))
 
 
 @njit_cached(fastmath=True)
@@ -144,16 +155,12 @@ def pose_clearances(
     xs = np.ascontiguousarray(poses[..., 0])
     ys = np.ascontiguousarray(poses[..., 1])
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    if costmap is None:
-        edt, ox, oy, res, ob = np.zeros((0, 0)), 0.0, 0.0, 1.0, False
-    else:
-        edt, (ox, oy), res, ob = (costmap.distance_cells, costmap.origin, costmap.resolution,
-                                  costmap.outside_blocks)
+    edt, ox, oy, res, ob = costmap_arrays(costmap)
     sort = len(pts) > SORT_ABOVE
     if sort and not presorted:
         pts = sorted_points(pts)
     return clearances_kernel(
-        xs, ys, edt, float(ox), float(oy), float(res), bool(ob),
+        xs, ys, edt, ox, oy, res, ob,
         np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), float(cap), sort,
     )
 

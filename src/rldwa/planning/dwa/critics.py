@@ -19,14 +19,13 @@ from rldwa.planning.costmap import MAX_NON_OBSTACLE, Costmap
 from rldwa.planning.dwa import kernels
 from rldwa.planning.dwa.clearance import (
     clearances_kernel,
+    costmap_arrays,
     obstacle_scores,
     pose_clearances,
     sorted_points,
 )
 from rldwa.planning.dwa.generator import Trajectories
 from rldwa.planning.path import arc_length
-
-_NO_MAP = np.zeros((0, 0))
 
 
 class CriticContext:
@@ -239,12 +238,7 @@ class ObstacleCritic(Critic):
         One compiled pass (:func:`~rldwa.planning.dwa.clearance.obstacle_scores`), bit-identical
         to :meth:`score_reference`.
         """
-        cm = ctx.costmap
-        if cm is None:
-            edt, ox, oy, res, ob = _NO_MAP, 0.0, 0.0, 1.0, False
-        else:
-            edt, ox, oy, res, ob = (cm.distance_cells, float(cm.origin[0]), float(cm.origin[1]),
-                                    float(cm.resolution), bool(cm.outside_blocks))
+        edt, ox, oy, res, ob = costmap_arrays(ctx.costmap)
         raw = obstacle_scores(traj.poses, np.ascontiguousarray(traj.start, dtype=float),
                               ctx.obstacles, edt, ox, oy, res, ob,
                               self.cap, self.robot_radius, self.margin, self.inflation_radius,
@@ -256,12 +250,7 @@ class ObstacleCritic(Critic):
         """The clearance at ``(x, y)`` (m, at most ``cap``) to the map alone (``points`` None)
         or to the points alone (``costmap`` None), as :func:`pose_clearances` computes it (its
         kernel, points unsorted)."""
-        if costmap is None:
-            edt, ox, oy, res, ob = np.zeros((0, 0)), 0.0, 0.0, 1.0, False
-        else:
-            edt, ox, oy, res, ob = (costmap.distance_cells, float(costmap.origin[0]),
-                                    float(costmap.origin[1]), float(costmap.resolution),
-                                    bool(costmap.outside_blocks))
+        edt, ox, oy, res, ob = costmap_arrays(costmap)
         if points is None or len(points) == 0:
             px = py = _NO_POINTS
         else:
