@@ -32,10 +32,15 @@ class PersonConfig:
     stop_s : float
         Mean length of such a stop (exponential), s.
     behaviour : {"scripted", "yielding"}
-        How the person and the scenario's other walkers move (:mod:`rldwa.sim.pedestrians`):
-        ``scripted`` walks the route and never yields (the worst case); ``yielding`` is the
-        social force model (Helbing & Molnar 1995) steering around the robot, the others and
-        the walls.
+        How the followed person moves (:mod:`rldwa.sim.pedestrians`): ``scripted`` walks the
+        route and never yields (the worst case); ``yielding`` is the social force model
+        (Helbing & Molnar 1995) steering around the robot, the others and the walls.
+    others_behaviour : {"avoiding", "scripted", "yielding"}
+        How the scenario's other walkers move: ``avoiding``
+        (:class:`~rldwa.sim.avoidance.AvoidingWalker`) walks the route and gives way to the
+        person and to the others listed before it (velocity obstacles), never to the robot;
+        ``scripted`` walks the route through everyone (the model before the eleventh
+        session); ``yielding`` is the social force model, as for the person.
     """
 
     radius: float = 0.25
@@ -46,12 +51,14 @@ class PersonConfig:
     stop_rate_hz: float = 0.0
     stop_s: float = 1.0
     behaviour: Literal["scripted", "yielding"] = "scripted"
+    others_behaviour: Literal["avoiding", "scripted", "yielding"] = "avoiding"
 
     def __post_init__(self) -> None:
         _positive(self, "radius", "speed", "sway_freq_hz", "stop_s")
         _nonnegative(self, "sway_amplitude", "stop_rate_hz")
         _fraction(self, "speed_jitter")
         _one_of(self, "behaviour", ("scripted", "yielding"))
+        _one_of(self, "others_behaviour", ("avoiding", "scripted", "yielding"))
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,12 @@
 """Walkers stepped with the world: the scripted route walker and a social-force pedestrian.
 
-``person.behaviour`` (:class:`~rldwa.config.PersonConfig`) chooses how the followed person (and
-the scenario's other walkers) move:
+``person.behaviour`` (:class:`~rldwa.config.PersonConfig`) chooses how the followed person moves,
+``person.others_behaviour`` how the scenario's other walkers move:
 
 - ``scripted`` (:class:`ScriptedWalker`): the closed-form route of
   :class:`~rldwa.sim.person.WalkingPerson`; never yields (the worst case for the follower);
+- ``avoiding`` (:class:`~rldwa.sim.avoidance.AvoidingWalker`; others only, their default): the
+  route, giving way to the other walkers by velocity obstacles, never to the robot;
 - ``yielding`` (:class:`SocialForceWalker`): the social force model of D. Helbing and
   P. Molnar, "Social force model for pedestrian dynamics", Phys. Rev. E 51:4282 (1995), steering
   around the robot, the other walkers and the walls while walking its route.
@@ -40,6 +42,7 @@ from typing import Protocol
 
 import numpy as np
 
+from rldwa.sim.avoidance import AvoidingWalker
 from rldwa.sim.person import PersonState, WalkingPerson
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
@@ -209,13 +212,17 @@ class SocialForceWalker:
 
 
 def make_walker(route: PersonRoute, radius: float, behaviour: str,
-                grid: OccupancyGrid) -> ScriptedWalker | SocialForceWalker:
-    """The walker for ``person.behaviour`` (``scripted`` or ``yielding``)."""
+                grid: OccupancyGrid) -> ScriptedWalker | SocialForceWalker | AvoidingWalker:
+    """The walker for ``person.behaviour`` or ``person.others_behaviour`` (``scripted``,
+    ``yielding`` or ``avoiding``)."""
+    if behaviour == "avoiding":
+        return AvoidingWalker(route, radius, grid)
     if behaviour == "yielding":
         return SocialForceWalker(route, radius, grid)
     if behaviour == "scripted":
         return ScriptedWalker(route, radius)
-    raise ValueError(f"person.behaviour must be 'scripted' or 'yielding', got {behaviour!r}")
+    raise ValueError(
+        f"person.behaviour must be 'scripted', 'yielding' or 'avoiding', got {behaviour!r}")
 
 
 __all__ = ["ScriptedWalker", "SocialForceWalker", "Walker", "make_walker"]

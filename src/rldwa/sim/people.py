@@ -1,8 +1,10 @@
 """Everyone walking in the scene: the followed person (index 0) and the scenario's ``others``.
 
 :class:`People` steps the walkers (:mod:`rldwa.sim.pedestrians`; each sees the robot and the other
-walkers as discs, positions of the previous step), reports them to the LiDAR as discs, tells
-whether one hides another from the camera, and renders what the camera sees of them for the
+walkers as discs, positions of the previous step; an :class:`~rldwa.sim.avoidance.AvoidingWalker`
+gives way to the target and to the others listed before it, stepped in that order and seeing
+where they have just stepped), reports them to the LiDAR as discs, tells whether one hides
+another from the camera, and renders what the camera sees of them for the
 real perception pipeline: per visible walker its synthetic keypoints
 (:meth:`~rldwa.sim.camera.Camera.synthetic_keypoints`), one depth source for all
 (:meth:`~rldwa.sim.camera.Camera.depth_lookup`, nearest body wins) and an **appearance
@@ -34,6 +36,7 @@ import numpy as np
 from rldwa.geometry import Pose2D
 from rldwa.perception.appearance import cosine_distance
 from rldwa.perception.pipeline import PersonLocalizer
+from rldwa.sim.avoidance import AvoidingWalker
 from rldwa.sim.camera import Camera
 from rldwa.sim.pedestrians import Walker
 from rldwa.sim.person import PersonState
@@ -111,8 +114,19 @@ class People:
         """Step every walker to time ``t``; returns the target's state."""
         discs = self.discs()
         robot = np.array([[robot_pose[0], robot_pose[1], self.robot_radius]])
-        new = []
+        new: list[PersonState] = []
         for i, w in enumerate(self.walkers):
+            if isinstance(w, AvoidingWalker):
+                # gives way to the walkers before it (stepped already: where they are now),
+                # keeps off those after it (where they are and where they would walk to):
+                # priority in index order
+                ahead = [(s.x, s.y, self.walkers[j].radius, s.vx, s.vy)
+                         for j, s in enumerate(new)]
+                later = [(s.x + s.vx * h, s.y + s.vy * h, self.walkers[j].radius, s.vx, s.vy)
+                         for j, s in enumerate(self._states) if j > i for h in (0.0, dt)]
+                new.append(w.advance_among(t, dt, np.array(ahead, float).reshape(-1, 5),
+                                           np.array(later, float).reshape(-1, 5)))
+                continue
             bodies = np.vstack((robot, np.delete(discs, i, axis=0)))
             new.append(w.advance(t, dt, bodies))
         self._states = new

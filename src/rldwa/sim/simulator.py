@@ -143,7 +143,8 @@ class Simulator:
         pe = cfg.person
         self.people = People(
             make_walker(scenario.person, pe.radius, pe.behaviour, scenario.grid),
-            [make_walker(o, pe.radius, pe.behaviour, scenario.grid) for o in scenario.others],
+            [make_walker(o, pe.radius, pe.others_behaviour, scenario.grid)
+             for o in scenario.others],
             rc.radius,
         )
         #: The target's closed-form walk (scripted person; with the gait effects at reset), or

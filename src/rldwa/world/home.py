@@ -7,7 +7,8 @@ own generator (so the apartment itself is the same as without it):
   ``MAX_TURN_BACKS``), the person stops ``U(0, 1)`` s, walks back along the way they came for
   ``U(1.5, 3.0)`` m -- toward the robot following them -- and then on again along the route;
 - **others**: 0-2 other people (uniform), each wandering: a random start on the walkable
-  lattice at least ``OTHER_START_CLEAR`` m from the robot's and the person's start, then three
+  lattice at least ``OTHER_START_CLEAR`` m from the robot's and the person's start (and
+  ``OTHER_START_SPACING`` m from the other walkers' starts), then three
   legs to random lattice nodes (shortest lattice paths, simplified), at ``U(0.4, 0.7)`` m/s
   after ``U(0, 10)`` s.
 
@@ -28,6 +29,11 @@ TURN_BACK_P = 0.3
 MAX_TURN_BACKS = 2
 OTHER_START_CLEAR = 2.0
 CLEARANCE = 0.45
+#: Least distance between two others' starts, m (two bodies and a gap: nobody starts inside
+#: another).
+OTHER_START_SPACING = 0.6
+#: Draws of a start that coincides with an earlier other's before that walker is left out.
+START_RETRIES = 20
 
 
 def _point_back(wp: np.ndarray, k: int, length: float) -> list[np.ndarray]:
@@ -93,9 +99,18 @@ def wandering_routes(scenario: Scenario, rng: np.random.Generator, count: int
     if not far.any():
         return ()
     out = []
+    taken: list[np.ndarray] = []
     for _ in range(count):
         cur = int(rng.choice(nodes[far]))
-        pts = [planner.world(np.array([cur]))[0]]
+        for _retry in range(START_RETRIES):  # (draws again only when two starts coincide)
+            p0 = planner.world(np.array([cur]))[0]
+            if all(float(np.hypot(*(p0 - q))) >= OTHER_START_SPACING for q in taken):
+                break
+            cur = int(rng.choice(nodes[far]))
+        else:
+            continue
+        taken.append(p0)
+        pts = [p0]
         for _leg in range(3):
             goal = int(rng.choice(nodes))
             if goal == cur:
