@@ -221,3 +221,21 @@ def test_someone_who_has_arrived_makes_way_in_a_corridor() -> None:
     assert out["closest"][1, 2] >= 2 * R - 0.03
     assert out["wall"] >= R - 1e-9
     assert not math.isnan(out["done"][2])  # got past
+
+
+def test_a_passer_by_gives_way_to_a_standing_robot() -> None:
+    grid = _corridor(1.6)
+    target = ScriptedWalker(PersonRoute(np.array([[6.5, 10.0], [6.5, 10.05]]), 0.01), R)
+    other = AvoidingWalker(PersonRoute(np.array([[0.0, 0.0], [6.0, 0.0]]), 0.6), R, grid)
+    robot_radius = 0.2
+    people = People(target, [other], robot_radius)
+    people.reset(np.random.default_rng(0))
+    robot = (3.0, 0.1, 0.0)  # standing in the middle of the corridor, on the walker's route
+    closest = math.inf
+    for k in range(1, 400):
+        people.advance(k * DT, DT, robot)
+        s = people.states()[1]
+        closest = min(closest, math.hypot(s.x - robot[0], s.y - robot[1]))
+        assert float(grid.clearance(np.array([s.x, s.y]))) >= R - 1e-9
+    assert closest >= robot_radius + R  # never touched the robot
+    assert people.states()[1].finished  # and went on past it

@@ -38,7 +38,7 @@ class PersonConfig:
     others_behaviour : {"avoiding", "scripted", "yielding"}
         How the scenario's other walkers move: ``avoiding``
         (:class:`~rldwa.sim.avoidance.AvoidingWalker`) walks the route and gives way to the
-        person and to the others listed before it (velocity obstacles), never to the robot;
+        robot, the person and the others listed before it (velocity obstacles);
         ``scripted`` walks the route through everyone (the model before the eleventh
         session); ``yielding`` is the social force model, as for the person.
     """

@@ -35,7 +35,8 @@ The velocity, each step:
   corner (the straight way blocked, every way round a little dearer than waiting).
 
 Who gives way to whom is a fixed **priority**: the followed person never yields (``scripted``),
-and other walker ``i`` gives way to the target and to the others listed before it, treating
+and other walker ``i`` gives way to the robot (its velocity from its last two poses), the
+target and the others listed before it, treating
 them as not reciprocating (the plain velocity obstacle, ``v - v_j``); it keeps its body off
 those listed after it (where they are and where they would walk to) and gives way to them only
 while it stands (waiting, or arrived). The walkers are stepped in that order, each seeing where
@@ -50,8 +51,8 @@ The choice runs as one compiled kernel (:func:`_choose_kernel`);
 Values (assumptions, not measurements): :data:`PENALTY_WEIGHT` ``w = 1`` m (a walker at
 0.5 m/s prefers standing still to a collision less than 2 s ahead), :data:`HORIZON` 3 s,
 :data:`PASSING_GAP` 0.1 m (people pass with a gap of a hand's breadth or more),
-:data:`IMPATIENCE` 1 per s. The robot is not among the bodies: the other walkers, like the
-``scripted`` person, never yield to it.
+:data:`IMPATIENCE` 1 per s. Only the followed person never yields to the robot (the
+``scripted`` worst case); people passing by do, as people do.
 """
 
 from __future__ import annotations

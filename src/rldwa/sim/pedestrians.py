@@ -6,7 +6,7 @@
 - ``scripted`` (:class:`ScriptedWalker`): the closed-form route of
   :class:`~rldwa.sim.person.WalkingPerson`; never yields (the worst case for the follower);
 - ``avoiding`` (:class:`~rldwa.sim.avoidance.AvoidingWalker`; others only, their default): the
-  route, giving way to the other walkers by velocity obstacles, never to the robot;
+  route, giving way to the robot and the other walkers by velocity obstacles;
 - ``yielding`` (:class:`SocialForceWalker`): the social force model of D. Helbing and
   P. Molnar, "Social force model for pedestrian dynamics", Phys. Rev. E 51:4282 (1995), steering
   around the robot, the other walkers and the walls while walking its route.

@@ -83,6 +83,7 @@ class People:
         self.robot_radius = float(robot_radius)
         self.signatures = np.array([appearance_signature(i) for i in range(len(self.walkers))])
         self._states: list[PersonState] = []
+        self._robot_prev: tuple[float, float] | None = None
         self._app_rng = np.random.default_rng(0)
 
     @property
@@ -95,6 +96,7 @@ class People:
         seq = getattr(rng.bit_generator, "seed_seq", None)
         self._app_rng = np.random.default_rng(seq.spawn(1)[0] if seq is not None else 0)
         self._states = [w.reset() for w in self.walkers]
+        self._robot_prev = None
         return self._states[0]
 
     def states(self) -> list[PersonState]:
@@ -114,14 +116,20 @@ class People:
         """Step every walker to time ``t``; returns the target's state."""
         discs = self.discs()
         robot = np.array([[robot_pose[0], robot_pose[1], self.robot_radius]])
+        # the robot's velocity from its last two poses, and where it will be after this step
+        rx, ry = float(robot_pose[0]), float(robot_pose[1])
+        prev = self._robot_prev
+        rvx, rvy = (0.0, 0.0) if prev is None else ((rx - prev[0]) / dt, (ry - prev[1]) / dt)
+        self._robot_prev = (rx, ry)
+        robot_next = (rx + rvx * dt, ry + rvy * dt, self.robot_radius, rvx, rvy)
         new: list[PersonState] = []
         for i, w in enumerate(self.walkers):
             if isinstance(w, AvoidingWalker):
-                # gives way to the walkers before it (stepped already: where they are now),
-                # keeps off those after it (where they are and where they would walk to):
-                # priority in index order
-                ahead = [(s.x, s.y, self.walkers[j].radius, s.vx, s.vy)
-                         for j, s in enumerate(new)]
+                # gives way to the robot and the walkers before it (stepped already: where they
+                # are now), keeps off those after it (where they are and where they would walk
+                # to): priority in index order
+                ahead = [robot_next] + [(s.x, s.y, self.walkers[j].radius, s.vx, s.vy)
+                                        for j, s in enumerate(new)]
                 later = [(s.x + s.vx * h, s.y + s.vy * h, self.walkers[j].radius, s.vx, s.vy)
                          for j, s in enumerate(self._states) if j > i for h in (0.0, dt)]
                 new.append(w.advance_among(t, dt, np.array(ahead, float).reshape(-1, 5),
