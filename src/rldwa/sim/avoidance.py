@@ -62,7 +62,7 @@ import math
 import numpy as np
 
 from rldwa.jit import njit_cached
-from rldwa.sim.person import PersonState, WalkingPerson
+from rldwa.sim.person import PersonState, WalkingPerson, pause_seconds
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
 
@@ -150,9 +150,7 @@ class AvoidingWalker:
         self.radius = float(radius)
         self.grid = grid
         self._wp = np.asarray(route.waypoints, dtype=float).reshape(-1, 2)
-        self._pause = [0.0] * len(self._wp)
-        for p in route.pauses:
-            self._pause[p.at] += float(p.seconds)
+        self._pause = pause_seconds(route)
         self._stops = {len(self._wp) - 1} | {i for i, s in enumerate(self._pause) if s > 0}
         seg = np.hypot(*np.diff(self._wp, axis=0).T) if len(self._wp) > 1 else np.zeros(0)
         self._arc = np.concatenate(([0.0], np.cumsum(seg)))  # arc length at each point, m

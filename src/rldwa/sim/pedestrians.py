@@ -43,7 +43,7 @@ from typing import Protocol
 import numpy as np
 
 from rldwa.sim.avoidance import AvoidingWalker
-from rldwa.sim.person import PersonState, WalkingPerson
+from rldwa.sim.person import PersonState, WalkingPerson, pause_seconds
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
 
@@ -131,9 +131,7 @@ class SocialForceWalker:
         self.radius = float(radius)
         self.grid = grid
         self._wp = np.asarray(route.waypoints, dtype=float).reshape(-1, 2)
-        self._pause = [0.0] * len(self._wp)
-        for p in route.pauses:
-            self._pause[p.at] += float(p.seconds)
+        self._pause = pause_seconds(route)
         self.reset()
 
     def reset(self) -> PersonState:

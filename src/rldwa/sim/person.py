@@ -49,6 +49,14 @@ class PersonState(NamedTuple):
     finished: bool
 
 
+def pause_seconds(route: PersonRoute) -> list[float]:
+    """Total pause time ``P_i`` at each route point ``i``, s (the route's pauses summed)."""
+    out = [0.0] * len(np.asarray(route.waypoints).reshape(-1, 2))
+    for p in route.pauses:
+        out[p.at] += float(p.seconds)
+    return out
+
+
 class WalkingPerson:
     """A person walking a :class:`~rldwa.world.scenario.PersonRoute` (see the module docstring).
 
