@@ -235,6 +235,38 @@ def test_a_walker_the_camera_sees_is_not_taken_for_the_lost_target(monkeypatch) 
     assert to_walker < to_target
 
 
+def _walker_from_behind(follower: PersonFollower) -> tuple[float, float]:
+    """The camera measures a person walking straight away from the robot (no moving scan track)
+    until 1.2 s; a walker the camera never sees starts at 1.3 s, to the side and behind, within
+    reach of where the person was last measured but not of where they were heading. Returns
+    the estimate's distance from the person and from the walker at 3 s, m."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 2.0, 3.0, 0.0
+    for k in range(int(3.0 / dt) + 1):
+        t = dt * k
+        p = (3.5 + 0.6 * t, 3.0)
+        w = (2.2, 5.4 - 0.6 * max(0.0, t - 1.3))
+        seen = PersonMeasurement(*p, stamp=t) if t < 1.2 else None
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, [p, w]), seen))
+        c = out.command
+        x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
+        y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
+        th += c.omega * dt
+    e = out.target
+    return math.hypot(e.x - p[0], e.y - p[1]), math.hypot(e.x - w[0], e.y - w[1])
+
+
+def test_a_new_track_behind_the_lost_target_s_way_is_not_adopted(monkeypatch) -> None:
+    import rldwa.control.follower as follower
+
+    to_target, to_walker = _walker_from_behind(PersonFollower(_room(), Config(), "omni"))
+    assert to_target < 0.5 < 2.0 < to_walker
+    monkeypatch.setattr(follower, "ADOPT_SLACK", 100.0)  # the prediction's gate off
+    to_target, to_walker = _walker_from_behind(PersonFollower(_room(), Config(), "omni"))
+    assert to_walker < 0.5 < 2.0 < to_target  # the walker's track is adopted: a switch
+
+
 def _walk_across(follower: PersonFollower, duration: float, camera) -> Iterator[tuple]:
     """A robot standing at (2, 3) facing +x; a person walks across in front of it,
     ``p(t) = (4.0, 2.2 + 0.6 t)``, seen by the scan; ``camera(t, p)`` gives the camera's

@@ -62,6 +62,10 @@ LINK_GATE = 0.5
 #: the target ``s`` s ago, within ``LINK_GATE + max_speed * s`` of where it did, is adopted, up
 #: to this many s after.
 ADOPT_WITHIN = 1.5
+#: An adopted track must also lie within ``LINK_GATE + (2 |v| + ADOPT_SLACK) s`` of where the
+#: camera's last estimate (velocity ``v``) predicts the target ``s`` s later: anywhere the
+#: target can be after turning at its speed, or speeding up by this much (m/s).
+ADOPT_SLACK = 0.5
 #: A LiDAR track within ``LINK_GATE`` of another person the camera saw this recently (s) is that
 #: person, not the target.
 OTHER_SEEN = 0.5
@@ -197,6 +201,7 @@ class PersonFollower:
         self._start: float | None = None
         self._camera_t = -math.inf
         self._camera_xy = np.zeros(2)
+        self._camera_v = np.zeros(2)
         self._veto_t = math.inf
         self.target_track: int | None = None
         self._offset_track: int | None = None
@@ -309,7 +314,10 @@ class PersonFollower:
         then the only moving track started since that the person could have reached from where
         the camera last measured them (``ADOPT_WITHIN``) is adopted: none if two are in reach
         (a track already there while the camera saw the target is someone else: random-24, a
-        walker 2 m away was adopted otherwise). A track where
+        walker 2 m away was adopted otherwise) and that also lies where the target can be after
+        turning or speeding up (``ADOPT_SLACK``: random-468, the target walked straight away
+        unseen and a walker's new track 3 m behind their predicted place, but within the
+        reach of the last camera fix, was adopted otherwise). A track where
         the camera sees another person (``OTHER_SEEN``) is that person: never adopted nor fed
         (h3-crossing: a walker crossing in front of the target was adopted otherwise). The
         estimator's jump rule still applies to these measurements."""
@@ -320,6 +328,7 @@ class PersonFollower:
             at, now = f.estimate(f.last_seen), f.estimate(inp.time)
             if at is not None and now is not None:
                 self._camera_xy = np.array([at.x, at.y])
+                self._camera_v = np.array([at.vx, at.vy])
                 self.target_track = self.lidar_people.nearest(np.array([now.x, now.y]),
                                                               inp.time, LINK_GATE)
                 self._learn_offset(at)
@@ -336,10 +345,19 @@ class PersonFollower:
             return row is not None and len(others) > 0 and bool(
                 (np.hypot(others[:, 0] - row[0], others[:, 1] - row[1]) <= LINK_GATE).any())
 
+        def on_their_way(track_id: int) -> bool:  # within reach of the prediction
+            row = self.lidar_people.last(track_id)
+            if row is None:
+                return False
+            s = max(row[2] - self._camera_t, 0.0)
+            pred = self._camera_xy + self._camera_v * s
+            reach = LINK_GATE + (2.0 * float(np.hypot(*self._camera_v)) + ADOPT_SLACK) * s
+            return float(np.hypot(row[0] - pred[0], row[1] - pred[1])) <= reach
+
         if self.target_track is None and since <= ADOPT_WITHIN:
             near = [i for i in self.lidar_people.moving_within(
                 self._camera_xy, LINK_GATE + self.config.target.max_speed * since,
-                born_after=self._camera_t) if not someone_else(i)]
+                born_after=self._camera_t) if not someone_else(i) and on_their_way(i)]
             self.target_track = near[0] if len(near) == 1 else None
         if self.target_track is not None and someone_else(self.target_track):
             self.target_track = None  # the camera sees someone else there: not the target
