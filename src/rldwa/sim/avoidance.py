@@ -395,13 +395,14 @@ def choose_velocity_reference(
 @njit_cached(inline="always")
 def _clearance_at(edt: np.ndarray, ox: float, oy: float, res: float, outside: float,
                   px: float, py: float) -> float:
-    """:meth:`OccupancyGrid.clearance` of one point, m."""
-    c = math.floor((px - ox) / res)
-    r = math.floor((py - oy) / res)
+    """:meth:`OccupancyGrid.clearance` of one point, m (outside the map, NaN included:
+    ``outside``)."""
+    fx = (px - ox) / res
+    fy = (py - oy) / res
     h, w = edt.shape
-    if not (0 <= r < h and 0 <= c < w):  # (also NaN)
+    if not (0.0 <= fx < w and 0.0 <= fy < h):  # checked as floats: no cast of NaN or inf
         return outside
-    return max(edt[int(r), int(c)] - 0.5 * res, 0.0)
+    return max(edt[int(fy), int(fx)] - 0.5 * res, 0.0)
 
 
 @njit_cached()

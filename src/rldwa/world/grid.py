@@ -29,6 +29,9 @@ from rldwa.world.raycast import cast_rays, free_squares
 
 __all__ = ["FREE", "OCCUPIED", "UNKNOWN", "OccupancyGrid"]
 
+#: Cell indices at or beyond this magnitude (and NaN) are treated as outside the map.
+_FAR_CELL = 2.0**62
+
 
 class OccupancyGrid:
     """A 2D occupancy grid in the map frame.
@@ -194,8 +197,9 @@ class OccupancyGrid:
         with np.errstate(invalid="ignore"):
             col = np.floor((xy[..., 0] - self.origin[0]) / self.resolution)
             row = np.floor((xy[..., 1] - self.origin[1]) / self.resolution)
-        col = np.where(np.isfinite(col), col, -1).astype(np.int64)
-        row = np.where(np.isfinite(row), row, -1).astype(np.int64)
+        # not finite, or too far to be an int64 cell index: outside (-1), without a cast warning
+        col = np.where(np.abs(col) < _FAR_CELL, col, -1).astype(np.int64)
+        row = np.where(np.abs(row) < _FAR_CELL, row, -1).astype(np.int64)
         return row, col
 
     def cell_to_world(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
