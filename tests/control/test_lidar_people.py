@@ -202,27 +202,37 @@ def test_the_target_is_handed_over_to_its_lidar_track_when_the_camera_loses_them
     assert _turns_out_of_view(blind)[0] > 1.0
 
 
-def _crossed_while_unseen(follower: PersonFollower) -> tuple[float, float]:
-    """The camera measures a person walking away ahead of the robot, then loses them; a walker
-    the camera sees (another person), standing until then, walks across where the person was
-    last measured. Returns the estimate's distance from the person and from the walker at the
-    end, m."""
+def _lost_with_a_walker(follower: PersonFollower, start: tuple[float, float], person,
+                        walker, seen_until: float, duration: float,
+                        camera_sees_walker: bool) -> tuple[float, float]:
+    """The robot starts at ``start`` facing +x and executes the follower's commands; the scan
+    sees the person ``person(t)`` and the walker ``walker(t)``; the camera measures the person
+    until ``seen_until`` s (and the walker throughout when ``camera_sees_walker``). Returns the
+    estimate's distance from the person and from the walker at ``duration`` s, m."""
     grid, dt = follower.navigator.costmap.grid, 0.05
-    x, y, th = 3.0, 3.0, 0.0
-    for k in range(int(3.4 / dt) + 1):
+    (x, y), th = start, 0.0
+    for k in range(int(duration / dt) + 1):
         t = dt * k
-        p = (4.2 + 0.6 * t, 3.0)
-        w = (5.4, 4.8 - 1.0 * max(0.0, t - 1.2))
-        seen = PersonMeasurement(*p, stamp=t) if t < 1.2 else None
+        p, w = person(t), walker(t)
+        seen = PersonMeasurement(*p, stamp=t) if t < seen_until else None
+        others = (PersonMeasurement(*w, stamp=t),) if camera_sees_walker else ()
         out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
-                                          _scan(grid, (x, y, th), t, [p, w]), seen,
-                                          (PersonMeasurement(*w, stamp=t),)))
+                                          _scan(grid, (x, y, th), t, [p, w]), seen, others))
         c = out.command
         x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
         y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
         th += c.omega * dt
     e = out.target
     return math.hypot(e.x - p[0], e.y - p[1]), math.hypot(e.x - w[0], e.y - w[1])
+
+
+def _crossed_while_unseen(follower: PersonFollower) -> tuple[float, float]:
+    """The camera measures a person walking away ahead of the robot, then loses them; a walker
+    the camera sees (another person), standing until then, walks across where the person was
+    last measured. Returns the estimate's distance from the person and from the walker at the
+    end, m."""
+    return _lost_with_a_walker(follower, (3.0, 3.0), lambda t: (4.2 + 0.6 * t, 3.0),
+                               lambda t: (5.4, 4.8 - 1.0 * max(0.0, t - 1.2)), 1.2, 3.4, True)
 
 
 def test_a_walker_the_camera_sees_is_not_taken_for_the_lost_target(monkeypatch) -> None:
@@ -240,21 +250,8 @@ def _walker_from_behind(follower: PersonFollower) -> tuple[float, float]:
     until 1.2 s; a walker the camera never sees starts at 1.3 s, to the side and behind, within
     reach of where the person was last measured but not of where they were heading. Returns
     the estimate's distance from the person and from the walker at 3 s, m."""
-    grid, dt = follower.navigator.costmap.grid, 0.05
-    x, y, th = 2.0, 3.0, 0.0
-    for k in range(int(3.0 / dt) + 1):
-        t = dt * k
-        p = (3.5 + 0.6 * t, 3.0)
-        w = (2.2, 5.4 - 0.6 * max(0.0, t - 1.3))
-        seen = PersonMeasurement(*p, stamp=t) if t < 1.2 else None
-        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
-                                          _scan(grid, (x, y, th), t, [p, w]), seen))
-        c = out.command
-        x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
-        y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
-        th += c.omega * dt
-    e = out.target
-    return math.hypot(e.x - p[0], e.y - p[1]), math.hypot(e.x - w[0], e.y - w[1])
+    return _lost_with_a_walker(follower, (2.0, 3.0), lambda t: (3.5 + 0.6 * t, 3.0),
+                               lambda t: (2.2, 5.4 - 0.6 * max(0.0, t - 1.3)), 1.2, 3.0, False)
 
 
 def test_a_new_track_behind_the_lost_target_s_way_is_not_adopted(monkeypatch) -> None:

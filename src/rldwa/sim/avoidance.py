@@ -62,7 +62,7 @@ import math
 import numpy as np
 
 from rldwa.jit import njit_cached
-from rldwa.sim.person import PersonState, WalkingPerson, pause_seconds
+from rldwa.sim.person import PersonState, SteppedRoute
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
 
@@ -131,7 +131,7 @@ def time_to_collision(p: np.ndarray, u: np.ndarray, radius: np.ndarray) -> np.nd
     return np.where((c <= 0.0) & (b >= 0.0), 0.0, out)
 
 
-class AvoidingWalker:
+class AvoidingWalker(SteppedRoute):
     """A route walker that gives way to other walkers (module docstring).
 
     Parameters
@@ -145,12 +145,7 @@ class AvoidingWalker:
     """
 
     def __init__(self, route: PersonRoute, radius: float, grid: OccupancyGrid) -> None:
-        self.route = route
-        self.scripted = WalkingPerson(route, radius)  # validates the route
-        self.radius = float(radius)
-        self.grid = grid
-        self._wp = np.asarray(route.waypoints, dtype=float).reshape(-1, 2)
-        self._pause = pause_seconds(route)
+        super().__init__(route, radius, grid)
         self._stops = {len(self._wp) - 1} | {i for i, s in enumerate(self._pause) if s > 0}
         seg = np.hypot(*np.diff(self._wp, axis=0).T) if len(self._wp) > 1 else np.zeros(0)
         self._arc = np.concatenate(([0.0], np.cumsum(seg)))  # arc length at each point, m

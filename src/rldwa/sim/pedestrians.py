@@ -43,7 +43,7 @@ from typing import Protocol
 import numpy as np
 
 from rldwa.sim.avoidance import AvoidingWalker
-from rldwa.sim.person import PersonState, WalkingPerson, pause_seconds
+from rldwa.sim.person import PersonState, SteppedRoute, WalkingPerson
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
 
@@ -112,7 +112,7 @@ class ScriptedWalker:
         return self.person.state(t)
 
 
-class SocialForceWalker:
+class SocialForceWalker(SteppedRoute):
     """A route walker that yields: Helbing & Molnar's social force model (module docstring).
 
     Parameters
@@ -126,12 +126,7 @@ class SocialForceWalker:
     """
 
     def __init__(self, route: PersonRoute, radius: float, grid: OccupancyGrid) -> None:
-        self.route = route
-        self.scripted = WalkingPerson(route, radius)  # validates the route
-        self.radius = float(radius)
-        self.grid = grid
-        self._wp = np.asarray(route.waypoints, dtype=float).reshape(-1, 2)
-        self._pause = pause_seconds(route)
+        super().__init__(route, radius, grid)
         self.reset()
 
     def reset(self) -> PersonState:

@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rldwa.errors import ScenarioError
+from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import PersonRoute
 
 
@@ -154,3 +155,18 @@ class WalkingPerson:
     def positions(self, t: np.ndarray) -> np.ndarray:
         """Positions (M, 2), m, at the times ``t`` (M,) s (a loop over :meth:`state`)."""
         return np.array([self.state(float(ti))[:2] for ti in np.ravel(t)]).reshape(-1, 2)
+
+
+class SteppedRoute:
+    """What a walker stepped with the world keeps of its route (the base of the social-force
+    and the avoiding walkers): the route, its closed-form walk (which validates it), the body
+    radius, the map, the route points (N, 2) and the pause time at each (s)."""
+
+    def __init__(self, route: PersonRoute, radius: float, grid: OccupancyGrid) -> None:
+        self.route = route
+        self.scripted = WalkingPerson(route, radius)  # validates the route
+        self.radius = float(radius)
+        self.grid = grid
+        self._wp = np.asarray(route.waypoints, dtype=float).reshape(-1, 2)
+        self._pause = pause_seconds(route)
+
