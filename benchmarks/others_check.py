@@ -24,12 +24,11 @@ import numpy as np
 
 from rldwa.config import PersonConfig
 from rldwa.sim.pedestrians import make_walker
-from rldwa.sim.people import People
+from rldwa.sim.people import People, walk_alone
 from rldwa.world.registry import load_scenario
 
 DT = 0.05
 ROBOT_RADIUS = 0.2
-FAR = (1e3, 1e3, 0.0)
 
 
 def check(seed: int, model: str) -> dict[str, object] | None:
@@ -42,20 +41,8 @@ def check(seed: int, model: str) -> dict[str, object] | None:
                     [make_walker(o, r, model, sc.grid) for o in sc.others], ROBOT_RADIUS)
     people.reset(np.random.default_rng(seed))
     n = len(people.walkers)
-    closest = np.full((n, n), np.inf)
-    wall = math.inf
-    arrived = [math.nan] * n
-    for k in range(1, round(sc.duration / DT) + 1):
-        t = k * DT
-        people.advance(t, DT, FAR)
-        p = people.positions()
-        d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
-        np.fill_diagonal(d, np.inf)
-        closest = np.minimum(closest, d)
-        wall = min(wall, float(sc.grid.clearance(p[1:]).min()))
-        for i, s in enumerate(people.states()):
-            if s.finished and math.isnan(arrived[i]):
-                arrived[i] = t
+    walk = walk_alone(people, sc.grid, sc.duration, DT)
+    closest, wall, arrived = walk.closest, walk.wall_clearance, walk.arrived
     return {
         "seed": seed,
         "others": n - 1,

@@ -2,22 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+
+from benchmark_scripts import load_benchmark
 
 ROOT = Path(__file__).resolve().parents[2]
 IDEAL = ROOT / "src" / "rldwa" / "policies" / "omni_yaw_sac_ideal.npz"
 
 
 def _main():
-    spec = importlib.util.spec_from_file_location("apartments", ROOT / "benchmarks" /
-                                                  "apartments.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)  # type: ignore[union-attr]
-    return mod.main
+    return load_benchmark("apartments").main
 
 
 def test_policy_flag_runs_omni_rl_with_that_policy(tmp_path, capsys) -> None:

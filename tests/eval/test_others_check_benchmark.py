@@ -2,19 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from benchmark_scripts import load_benchmark
 
 
 def _main():
-    spec = importlib.util.spec_from_file_location("others_check", ROOT / "benchmarks" /
-                                                  "others_check.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)  # type: ignore[union-attr]
-    return mod.main
+    return load_benchmark("others_check").main
 
 
 def test_the_scripted_others_overlap_and_the_avoiding_ones_do_not(tmp_path, capsys) -> None:

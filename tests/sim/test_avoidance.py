@@ -13,13 +13,12 @@ from rldwa.config import PersonConfig
 from rldwa.sim import avoidance
 from rldwa.sim.avoidance import AvoidingWalker, choose_velocity_reference, time_to_collision
 from rldwa.sim.pedestrians import ScriptedWalker
-from rldwa.sim.people import People
+from rldwa.sim.people import People, walk_alone
 from rldwa.world.grid import OccupancyGrid
 from rldwa.world.scenario import Pause, PersonRoute
 
 R = 0.25
 DT = 0.05
-FAR = (1e3, 1e3, 0.0)  # the robot, out of the way (the others never yield to it anyway)
 
 
 def _corridor(width: float = 1.4) -> OccupancyGrid:
@@ -40,26 +39,6 @@ def _door_world() -> OccupancyGrid:
                  ((3.0, -2.15), (3.0, -0.45)), ((3.0, 0.45), (3.0, 2.15))):
         g.add_wall(a, b, 0.1)
     return g
-
-
-def _walk(people: People, seconds: float, grid: OccupancyGrid) -> dict[str, object]:
-    """Step everyone; closest approach of each pair, least wall clearance, finishing times."""
-    n = len(people.walkers)
-    closest = np.full((n, n), np.inf)
-    wall = math.inf
-    done = [math.nan] * n
-    for k in range(1, round(seconds / DT) + 1):
-        t = k * DT
-        people.advance(t, DT, FAR)
-        p = people.positions()
-        d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
-        np.fill_diagonal(d, np.inf)
-        closest = np.minimum(closest, d)
-        wall = min(wall, float(grid.clearance(p[1:]).min()))
-        for i, s in enumerate(people.states()):
-            if s.finished and math.isnan(done[i]):
-                done[i] = t
-    return {"closest": closest, "wall": wall, "done": done}
 
 
 # ---------------------------------------------------------------------- time to collision
@@ -115,14 +94,14 @@ def test_two_walkers_pass_head_on_in_a_corridor_without_touching() -> None:
     b = AvoidingWalker(PersonRoute(np.array([[6.0, 0.0], [0.0, 0.0]]), 0.5), R, grid)
     people = People(target, [a, b], 0.2)
     people.reset(np.random.default_rng(0))
-    out = _walk(people, 25.0, grid)
-    assert out["closest"][1, 2] >= 2 * R - 1e-9  # they never overlap
-    assert out["wall"] >= R - 1e-9  # nor touch a wall
-    assert not math.isnan(out["done"][1]) and not math.isnan(out["done"][2])  # both arrive
+    out = walk_alone(people, grid, 25.0)
+    assert out.closest[1, 2] >= 2 * R - 1e-9  # they never overlap
+    assert out.wall_clearance >= R - 1e-9  # nor touch a wall
+    assert not math.isnan(out.arrived[1]) and not math.isnan(out.arrived[2])  # both arrive
     # the same two as scripted walkers walk straight through each other
     ghosts = People(target, [ScriptedWalker(a.route, R), ScriptedWalker(b.route, R)], 0.2)
     ghosts.reset(np.random.default_rng(0))
-    assert _walk(ghosts, 25.0, grid)["closest"][1, 2] < 0.05
+    assert walk_alone(ghosts, grid, 25.0).closest[1, 2] < 0.05
 
 
 def test_at_a_door_one_walker_waits_and_both_get_through() -> None:
@@ -132,12 +111,12 @@ def test_at_a_door_one_walker_waits_and_both_get_through() -> None:
     second = AvoidingWalker(PersonRoute(np.array([[5.0, 0.0], [1.0, 0.0]]), 0.5), R, grid)
     people = People(target, [first, second], 0.2)
     people.reset(np.random.default_rng(0))
-    out = _walk(people, 40.0, grid)
-    assert out["closest"][1, 2] >= 2 * R - 1e-9
-    assert out["wall"] >= R - 1e-9
+    out = walk_alone(people, grid, 40.0)
+    assert out.closest[1, 2] >= 2 * R - 1e-9
+    assert out.wall_clearance >= R - 1e-9
     free = 4.0 / 0.5
-    assert out["done"][1] < free + 1.5  # the first (higher priority) barely slows down
-    assert free + 1.0 < out["done"][2] < free + 20.0  # the second waited, then went through
+    assert out.arrived[1] < free + 1.5  # the first (higher priority) barely slows down
+    assert free + 1.0 < out.arrived[2] < free + 20.0  # the second waited, then went through
 
 
 def test_a_walker_steps_aside_for_the_person_who_never_yields() -> None:
@@ -148,9 +127,9 @@ def test_a_walker_steps_aside_for_the_person_who_never_yields() -> None:
                                        start_delay=30.0), R, grid)
     people = People(target, [other], 0.2)
     people.reset(np.random.default_rng(0))
-    out = _walk(people, 8.0, grid)
-    assert out["closest"][0, 1] >= 2 * R - 1e-9
-    assert out["wall"] >= R - 1e-9
+    out = walk_alone(people, grid, 8.0)
+    assert out.closest[0, 1] >= 2 * R - 1e-9
+    assert out.wall_clearance >= R - 1e-9
 
 
 def test_pauses_and_the_start_delay_are_kept() -> None:
@@ -184,11 +163,11 @@ def test_random_apartments_others_neither_overlap_nor_stall() -> None:
         people = People(make_walker(sc.person, R, "scripted", sc.grid),
                         [make_walker(o, R, "avoiding", sc.grid) for o in sc.others], 0.2)
         people.reset(np.random.default_rng(seed))
-        out = _walk(people, sc.duration, sc.grid)
-        closest = out["closest"]
+        out = walk_alone(people, sc.grid, sc.duration)
+        closest = out.closest
         assert closest[1:, 1:].min() >= 2 * R - 0.03, seed  # others: at most 3 cm of squeeze
-        assert out["wall"] >= R - 1e-9, seed
-        assert not any(math.isnan(t) for t in out["done"][1:]), seed  # everyone arrives
+        assert out.wall_clearance >= R - 1e-9, seed
+        assert not any(math.isnan(t) for t in out.arrived[1:]), seed  # everyone arrives
     assert checked >= 5
 
 
@@ -217,10 +196,10 @@ def test_someone_who_has_arrived_makes_way_in_a_corridor() -> None:
     walker = AvoidingWalker(PersonRoute(np.array([[0.0, 0.0], [6.0, 0.0]]), 0.5), R, grid)
     people = People(target, [arrived, walker], 0.2)
     people.reset(np.random.default_rng(0))
-    out = _walk(people, 40.0, grid)
-    assert out["closest"][1, 2] >= 2 * R - 0.03
-    assert out["wall"] >= R - 1e-9
-    assert not math.isnan(out["done"][2])  # got past
+    out = walk_alone(people, grid, 40.0)
+    assert out.closest[1, 2] >= 2 * R - 0.03
+    assert out.wall_clearance >= R - 1e-9
+    assert not math.isnan(out.arrived[2])  # got past
 
 
 def test_a_passer_by_gives_way_to_a_standing_robot() -> None:

@@ -174,9 +174,14 @@ class AvoidingWalker(SteppedRoute):
         """The first stop at or after route point ``k``."""
         return min(i for i in self._stops if i >= min(k, len(self._wp) - 1))
 
+    def _segment_of(self, s: float) -> int:
+        """Index ``j`` of the route segment ``j -> j + 1`` that holds arc length ``s``."""
+        return min(max(int(np.searchsorted(self._arc, s, side="right")) - 1, 0),
+                   len(self._wp) - 2)
+
     def _point_at(self, s: float) -> np.ndarray:
         """The route point ``s`` m along the route (2,)."""
-        j = min(max(int(np.searchsorted(self._arc, s, side="right")) - 1, 0), len(self._wp) - 2)
+        j = self._segment_of(s)
         n = self._arc[j + 1] - self._arc[j]
         f = 0.0 if n < 1e-12 else min(max((s - self._arc[j]) / n, 0.0), 1.0)
         return self._wp[j] + f * (self._wp[j + 1] - self._wp[j])
@@ -188,8 +193,7 @@ class AvoidingWalker(SteppedRoute):
         lo = self._s
         hi = min(lo + PROJECTION_WINDOW, self._arc[self._stop])
         found: list[tuple[float, float]] = []
-        j = min(max(int(np.searchsorted(self._arc, lo, side="right")) - 1, 0),
-                len(self._wp) - 2)
+        j = self._segment_of(lo)
         while j < len(self._wp) - 1 and self._arc[j] <= hi:
             a, b = self._wp[j], self._wp[j + 1]
             seg = b - a
@@ -243,11 +247,15 @@ class AvoidingWalker(SteppedRoute):
     def _clear_line(self, to: np.ndarray) -> bool:
         """Whether the body can walk straight from where it is to ``to`` (clearance >= its
         radius at points half a cell apart along the line)."""
+        return _clear_line_kernel(*self._map_args(), float(self._x[0]), float(self._x[1]),
+                                  float(to[0]), float(to[1]), self.radius)
+
+    def _map_args(self) -> tuple[np.ndarray, float, float, float, float]:
+        """The map arguments of the kernels: ``(distance field (H, W) in m, origin x, origin y,
+        resolution, clearance outside the map)`` (the field is the grid's own cache)."""
         g = self.grid
-        return _clear_line_kernel(g.distance_field(), float(g.origin[0]), float(g.origin[1]),
-                                  float(g.resolution), 0.0 if g.unknown_is_obstacle else math.inf,
-                                  float(self._x[0]), float(self._x[1]), float(to[0]),
-                                  float(to[1]), self.radius)
+        return (g.distance_field(), float(g.origin[0]), float(g.origin[1]), float(g.resolution),
+                0.0 if g.unknown_is_obstacle else math.inf)
 
     # ------------------------------------------------------------------ the step
     def advance_among(self, t: float, dt: float, yield_to: np.ndarray,
@@ -268,14 +276,12 @@ class AvoidingWalker(SteppedRoute):
         yield_to = np.asarray(yield_to, float).reshape(-1, 5)
         bodies = np.ascontiguousarray(np.concatenate(
             (yield_to, np.asarray(keep_off, float).reshape(-1, 5))))
-        g = self.grid
         # a walker who stands (waits, or has arrived) makes way for anyone walking at it
         k = len(yield_to) if (v_pref[0] != 0.0 or v_pref[1] != 0.0) else len(bodies)
         vx, vy, self._blocked_s = _choose_kernel(
             float(self._x[0]), float(self._x[1]), float(v_pref[0]), float(v_pref[1]),
             self._heading, float(self.route.speed), float(dt), bodies, k,
-            g.distance_field(), float(g.origin[0]), float(g.origin[1]), float(g.resolution),
-            0.0 if g.unknown_is_obstacle else math.inf, self.radius, self._blocked_s,
+            *self._map_args(), self.radius, self._blocked_s,
             self._cos, self._sin, SPEEDS)
         v = np.array([vx, vy])
         self._x = self._x + v * dt

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -214,5 +214,51 @@ class People:
         return localizer.update(kps, depth, at, t, appearance=feats)
 
 
-__all__ = ["APPEARANCE_DIM", "APPEARANCE_GATE", "People", "appearance_signature",
-           "localizer_options"]
+class WalkRecord(NamedTuple):
+    """What :func:`walk_alone` saw.
+
+    Attributes
+    ----------
+    closest : ndarray, shape (1 + K, 1 + K)
+        Closest distance between the centres of each pair of walkers over the walk, m
+        (``inf`` on the diagonal; row and column 0 are the target).
+    wall_clearance : float
+        Least clearance of the other walkers to the map's obstacles, m.
+    arrived : list of float
+        Time at which each walker reached its route's end, s (``nan``: never).
+    """
+
+    closest: np.ndarray
+    wall_clearance: float
+    arrived: list[float]
+
+
+#: Where :func:`walk_alone` keeps the robot: far out of everyone's way.
+_NO_ROBOT = (1e3, 1e3, 0.0)
+
+
+def walk_alone(people: People, grid: OccupancyGrid, seconds: float,
+               dt: float = 0.05) -> WalkRecord:
+    """Step the walkers alone (the robot far away) for ``seconds`` s from their current state:
+    how close each pair came, how close the others came to the walls, when each arrived. The
+    check of a pedestrian model (``benchmarks/others_check.py``, the tests)."""
+    n = len(people.walkers)
+    closest = np.full((n, n), np.inf)
+    wall = math.inf
+    arrived = [math.nan] * n
+    for k in range(1, round(seconds / dt) + 1):
+        t = k * dt
+        people.advance(t, dt, _NO_ROBOT)
+        p = people.positions()
+        d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+        np.fill_diagonal(d, np.inf)
+        closest = np.minimum(closest, d)
+        wall = min(wall, float(grid.clearance(p[1:]).min()))
+        for i, s in enumerate(people.states()):
+            if s.finished and math.isnan(arrived[i]):
+                arrived[i] = t
+    return WalkRecord(closest, wall, arrived)
+
+
+__all__ = ["APPEARANCE_DIM", "APPEARANCE_GATE", "People", "WalkRecord", "appearance_signature",
+           "localizer_options", "walk_alone"]

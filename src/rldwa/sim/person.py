@@ -169,4 +169,3 @@ class SteppedRoute:
         self.grid = grid
         self._wp = np.asarray(route.waypoints, dtype=float).reshape(-1, 2)
         self._pause = pause_seconds(route)
-
