@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -48,3 +51,57 @@ def test_a_sample_at_the_current_velocity_is_the_constant_rollout(vx, vy, w, th)
         tr = ramp.generate(pose, v, omega)
         assert np.isfinite(tr.poses).all()
         assert tr.poses.shape == (len(tr.twists), len(ramp.times), 3)
+
+
+def test_braked_rollouts_go_then_stop_where_the_ramp_says() -> None:
+    brakes = (0.1, 0.4, 0.8)
+    dwa = replace(CFG.dwa, vx_samples=15, vy_samples=15)  # odd: 0 is a sample
+    gen = RampTrajectoryGenerator(LIM, dwa, 0.05, brake_times=brakes)
+    held = RampTrajectoryGenerator(LIM, dwa, 0.05)
+    tr = gen.generate(np.zeros(3), np.zeros(3), 0.0)
+    ref = held.generate(np.zeros(3), np.zeros(3), 0.0)
+    k = len(brakes) + 1
+    assert len(tr.twists) == k * len(ref.twists)
+    np.testing.assert_array_equal(tr.twists[::k], ref.twists)  # each sample, held first ...
+    np.testing.assert_array_equal(tr.poses[::k], ref.poses)  # ... exactly the held rollout
+    assert list(gen.brakes) == [np.inf, *brakes]
+    a = CFG.robot.acc_lin
+    side = int(np.argmin(np.abs(tr.twists[::k, 0]) - tr.twists[::k, 1]))  # (0, +0.6): sideways
+    for j, tb in enumerate(brakes, start=1):
+        y = tr.poses[side * k + j, :, 1]
+        u = min(0.6, a * tb)  # the speed reached at t_b from rest
+        ramp_up = u * u / (2 * a)
+        cruise = u * (tb - u / a) if tb > u / a else 0.0
+        rest = ramp_up + cruise + u * u / (2 * a)
+        stop = tb + u / a
+        at_rest = tr.times >= stop
+        assert at_rest.any()
+        np.testing.assert_allclose(y[at_rest], rest, atol=2e-3)  # stands where it stopped
+        assert np.all(np.diff(y) >= -1e-12) and y.max() <= rest + 2e-3  # never past it
+        assert tr.poses[side * k + j, :, 0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_brake_times_outside_the_horizon_are_refused() -> None:
+    for bad in ((0.0,), (CFG.dwa.sim_time,), (float("nan"),)):
+        with pytest.raises(ValueError, match="brake_times"):
+            RampTrajectoryGenerator(LIM, CFG.dwa, 0.05, brake_times=bad)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-0.6, 0.6), st.floats(-0.6, 0.6), st.floats(-1.5, 1.5),
+       st.floats(-3.2, 3.2), st.sampled_from([(), (0.05, 0.3), (0.1, 0.2, 0.5, 0.9)]),
+       st.booleans(), st.booleans())
+def test_the_compiled_ramp_rollout_equals_its_reference_to_the_bit(
+        vx, vy, w, th, brakes, holonomic, sample_omega) -> None:
+    lim = LIM if holonomic else DIFF
+    dwa = replace(CFG.dwa, sim_time=1.0, vx_samples=7, vy_samples=5, vtheta_samples=3)
+    gen = RampTrajectoryGenerator(lim, dwa, 0.05, sample_omega=sample_omega,
+                                  brake_times=brakes)
+    v = np.array([vx, vy if holonomic else 0.0, w])
+    pose = np.array([1.0, -2.0, th])
+    tw = gen.samples(v, w)
+    for brake in (None, np.tile(gen.brakes, -(-len(tw) // len(gen.brakes)))[:len(tw)]):
+        got = gen.rollout_ramp(pose, v, tw, brake)
+        want = gen.rollout_ramp_reference(pose, v, tw, brake)
+        assert got.shape == want.shape
+        assert (got == want).all()

@@ -269,3 +269,28 @@ def test_a_bystander_walking_at_the_robot_is_given_way_the_target_is_backed_away
                       person=walker, target_rows=1)
     assert out.status == "retreat" and not nav._aside_on and out.command.vx < 0
 
+
+
+def test_a_late_step_aside_goes_to_the_wall_at_speed_and_brakes_there() -> None:
+    """The person walks at 0.9 m/s (a brisk walk, faster than the base) down the corridor's
+    centre line from 1 m ahead: only a step aside at full speed gets the robot out of the way
+    in time. Held constant-velocity rollouts must not overshoot the wall at the horizon, so
+    near it they only admit slow samples and the robot closes on the wall exponentially
+    (``real`` h1-corridor-turn-back seeds 14 and 19); braked rollouts let it go and stop there."""
+    from rldwa.control.follower import PersonFollower
+    from rldwa.planning.dwa.ramp import RampTrajectoryGenerator
+
+    def walked_at(follower) -> tuple[float, float]:
+        return _drive(follower, (7.0, 0.9, 0.0), (0.0, 0.0, 0.0),
+                      lambda t: (max(8.0 - 0.9 * t, 0.5), 0.9), 90)
+
+    contact = CFG.robot.radius + CFG.person.radius
+    closest, wall = walked_at(PersonFollower(_corridor(), CFG, "omni"))
+    assert closest > contact + 0.02
+    assert wall >= CFG.robot.radius
+    f = PersonFollower(_corridor(), CFG, "omni")
+    d = f.navigator.aside_dwa
+    d.generator = RampTrajectoryGenerator(d.limits, d.dwa, CFG.sim.dt)  # held rollouts only
+    held_closest, held_wall = walked_at(f)
+    assert held_closest < contact
+    assert held_wall > wall + 0.03  # it stayed farther from the wall it needed

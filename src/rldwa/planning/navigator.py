@@ -99,6 +99,12 @@ RETREAT_CONTACT_MARGIN = 0.1
 #: person-proximity critic scores the robot standing at the rollout's end for the rest of the
 #: look-ahead (:mod:`rldwa.planning.dwa.proximity`).
 ASIDE_TIME = 1.0
+#: Brake times of the step-aside planner's rollouts, s (:mod:`rldwa.planning.dwa.ramp`, "go,
+#: then brake"): each sample is also rolled out braking to rest from each of these, so the robot
+#: can step aside at full speed to a place by the wall instead of closing on it exponentially
+#: (``real`` h1-corridor-turn-back seeds 14 and 19); 0.1 s apart up to 0.6 s (0.06 m of travel
+#: at 0.6 m/s between two), then 0.8 s.
+ASIDE_BRAKE_TIMES = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8)
 #: Weight of the step-aside planner's continuity critic, per m/s (a tie-breaker that keeps the
 #: side once chosen).
 ASIDE_CONTINUITY_SCALE = 1.0
@@ -182,7 +188,7 @@ class Navigator:
         if self.drive.holonomic:
             self.aside_dwa = DRIVES[drive](
                 c.robot, replace(retreat_samples, sim_time=ASIDE_TIME), c.costmap, dt=c.sim.dt,
-                min_vx=-c.robot.max_vx, ramp=True,
+                min_vx=-c.robot.max_vx, ramp=True, brake_times=ASIDE_BRAKE_TIMES,
                 critics=(obstacle,
                          PersonProximityCritic(person_scale, m,
                                                hold_time=RETREAT_LOOKAHEAD - ASIDE_TIME),

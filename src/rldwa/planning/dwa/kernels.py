@@ -20,6 +20,8 @@ Kernels
 -------
 :func:`linspace_grid`
     The regular sample grid of the dynamic window (``np.linspace`` + ``np.meshgrid``).
+:func:`ramp_rollout`
+    Acceleration-ramped (and braked) rollouts of the retreat and step-aside planners.
 :func:`rollout`
     Constant-twist rollouts (:func:`rldwa.geometry.integrate_twist` at every time), with the
     trigonometry computed once per distinct yaw rate (one for the holonomic DWA, whose candidates
@@ -206,6 +208,86 @@ def rollout_reference(x: float, y: float, theta: float, twists: np.ndarray, time
     t = np.asarray(times, dtype=float)[None, :]
     px, py, pth = integrate_twist(x, y, theta, tw[:, 0:1], tw[:, 1:2], tw[:, 2:3], t)  # type: ignore[arg-type]
     return np.stack(np.broadcast_arrays(px, py, pth), axis=-1)
+
+
+@njit_cached()
+def ramp_rollout(x: float, y: float, theta: float, v0: np.ndarray, twists: np.ndarray,
+                 brake: np.ndarray, acc: np.ndarray, hold_omega: bool, holonomic: bool,
+                 h: float, n_sub: int, times: np.ndarray) -> np.ndarray:
+    """Poses (N, T, 3) of acceleration-ramped (and braked) rollouts, heading unwrapped.
+
+    :meth:`rldwa.planning.dwa.ramp.RampTrajectoryGenerator.rollout_ramp_reference` operation
+    for operation (bit-identical): per candidate, the body velocity at the ``n_sub`` substep
+    midpoints ``h (k + 1/2)`` ramps from ``v0`` toward the sample at ``acc`` until the brake
+    time ``brake[i]`` (``inf``: never), then sheds its linear speed at ``acc``; the heading,
+    x and y are sequential sums over the substeps (as ``np.cumsum``), interpolated at ``times``.
+    """
+    n = twists.shape[0]
+    t_len = times.shape[0]
+    out = np.empty((n, t_len, 3))
+    th = np.empty(n_sub + 1)
+    xs = np.empty(n_sub + 1)
+    ys = np.empty(n_sub + 1)
+    v = np.empty(3)
+    half = 0.5 * h
+    for i in range(n):
+        tb = brake[i]
+        cum_th = 0.0
+        th[0] = 0.0 + theta
+        for k in range(n_sub):
+            t = h * k + half
+            te = t if t < tb else tb  # np.minimum(t, tb)
+            after = t - tb
+            if not after > 0.0:
+                after = 0.0
+            for a in range(3):
+                r = acc[a] * te
+                d = twists[i, a] - v0[a]
+                d = d if d > -r else -r
+                d = d if d < r else r
+                v[a] = v0[a] + d
+            for a in range(2):
+                down = acc[a] * after
+                c = v[a] if v[a] > -down else -down
+                c = c if c < down else down
+                v[a] = v[a] - c
+            if hold_omega:
+                v[2] = twists[i, 2]
+            if not holonomic:
+                v[1] = 0.0
+            cum_th = cum_th + v[2] * h if k else v[2] * h
+            th[k + 1] = cum_th + theta
+            xs[k] = v[0]  # velocities kept until the positions pass (reused below)
+            ys[k] = v[1]
+        # positions: the heading midpoint of each substep turns its body velocity
+        cum_x = 0.0
+        cum_y = 0.0
+        x_prev = 0.0 + x
+        y_prev = 0.0 + y
+        for k in range(n_sub):
+            mid = 0.5 * (th[k] + th[k + 1])
+            c = math.cos(mid)
+            s = math.sin(mid)
+            dx = (c * xs[k] - s * ys[k]) * h
+            dy = (s * xs[k] + c * ys[k]) * h
+            cum_x = cum_x + dx if k else dx
+            cum_y = cum_y + dy if k else dy
+            xs[k] = x_prev
+            ys[k] = y_prev
+            x_prev = cum_x + x
+            y_prev = cum_y + y
+        xs[n_sub] = x_prev
+        ys[n_sub] = y_prev
+        for k in range(t_len):
+            t = times[k]
+            j = int(t / h + 1e-9)
+            if j > n_sub - 1:
+                j = n_sub - 1
+            f = (t - h * j) / h
+            out[i, k, 0] = xs[j] + f * (xs[j + 1] - xs[j])
+            out[i, k, 1] = ys[j] + f * (ys[j + 1] - ys[j])
+            out[i, k, 2] = th[j] + f * (th[j + 1] - th[j])
+    return out
 
 
 # ---------------------------------------------------------------------------- path critics

@@ -106,7 +106,9 @@ class _DwaPlanner:
     """Shared implementation; use :class:`HolonomicDWA`, :class:`OmniDWA` or
     :class:`DifferentialDWA`. ``ramp=True`` samples the window reachable within ``sim_time``
     and rolls the samples out with the acceleration ramp
-    (:class:`~rldwa.planning.dwa.ramp.RampTrajectoryGenerator`, the retreat planner's)."""
+    (:class:`~rldwa.planning.dwa.ramp.RampTrajectoryGenerator`, the retreat planner's);
+    ``brake_times`` (with ``ramp``) also rolls each sample out braking to rest from each of
+    those times (the step-aside planner's)."""
 
     holonomic: bool = True
     #: The DWA chooses the yaw rate itself (always true for a differential base).
@@ -124,13 +126,21 @@ class _DwaPlanner:
         min_vx: float | None = None,
         min_person_distance: float = 0.0,
         ramp: bool = False,
+        brake_times: Sequence[float] = (),
     ) -> None:
         self.robot = robot or RobotConfig()
         self.dwa = dwa or DwaConfig()
         self.costmap_config = costmap or CostmapConfig()
         self.limits = KinematicLimits.from_robot(self.robot, self.holonomic, min_vx)
-        gen = RampTrajectoryGenerator if ramp else TrajectoryGenerator
-        self.generator = gen(self.limits, self.dwa, dt, sample_omega=self.sample_omega)
+        if ramp:
+            self.generator: TrajectoryGenerator = RampTrajectoryGenerator(
+                self.limits, self.dwa, dt, sample_omega=self.sample_omega,
+                brake_times=brake_times)
+        elif len(brake_times):
+            raise ValueError("brake_times need ramp=True")
+        else:
+            self.generator = TrajectoryGenerator(self.limits, self.dwa, dt,
+                                                 sample_omega=self.sample_omega)
         if critics is None:
             d, c = self.dwa, self.costmap_config
             critics = (
