@@ -44,6 +44,23 @@ def test_random_sample_omni_rl() -> None:
 
 
 REAL = load_config({}, profile="real")
+
+
+def test_the_person_turning_back_in_the_corridor_is_not_walked_into(monkeypatch) -> None:
+    """A ``real`` run of h1-corridor-turn-back (seed 9) that ended in contact with held
+    step-aside rollouts (9 steps): the robot closed on the corridor wall too slowly. With the
+    braked rollouts it steps to the wall at speed; without them (``ASIDE_BRAKE_TIMES = ()``) it
+    is walked into again."""
+    from rldwa.planning import navigator
+
+    sc = load_scenario("h1-corridor-turn-back")
+    m = run_episode(sc, "omni-rl", 9, REAL).metrics
+    _check(m)
+    assert m.final_person_distance_m <= NEAR_END
+    monkeypatch.setattr(navigator, "ASIDE_BRAKE_TIMES", ())
+    assert run_episode(sc, "omni-rl", 9, REAL).metrics.person_contacts > 0
+
+
 #: Apartments per drive of the slow acceptance test (``RLDWA_APARTMENTS=4`` tries it on a few).
 APARTMENTS = int(os.environ.get("RLDWA_APARTMENTS", "500"))
 #: Worker processes of the slow tests (``RLDWA_JOBS``; default: every core).
