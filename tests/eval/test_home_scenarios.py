@@ -63,6 +63,9 @@ def test_the_person_turning_back_in_the_corridor_is_not_walked_into(monkeypatch)
 
 #: Apartments per drive of the slow acceptance test (``RLDWA_APARTMENTS=4`` tries it on a few).
 APARTMENTS = int(os.environ.get("RLDWA_APARTMENTS", "500"))
+#: Seeds per scenario file of the slow scenario-file test (``RLDWA_SCENARIO_SEEDS``; 21 since
+#: the thirteenth session: seeds 0-6 alone passed 56 of 56 with a policy that fails 3 of 168).
+SCENARIO_SEEDS = int(os.environ.get("RLDWA_SCENARIO_SEEDS", "21"))
 #: Worker processes of the slow tests (``RLDWA_JOBS``; default: every core).
 JOBS = int(os.environ.get("RLDWA_JOBS", str(os.cpu_count() or 1)))
 
@@ -87,7 +90,7 @@ def _episodes(jobs: list[tuple[str, int, str]]) -> list:
 @pytest.mark.parametrize("controller", ["omni-rl", "omni-p", "diff"])
 def test_every_scenario_file(controller: str) -> None:
     names = [n for n in list_scenarios() if n != "random"]
-    ms = _episodes([(n, seed, controller) for n in names for seed in range(7)])
+    ms = _episodes([(n, seed, controller) for n in names for seed in range(SCENARIO_SEEDS)])
     print(f"\n{controller}: {follow_summary(ms)}")
     if controller == "omni-rl":
         for m in ms:
