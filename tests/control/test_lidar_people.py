@@ -373,3 +373,32 @@ def test_the_hand_over_to_the_scan_track_keeps_the_camera_s_offset(monkeypatch) 
     assert f.target_track is not None and abs(f._scan_offset[0] + 0.2) < 0.05
     monkeypatch.setattr(PersonFollower, "_learn_offset", lambda self, at: None)
     assert _hand_over_velocity_error(PersonFollower(_room(), Config(), "omni")) > 0.2
+
+
+def _along_the_wall(tracker: LidarPeopleTracker, rng) -> float | None:
+    """The robot stands 0.75 m from a wall; a person 0.03 m off it walks along it at the robot
+    at 0.7 m/s from 2.5 m ahead. Seen this nearly along the wall, their returns and the wall's
+    join into one segment wider than a person. Returns when they were first reported, s."""
+    y = 6.0 - 0.05 - PERSON_R - 0.03  # the wall's face is at 5.95
+    first = None
+    for k in range(17):
+        t = 0.1 * k
+        tracker.update(_scan(_room(), (3.0, 5.2, 0.0), t, [(5.5 - 0.7 * t, y)], rng),
+                       Odometry(3.0, 5.2, 0.0, stamp=t))
+        if first is None and len(tracker.states(t)):
+            first = t
+    return first
+
+
+def test_someone_walking_along_a_wall_is_reported_though_their_segment_joins_it(rng) -> None:
+    """Only the segment's block of moving returns tells the person from the wall (``real``
+    random-760: the lost target walked along a wall at the searching robot)."""
+    tr = LidarPeopleTracker()
+    first = _along_the_wall(tr, rng)
+    rows = tr.states(1.6)
+    assert first is not None and rows.shape == (1, 4)
+    np.testing.assert_allclose(rows[0, :2], (5.5 - 0.7 * 1.6, 5.67), atol=0.2)
+    assert rows[0, 2] < -0.4
+    plain = LidarPeopleTracker()  # without the moving blocks nobody is reported
+    plain._with_moving_blocks = lambda pts, mv, st, ln, c, w, runs: (st, ln, w, runs)  # type: ignore[method-assign]
+    assert _along_the_wall(plain, rng) is None

@@ -10,7 +10,12 @@ occupancy-based moving-object detection), once per new scan:
 
 1. the returns within ``max_range`` are placed in the map frame with the odometry pose and split
    into segments where consecutive returns lie more than ``cluster_gap`` apart; segments of at
-   least ``min_points`` returns and at most ``max_width`` m end to end are candidates;
+   least ``min_points`` returns and at most ``max_width`` m end to end are candidates. A person
+   who walks beside a wall or furniture merges with it into one wider segment; there each block
+   of consecutive *moving* returns (step 2; one static return inside a block does not split
+   it) of at least ``min_points`` returns and at most ``max_width`` m is a candidate of its own
+   (measured, ``real`` random-760: the lost target walked along a wall at the searching robot
+   inside a 2.1 m segment for 0.95 s and was reported 0.46 m away, 8 contact steps);
 2. a candidate is *moving* when at least ``min_moving`` of its returns lie where an earlier scan
    (the newest at least ``lag`` s old, or the newest at least ``long_lag`` s old, each placed
    with its own odometry pose) saw free space: the
@@ -282,6 +287,8 @@ class LidarPeopleTracker:
         count, width = lidar_kernels.run_stats(pts, moving, starts, lengths)
         runs = lidar_kernels.candidate_runs(lengths, count, width, self.min_points,
                                             self.min_moving, self.max_width)
+        starts, lengths, width, runs = self._with_moving_blocks(pts, moving, starts, lengths,
+                                                                count, width, runs)
         return self._centres(pts, starts, lengths, width, runs, pose)
 
     def detect_reference(self, scan: LaserScan, odom: Odometry) -> np.ndarray:
@@ -297,7 +304,43 @@ class LidarPeopleTracker:
         count, width = lidar_kernels.run_stats(pts, moving, starts, lengths)
         keep = (lengths >= self.min_points) & (count >= self.min_moving) & (
             width <= self.max_width)
-        return self._centres(pts, starts, lengths, width, np.flatnonzero(keep), pose)
+        starts, lengths, width, runs = self._with_moving_blocks(
+            pts, moving, starts, lengths, count, width, np.flatnonzero(keep))
+        return self._centres(pts, starts, lengths, width, runs, pose)
+
+    def _with_moving_blocks(self, pts: np.ndarray, moving: np.ndarray, starts: np.ndarray,
+                            lengths: np.ndarray, count: np.ndarray, width: np.ndarray,
+                            runs: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Step 1's moving blocks inside segments wider than ``max_width``, appended to the runs
+        ``(starts, lengths, width)`` and to the candidate indices ``runs`` (module docstring).
+        NumPy (a wide segment with moving returns is rare)."""
+        m = len(pts)
+        wide = np.flatnonzero((width > self.max_width) & (count >= self.min_moving))
+        extra: list[tuple[int, int, float]] = []
+        for r in wide:
+            idx = (starts[r] + np.arange(lengths[r])) % m
+            mv = np.asarray(moving, dtype=bool)[idx]
+            # close one-return holes, then take the maximal runs of moving returns
+            filled = mv.copy()
+            filled[1:-1] |= mv[:-2] & mv[2:]
+            edges = np.diff(np.concatenate(([0], filled.astype(np.int8), [0])))
+            for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1),
+                            strict=True):
+                if b - a < self.min_points:
+                    continue
+                i0, i1 = idx[a], idx[b - 1]
+                w = float(np.hypot(*(pts[i1] - pts[i0])))
+                if w <= self.max_width:
+                    extra.append((int(i0), int(b - a), w))
+        if not extra:
+            return starts, lengths, width, runs
+        e = np.array(extra, dtype=float)
+        n = len(starts)
+        return (np.concatenate((starts, e[:, 0].astype(np.int64))),
+                np.concatenate((lengths, e[:, 1].astype(np.int64))),
+                np.concatenate((width, e[:, 2])),
+                np.concatenate((np.asarray(runs, dtype=np.int64), n + np.arange(len(e)))))
 
     @staticmethod
     def _centres(pts: np.ndarray, starts: np.ndarray, lengths: np.ndarray, width: np.ndarray,
