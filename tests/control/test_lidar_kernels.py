@@ -145,3 +145,23 @@ def test_velocity_fit_equals_numpy(n, seed, scale, zeros) -> None:
     got, want = lidar_kernels.velocity_fit(ts, xs), velocity_fit_reference(ts, xs)
     assert np.array_equal(got, want, equal_nan=True)
     assert np.array_equal(np.signbit(got), np.signbit(want))
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 120), st.floats(0.05, 0.6),
+       st.floats(0.0, 1.0))
+def test_moving_blocks_equal_their_reference(seed: int, m: int, gap: float,
+                                             p_moving: float) -> None:
+    rng = np.random.default_rng(seed)
+    # a ring of returns with gaps, as a scan gives: steps of 2-30 cm, some jumps
+    steps = rng.uniform(0.02, 0.3, (m, 2)) * rng.choice([-1.0, 1.0], (m, 2))
+    pts = np.ascontiguousarray(np.cumsum(steps, axis=0))
+    moving = rng.random(m) < p_moving
+    tr = LidarPeopleTracker()
+    starts, lengths = lidar_kernels.segment_runs(pts, gap)
+    count, width = lidar_kernels.run_stats(pts, moving, starts, lengths)
+    got = lidar_kernels.moving_blocks(pts, moving, starts, lengths, count, width,
+                                      tr.min_points, tr.min_moving, tr.max_width)
+    want = tr.moving_blocks_reference(pts, moving, starts, lengths, count, width)
+    for g, w in zip(got, want, strict=True):
+        assert g.shape == w.shape and np.array_equal(g, w)

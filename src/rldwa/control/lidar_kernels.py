@@ -83,6 +83,52 @@ def candidate_runs(lengths: np.ndarray, count: np.ndarray, width: np.ndarray, mi
 
 
 @njit_cached(error_model="numpy")
+def moving_blocks(points: np.ndarray, moving: np.ndarray, starts: np.ndarray,
+                  lengths: np.ndarray, count: np.ndarray, width: np.ndarray, min_points: int,
+                  min_moving: int, max_width: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Blocks of consecutive moving returns inside the runs wider than ``max_width`` with at
+    least ``min_moving`` moving returns: ``(start, length, width)`` of each block of at least
+    ``min_points`` returns and at most ``max_width`` m end to end, where one static return
+    between two moving ones does not split a block (``LidarPeopleTracker``'s step 1;
+    :meth:`~rldwa.control.lidar_people.LidarPeopleTracker.moving_blocks_reference`)."""
+    m = points.shape[0]
+    n_max = 0
+    for r in range(starts.shape[0]):
+        n_max += lengths[r] // 2 + 1
+    bs = np.empty(n_max, np.int64)
+    bl = np.empty(n_max, np.int64)
+    bw = np.empty(n_max)
+    k = 0
+    for r in range(starts.shape[0]):
+        if not (width[r] > max_width and count[r] >= min_moving):
+            continue
+        n = lengths[r]
+        a = -1
+        for j in range(n + 1):
+            on = False
+            if j < n:
+                i = (starts[r] + j) % m
+                on = moving[i]
+                if not on and 0 < j < n - 1:  # a one-return hole between two moving ones
+                    on = moving[(starts[r] + j - 1) % m] and moving[(starts[r] + j + 1) % m]
+            if on and a < 0:
+                a = j
+            elif not on and a >= 0:
+                if j - a >= min_points:
+                    i0 = (starts[r] + a) % m
+                    i1 = (starts[r] + j - 1) % m
+                    w = math.hypot(points[i1, 0] - points[i0, 0], points[i1, 1] - points[i0, 1])
+                    if w <= max_width:
+                        bs[k] = i0
+                        bl[k] = j - a
+                        bw[k] = w
+                        k += 1
+                a = -1
+    return bs[:k].copy(), bl[:k].copy(), bw[:k].copy()
+
+
+@njit_cached(error_model="numpy")
 def free_before_bearing(bearing: np.ndarray, theta: float, angle_min: float, rng: np.ndarray,
                         r_old: np.ndarray, increment: float, full: bool,
                         free_margin: float) -> np.ndarray:
@@ -208,5 +254,6 @@ def velocity_fit(ts: np.ndarray, xs: np.ndarray) -> np.ndarray:
     return v
 
 
-__all__ = ["candidate_runs", "free_before", "free_before_bearing", "offsets", "run_stats",
+__all__ = ["candidate_runs", "free_before", "free_before_bearing", "moving_blocks", "offsets",
+           "run_stats",
            "segment_runs", "velocity_fit", "within_range"]

@@ -304,8 +304,10 @@ class LidarPeopleTracker:
         count, width = lidar_kernels.run_stats(pts, moving, starts, lengths)
         keep = (lengths >= self.min_points) & (count >= self.min_moving) & (
             width <= self.max_width)
-        starts, lengths, width, runs = self._with_moving_blocks(
-            pts, moving, starts, lengths, count, width, np.flatnonzero(keep))
+        bs, bl, bw = self.moving_blocks_reference(pts, moving, starts, lengths, count, width)
+        runs = np.concatenate((np.flatnonzero(keep), len(starts) + np.arange(len(bs))))
+        starts, lengths = np.concatenate((starts, bs)), np.concatenate((lengths, bl))
+        width = np.concatenate((width, bw))
         return self._centres(pts, starts, lengths, width, runs, pose)
 
     def _with_moving_blocks(self, pts: np.ndarray, moving: np.ndarray, starts: np.ndarray,
@@ -313,8 +315,23 @@ class LidarPeopleTracker:
                             runs: np.ndarray
                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Step 1's moving blocks inside segments wider than ``max_width``, appended to the runs
-        ``(starts, lengths, width)`` and to the candidate indices ``runs`` (module docstring).
-        NumPy (a wide segment with moving returns is rare)."""
+        ``(starts, lengths, width)`` and to the candidate indices ``runs`` (module docstring;
+        compiled: :func:`rldwa.control.lidar_kernels.moving_blocks`)."""
+        bs, bl, bw = lidar_kernels.moving_blocks(
+            pts, np.ascontiguousarray(moving, dtype=np.bool_), starts, lengths, count, width,
+            self.min_points, self.min_moving, self.max_width)
+        if len(bs) == 0:
+            return starts, lengths, width, runs
+        n = len(starts)
+        return (np.concatenate((starts, bs)), np.concatenate((lengths, bl)),
+                np.concatenate((width, bw)),
+                np.concatenate((np.asarray(runs, dtype=np.int64), n + np.arange(len(bs)))))
+
+    def moving_blocks_reference(self, pts: np.ndarray, moving: np.ndarray, starts: np.ndarray,
+                                lengths: np.ndarray, count: np.ndarray, width: np.ndarray
+                                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """NumPy statement of :func:`rldwa.control.lidar_kernels.moving_blocks`:
+        ``(start, length, width)`` of each moving block."""
         m = len(pts)
         wide = np.flatnonzero((width > self.max_width) & (count >= self.min_moving))
         extra: list[tuple[int, int, float]] = []
@@ -333,14 +350,8 @@ class LidarPeopleTracker:
                 w = float(np.hypot(*(pts[i1] - pts[i0])))
                 if w <= self.max_width:
                     extra.append((int(i0), int(b - a), w))
-        if not extra:
-            return starts, lengths, width, runs
-        e = np.array(extra, dtype=float)
-        n = len(starts)
-        return (np.concatenate((starts, e[:, 0].astype(np.int64))),
-                np.concatenate((lengths, e[:, 1].astype(np.int64))),
-                np.concatenate((width, e[:, 2])),
-                np.concatenate((np.asarray(runs, dtype=np.int64), n + np.arange(len(e)))))
+        e = np.array(extra, dtype=float).reshape(-1, 3)
+        return e[:, 0].astype(np.int64), e[:, 1].astype(np.int64), e[:, 2]
 
     @staticmethod
     def _centres(pts: np.ndarray, starts: np.ndarray, lengths: np.ndarray, width: np.ndarray,
