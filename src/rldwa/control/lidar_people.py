@@ -304,10 +304,9 @@ class LidarPeopleTracker:
         count, width = lidar_kernels.run_stats(pts, moving, starts, lengths)
         keep = (lengths >= self.min_points) & (count >= self.min_moving) & (
             width <= self.max_width)
-        bs, bl, bw = self.moving_blocks_reference(pts, moving, starts, lengths, count, width)
-        runs = np.concatenate((np.flatnonzero(keep), len(starts) + np.arange(len(bs))))
-        starts, lengths = np.concatenate((starts, bs)), np.concatenate((lengths, bl))
-        width = np.concatenate((width, bw))
+        blocks = self.moving_blocks_reference(pts, moving, starts, lengths, count, width)
+        starts, lengths, width, runs = self._append_blocks(starts, lengths, width,
+                                                           np.flatnonzero(keep), blocks)
         return self._centres(pts, starts, lengths, width, runs, pose)
 
     def _with_moving_blocks(self, pts: np.ndarray, moving: np.ndarray, starts: np.ndarray,
@@ -317,9 +316,18 @@ class LidarPeopleTracker:
         """Step 1's moving blocks inside segments wider than ``max_width``, appended to the runs
         ``(starts, lengths, width)`` and to the candidate indices ``runs`` (module docstring;
         compiled: :func:`rldwa.control.lidar_kernels.moving_blocks`)."""
-        bs, bl, bw = lidar_kernels.moving_blocks(
+        blocks = lidar_kernels.moving_blocks(
             pts, np.ascontiguousarray(moving, dtype=np.bool_), starts, lengths, count, width,
             self.min_points, self.min_moving, self.max_width)
+        return self._append_blocks(starts, lengths, width, runs, blocks)
+
+    @staticmethod
+    def _append_blocks(starts: np.ndarray, lengths: np.ndarray, width: np.ndarray,
+                       runs: np.ndarray, blocks: tuple[np.ndarray, np.ndarray, np.ndarray]
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The runs with the moving ``blocks`` ``(start, length, width)`` appended, and the
+        candidate indices ``runs`` with theirs."""
+        bs, bl, bw = blocks
         if len(bs) == 0:
             return starts, lengths, width, runs
         n = len(starts)
@@ -334,10 +342,11 @@ class LidarPeopleTracker:
         ``(start, length, width)`` of each moving block."""
         m = len(pts)
         wide = np.flatnonzero((width > self.max_width) & (count >= self.min_moving))
+        moving = np.asarray(moving, dtype=bool)
         extra: list[tuple[int, int, float]] = []
         for r in wide:
             idx = (starts[r] + np.arange(lengths[r])) % m
-            mv = np.asarray(moving, dtype=bool)[idx]
+            mv = moving[idx]
             # close one-return holes, then take the maximal runs of moving returns
             filled = mv.copy()
             filled[1:-1] |= mv[:-2] & mv[2:]

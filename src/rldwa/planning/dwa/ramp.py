@@ -130,7 +130,8 @@ class RampTrajectoryGenerator(TrajectoryGenerator):
         return out
 
     def rollout_ramp_reference(self, pose: np.ndarray, velocity: np.ndarray,
-                     twists: np.ndarray, brake: np.ndarray | None = None) -> np.ndarray:
+                               twists: np.ndarray, brake: np.ndarray | None = None
+                               ) -> np.ndarray:
         """NumPy reference of :meth:`rollout_ramp` (the midpoint rule over ``dt / 2`` substeps as
         array operations)."""
         p = np.asarray(pose, dtype=float).reshape(3)
@@ -167,11 +168,9 @@ class RampTrajectoryGenerator(TrajectoryGenerator):
         v = np.asarray(velocity, dtype=float).reshape(3).copy()
         if self._mode == 0:
             v[2] = _finite_or_zero(omega)
-        if len(self.brakes) == 1:
-            return Trajectories(tw, self.rollout_ramp(pose, v, tw), self.times,
-                                np.asarray(pose, float))
-        tw = np.repeat(tw, len(self.brakes), axis=0)
-        brake = np.tile(self.brakes, len(tw) // len(self.brakes))
+        k = len(self.brakes)
+        brake = np.tile(self.brakes, len(tw))
+        tw = np.repeat(tw, k, axis=0) if k > 1 else tw
         return Trajectories(tw, self.rollout_ramp(pose, v, tw, brake), self.times,
                             np.asarray(pose, float))
 
