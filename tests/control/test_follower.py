@@ -254,3 +254,23 @@ def test_two_false_detections_a_second_apart_do_not_confirm_a_jump() -> None:
     est.update(PersonMeasurement(3.01, 1.0, t + 5.0 + dt))
     e = est.estimate(t + 5.0 + dt)
     assert math.hypot(e.x - 3.01, e.y - 1.0) < 0.05
+
+
+def test_a_confirmed_jump_restarts_the_track_instead_of_becoming_a_velocity() -> None:
+    """random-421: the person walking +x at 0.5 m/s turns back unseen and is measured again
+    0.8-0.9 m behind the extrapolated estimate (two frames, inside the 1.5 m gate). Blended in
+    (``alpha``, then ``beta r / dt``), the wrong prediction and its velocity lived on: here
+    0.85 m off 1 s later, still walking on at 0.43 m/s; in random-421, with more frames, the
+    residual became -1.4 m/s and the estimate, unseen again, ran onto a walker behind the
+    person. Restarted, it stays where the person was measured."""
+    dt = 1.0 / 30.0
+    est = TargetEstimator()
+    t = _walk(est, 60, dt, v=0.5)  # 2 s, seen every frame
+    t_back = t + 1.2  # unseen 1.2 s: on for 0.4 s, then back for 0.8 s
+    x_back = 0.5 * t + 0.5 * 0.4 - 0.5 * 0.8
+    pred = est.estimate(t_back)
+    assert pred.x - x_back > 0.6  # the extrapolation ran on
+    est.update(PersonMeasurement(x_back, 0.0, t_back))
+    est.update(PersonMeasurement(x_back - 0.01, 0.0, t_back + dt))  # confirmed
+    e = est.estimate(t_back + dt + 1.0)  # unseen again for 1 s
+    assert abs(e.x - (x_back - 0.01)) < 0.1 and abs(e.vx) < 0.1

@@ -204,20 +204,28 @@ def test_the_target_is_handed_over_to_its_lidar_track_when_the_camera_loses_them
 
 def _lost_with_a_walker(follower: PersonFollower, start: tuple[float, float], person,
                         walker, seen_until: float, duration: float,
-                        camera_sees_walker: bool) -> tuple[float, float]:
+                        camera_sees_walker: bool | tuple[float, float],
+                        unseen=None) -> tuple[float, float]:
     """The robot starts at ``start`` facing +x and executes the follower's commands; the scan
-    sees the person ``person(t)`` and the walker ``walker(t)``; the camera measures the person
-    until ``seen_until`` s (and the walker throughout when ``camera_sees_walker``). Returns the
-    estimate's distance from the person and from the walker at ``duration`` s, m."""
+    sees the person ``person(t)``, the walker ``walker(t)`` and ``unseen(t)`` (a walker the
+    camera never sees); the camera measures the person until ``seen_until`` s, and the walker
+    throughout when ``camera_sees_walker`` is True, or in its ``(from, to)`` s. Returns the
+    estimate's distance from the person and from the walker (``unseen`` if given) at
+    ``duration`` s, m."""
     grid, dt = follower.navigator.costmap.grid, 0.05
     (x, y), th = start, 0.0
     for k in range(int(duration / dt) + 1):
         t = dt * k
         p, w = person(t), walker(t)
         seen = PersonMeasurement(*p, stamp=t) if t < seen_until else None
-        others = (PersonMeasurement(*w, stamp=t),) if camera_sees_walker else ()
+        view = camera_sees_walker
+        sees = view if isinstance(view, bool) else view[0] <= t < view[1]
+        others = (PersonMeasurement(*w, stamp=t),) if sees else ()
+        discs = [p, w] if unseen is None else [p, w, unseen(t)]
+        if unseen is not None:
+            w = unseen(t)
         out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
-                                          _scan(grid, (x, y, th), t, [p, w]), seen, others))
+                                          _scan(grid, (x, y, th), t, discs), seen, others))
         c = out.command
         x += (c.vx * math.cos(th) - c.vy * math.sin(th)) * dt
         y += (c.vx * math.sin(th) + c.vy * math.cos(th)) * dt
@@ -262,6 +270,50 @@ def test_a_new_track_behind_the_lost_target_s_way_is_not_adopted(monkeypatch) ->
     monkeypatch.setattr(follower, "ADOPT_SLACK", 100.0)  # the prediction's gate off
     to_target, to_walker = _walker_from_behind(PersonFollower(_room(), Config(), "omni"))
     assert to_walker < 0.5 < 2.0 < to_target  # the walker's track is adopted: a switch
+
+
+def _walker_seen_briefly(follower: PersonFollower) -> tuple[float, float]:
+    """The camera measures a person walking straight away from the robot (no moving scan
+    track) until 1.2 s; a walker standing ahead to the left starts at 1.3 s toward the robot,
+    seen by the camera until 1.7 s only (they leave its view), their scan track within reach
+    of the lost person's way. Returns the estimate's distance from the person and from the
+    walker at 2.6 s, m."""
+    return _lost_with_a_walker(follower, (2.0, 3.0), lambda t: (3.5 + 0.6 * t, 3.0),
+                               lambda t: (5.6 - 0.8 * max(0.0, t - 1.3), 4.0), 1.2, 2.6,
+                               (1.3, 1.7))
+
+
+def test_a_track_the_camera_saw_as_someone_else_stays_someone_else(monkeypatch) -> None:
+    """random-80: the walker's track was adopted once the camera's view of them was 0.5 s
+    old (``OTHER_SEEN``); the track keeps the identity the camera gave it."""
+    to_target, to_walker = _walker_seen_briefly(PersonFollower(_room(), Config(), "omni"))
+    assert to_target < 0.5 < 1.0 < to_walker
+    monkeypatch.setattr(PersonFollower, "_tag_others", lambda self, others: None)  # no memory
+    to_target, to_walker = _walker_seen_briefly(PersonFollower(_room(), Config(), "omni"))
+    assert to_walker < 0.5 < 1.0 < to_target  # the walker's track is adopted: a switch
+
+
+def _lost_behind_a_walker(follower: PersonFollower) -> tuple[float, float]:
+    """The camera measures a person walking straight away from the robot until 1.2 s, then
+    a walker it sees steps in between (walking the same way, 1 m in front of the robot); a
+    walker the camera never sees starts at 1.3 s beside the robot, within reach of the lost
+    person's way. Returns the estimate's distance from the person and from the unseen walker
+    at 2.6 s, m."""
+    return _lost_with_a_walker(
+        follower, (2.0, 3.0), lambda t: (3.5 + 0.6 * t, 3.0),
+        lambda t: (3.2 + 0.6 * t, 3.05) if t >= 1.2 else (3.9, 4.6), 1.2, 2.6, (1.2, 9.0),
+        unseen=lambda t: (3.9 - 0.8 * max(0.0, t - 1.3), 1.8))
+
+
+def test_no_track_elsewhere_is_adopted_while_someone_in_view_hides_the_target(
+        monkeypatch) -> None:
+    """random-477: the camera lost the target behind a walker it saw, and a track 1.4 m away
+    outside its view, of another walker, was adopted as the target."""
+    to_target, to_unseen = _lost_behind_a_walker(PersonFollower(_room(), Config(), "omni"))
+    assert to_target < 0.6 < 1.0 < to_unseen
+    monkeypatch.setattr(PersonFollower, "_hidden_by_other", lambda self, inp, others: False)
+    to_target, to_unseen = _lost_behind_a_walker(PersonFollower(_room(), Config(), "omni"))
+    assert to_unseen < 0.5 < 1.0 < to_target  # the unseen walker's track is adopted
 
 
 def _walk_across(follower: PersonFollower, duration: float, camera) -> Iterator[tuple]:

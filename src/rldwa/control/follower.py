@@ -88,6 +88,10 @@ VETO_FOR = 0.3
 #: While searching, the camera turns toward the nearest moving LiDAR track within this distance
 #: (m) that is not someone the camera sees (``OTHER_SEEN``): it may be the target.
 LOOK_WITHIN = 4.0
+#: Half the shoulder width of an adult, m (biacromial breadth ~0.41 m for men and ~0.37 m for
+#: women: ANSUR II, Gordon et al. 2014): two people overlap in the camera's view when their
+#: centres' offset across the line of sight is below the sum of their projected half widths.
+BODY_HALF_WIDTH = 0.2
 #: Navigator statuses after which a search goal counts as unreachable.
 UNREACHABLE = ("no_path", "start_blocked", "invalid_input", "invalid_goal")
 
@@ -204,6 +208,7 @@ class PersonFollower:
         self._camera_v = np.zeros(2)
         self._veto_t = math.inf
         self.target_track: int | None = None
+        self._not_target: set[int] = set()
         self._offset_track: int | None = None
         self._scan_offset = np.zeros(2)
         self._offset_n = 0
@@ -322,6 +327,8 @@ class PersonFollower:
         (h3-crossing: a walker crossing in front of the target was adopted otherwise). The
         estimator's jump rule still applies to these measurements."""
         f = self.target
+        others = self.others.states(inp.time, OTHER_SEEN)[:, :2]
+        self._tag_others(others)
         if inp.person is not None and f.last_seen is not None \
                 and abs(f.last_seen - float(inp.person.stamp)) < 1e-9:
             self._camera_t = f.last_seen
@@ -331,6 +338,8 @@ class PersonFollower:
                 self._camera_v = np.array([at.vx, at.vy])
                 self.target_track = self.lidar_people.nearest(np.array([now.x, now.y]),
                                                               inp.time, LINK_GATE)
+                if self.target_track is not None:  # the camera measures the target on it
+                    self._not_target.discard(self.target_track)
                 self._learn_offset(at)
             return
         since = inp.time - self._camera_t
@@ -338,12 +347,9 @@ class PersonFollower:
             return
         if self.target_track is not None and self.lidar_people.last(self.target_track) is None:
             self.target_track = None  # the track ended (a person walking straight away)
-        others = self.others.states(inp.time, OTHER_SEEN)[:, :2]
 
         def someone_else(track_id: int) -> bool:
-            row = self.lidar_people.last(track_id)
-            return row is not None and len(others) > 0 and bool(
-                (np.hypot(others[:, 0] - row[0], others[:, 1] - row[1]) <= LINK_GATE).any())
+            return track_id in self._not_target
 
         def on_their_way(track_id: int) -> bool:  # within reach of the prediction
             row = self.lidar_people.last(track_id)
@@ -354,7 +360,8 @@ class PersonFollower:
             reach = LINK_GATE + (2.0 * float(np.hypot(*self._camera_v)) + ADOPT_SLACK) * s
             return float(np.hypot(row[0] - pred[0], row[1] - pred[1])) <= reach
 
-        if self.target_track is None and since <= ADOPT_WITHIN:
+        if self.target_track is None and since <= ADOPT_WITHIN \
+                and not self._hidden_by_other(inp, others):
             near = [i for i in self.lidar_people.moving_within(
                 self._camera_xy, LINK_GATE + self.config.target.max_speed * since,
                 born_after=self._camera_t) if not someone_else(i) and on_their_way(i)]
@@ -365,6 +372,45 @@ class PersonFollower:
         if row is not None and row[2] > f.last_seen:
             off = self._scan_offset if self._offset_track == self.target_track else (0.0, 0.0)
             f.update(PersonMeasurement(row[0] + off[0], row[1] + off[1], row[2]))
+
+    def _hidden_by_other(self, inp: FollowerInput, others: np.ndarray) -> bool:
+        """Whether someone the camera saw (``others`` (K, 2), m, seen within ``OTHER_SEEN`` s)
+        stands between the robot and the target's estimate, across the line of sight within
+        the sum of their projected half widths (``BODY_HALF_WIDTH`` each): then the camera's
+        silence is explained, the target is behind them, and no LiDAR track elsewhere is
+        adopted as the target (``real`` random-477, omni-rl: the target walked on behind a
+        walker in the camera's view, and a track 1.4 m away outside the view, of another
+        walker, was adopted otherwise)."""
+        est = self.target.estimate(inp.time)
+        odom = inp.odom
+        if est is None or odom is None or not len(others):
+            return False
+        r = np.array([odom.x, odom.y])
+        u = np.array([est.x, est.y]) - r
+        rt = float(np.hypot(*u))
+        if rt < 1e-6:
+            return False
+        u /= rt
+        rel = others - r
+        along = rel @ u
+        across = np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0])
+        reach = BODY_HALF_WIDTH * (1.0 + along / rt)
+        return bool(((along > 0.0) & (along < rt) & (across < reach)).any())
+
+    def _tag_others(self, others: np.ndarray) -> None:
+        """Remember the moving LiDAR tracks within ``LINK_GATE`` of a person the camera saw
+        (``others`` (K, 2), m, map frame, seen within ``OTHER_SEEN`` s) as someone else for as
+        long as the track lives (until the camera measures the target on it).
+
+        The scan's track carries that identity on after the camera's view of them has gone
+        stale: ``real`` random-80, omni-rl: a walker coming at the robot hid the target from
+        the camera, which saw the walker until 0.5 s before the hand-over; the walker's track,
+        no longer near anyone the camera saw recently, was adopted as the target (a switch)."""
+        if len(others):
+            for xy in others:
+                self._not_target.update(self.lidar_people.moving_within(xy, LINK_GATE))
+        if len(self._not_target) > 64:  # forget the dropped tracks' ids
+            self._not_target &= self.lidar_people.track_ids()
 
     def _learn_offset(self, at: TargetEstimate) -> None:
         """Follow ``OFFSET_GAIN``'s camera - scan offset of the linked track with the estimate

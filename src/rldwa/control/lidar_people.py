@@ -474,6 +474,10 @@ class LidarPeopleTracker:
                 if tr.moved and tr.born > born_after
                 and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
 
+    def track_ids(self) -> set[int]:
+        """Ids of the tracks alive (moved or not)."""
+        return {tr.id for tr in self._tracks}
+
     def predicted(self, track_id: int, time: float) -> np.ndarray | None:
         """Position (2,) of track ``track_id`` predicted to ``time`` (s) with its velocity, m;
         None once the track is dropped."""

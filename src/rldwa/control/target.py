@@ -22,6 +22,14 @@ After a gap in the measurements, one farther from the prediction than a person m
 ``FRAME_GAP`` needs the same confirmation: a single frame can move the estimate only by what
 one frame can explain.
 
+A confirmed jump restarts the filter at the newest measurement with zero velocity, also inside
+``gate``: the measurements showed the prediction wrong by more than motion explains, and its
+velocity with it. Blending it in instead (``x^- + alpha r``, and ``beta r / dt`` at the frame
+period on the next frames) turned the jump into a velocity: ``real`` random-421, omni-rl: the
+target turned back unseen, was measured again 0.9 m behind the extrapolated estimate, and the
+correction made the estimate run back at 1.4 m/s; unseen again 0.1 s later, it ran onto a
+walker 1.4 m behind the target (a target switch).
+
 While the person is unseen the estimate is extrapolated with the last velocity for at most
 ``predict_horizon`` seconds and then held, so a person who disappears behind a door is still
 approached; after the follower's ``detection_timeout`` the estimate is considered lost.
@@ -150,10 +158,10 @@ class TargetEstimator:
             return
         pred = self._x + self._v * min(dt, self.predict_horizon)
         r = zx - pred
-        gate = self.motion_gate(dt)
         dist = float(np.hypot(*r))
         # the gate of one FRAME_GAP is at most the gate of the whole gap (both `gate` when fixed)
-        if dist > self.motion_gate(min(dt, FRAME_GAP)) or dt > self.predict_horizon:
+        jumped = dist > self.motion_gate(min(dt, FRAME_GAP)) or dt > self.predict_horizon
+        if jumped:
             t = float(z.stamp)
             chain = self._jumps
             if chain and (t - chain[0][0] > CONFIRM_WITHIN or t - chain[-1][0] > CONFIRM_GAP
@@ -164,7 +172,7 @@ class TargetEstimator:
             if len(chain) < CONFIRM_HITS:
                 return  # unconfirmed: a false detection until enough agree
         self._jumps.clear()
-        if dist > gate or dt > self.predict_horizon:
+        if jumped:  # confirmed: the old state was wrong, its velocity too (module docstring)
             self._x, self._v = zx, np.zeros(2)
         elif dt > 0:
             self._x = pred + self.alpha * r
