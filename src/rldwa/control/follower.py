@@ -336,10 +336,7 @@ class PersonFollower:
             if at is not None and now is not None:
                 self._camera_xy = np.array([at.x, at.y])
                 self._camera_v = np.array([at.vx, at.vy])
-                self.target_track = self.lidar_people.nearest(np.array([now.x, now.y]),
-                                                              inp.time, LINK_GATE)
-                if self.target_track is not None:  # the camera measures the target on it
-                    self._not_target.discard(self.target_track)
+                self.target_track = self._link(np.array([now.x, now.y]), inp.time, others)
                 self._learn_offset(at)
             return
         since = inp.time - self._camera_t
@@ -397,8 +394,26 @@ class PersonFollower:
         reach = BODY_HALF_WIDTH * (1.0 + along / rt)
         return bool(((along > 0.0) & (along < rt) & (across < reach)).any())
 
+    def _link(self, xy: np.ndarray, time: float, others: np.ndarray) -> int | None:
+        """The LiDAR track of the target the camera has just measured at ``xy`` (m, its
+        estimate now): the track nearest it within ``LINK_GATE``, unless someone the camera saw
+        (``others`` (K, 2), m) is nearer that track than the target (it is theirs: ``real``
+        random-98, omni-rl: a walker's track 0.5 m from the target was linked, and fed the
+        estimate once the camera lost the target). Linked, the track is the target's, whatever
+        it was tagged before."""
+        track = self.lidar_people.nearest(xy, time, LINK_GATE)
+        if track is None:
+            return None
+        row = self.lidar_people.last(track)
+        if row is not None and len(others):
+            d_other = float(np.hypot(others[:, 0] - row[0], others[:, 1] - row[1]).min())
+            if d_other < math.hypot(xy[0] - row[0], xy[1] - row[1]):
+                return None
+        self._not_target.discard(track)
+        return track
+
     def _tag_others(self, others: np.ndarray) -> None:
-        """Remember the moving LiDAR tracks within ``LINK_GATE`` of a person the camera saw
+        """Remember the LiDAR tracks within ``LINK_GATE`` of a person the camera saw
         (``others`` (K, 2), m, map frame, seen within ``OTHER_SEEN`` s) as someone else for as
         long as the track lives (until the camera measures the target on it).
 
@@ -408,7 +423,7 @@ class PersonFollower:
         no longer near anyone the camera saw recently, was adopted as the target (a switch)."""
         if len(others):
             for xy in others:
-                self._not_target.update(self.lidar_people.moving_within(xy, LINK_GATE))
+                self._not_target.update(self.lidar_people.tracks_within(xy, LINK_GATE))
         if len(self._not_target) > 64:  # forget the dropped tracks' ids
             self._not_target &= self.lidar_people.track_ids()
 

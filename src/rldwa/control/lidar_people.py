@@ -474,6 +474,13 @@ class LidarPeopleTracker:
                 if tr.moved and tr.born > born_after
                 and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
 
+    def tracks_within(self, xy: np.ndarray, radius: float) -> list[int]:
+        """Ids of the tracks (moved or not) whose latest position lies within ``radius`` m of
+        ``xy`` (m, map frame)."""
+        xy = self._to_local(xy)
+        return [tr.id for tr in self._tracks
+                if float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
+
     def track_ids(self) -> set[int]:
         """Ids of the tracks alive (moved or not)."""
         return {tr.id for tr in self._tracks}
