@@ -397,10 +397,8 @@ class PersonFollower:
     def _link(self, xy: np.ndarray, time: float, others: np.ndarray) -> int | None:
         """The LiDAR track of the target the camera has just measured at ``xy`` (m, its
         estimate now): the track nearest it within ``LINK_GATE``, unless someone the camera saw
-        (``others`` (K, 2), m) is nearer that track than the target (it is theirs: ``real``
-        random-98, omni-rl: a walker's track 0.5 m from the target was linked, and fed the
-        estimate once the camera lost the target). Linked, the track is the target's, whatever
-        it was tagged before."""
+        (``others`` (K, 2), m) is nearer that track than the target: it is theirs, seen in the
+        same frame. Linked, the track is the target's, whatever it was tagged before."""
         track = self.lidar_people.nearest(xy, time, LINK_GATE)
         if track is None:
             return None
@@ -420,7 +418,11 @@ class PersonFollower:
         The scan's track carries that identity on after the camera's view of them has gone
         stale: ``real`` random-80, omni-rl: a walker coming at the robot hid the target from
         the camera, which saw the walker until 0.5 s before the hand-over; the walker's track,
-        no longer near anyone the camera saw recently, was adopted as the target (a switch)."""
+        no longer near anyone the camera saw recently, was adopted as the target (a switch).
+        Every track is tagged, moved or not: tagging only the moved ones let a walker's track
+        that had not yet moved be linked to the target (``real`` random-98: 0.5 m from the
+        target, linked when the camera measured the target, it fed the estimate once the
+        camera lost them: a switch)."""
         if len(others):
             for xy in others:
                 self._not_target.update(self.lidar_people.tracks_within(xy, LINK_GATE))
