@@ -39,7 +39,21 @@ def main() -> None:
     ap.add_argument("--scenarios", nargs="+", help="scenario names (default: every file)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     args = ap.parse_args()
-    names = args.scenarios or list_scenarios()
+    if args.seeds < 1 or args.first < 0 or args.jobs < 1:
+        ap.error("--seeds and --jobs must be >= 1 and --first >= 0")
+    if args.policy is not None:
+        from rldwa.control.controllers import load_policy
+        from rldwa.errors import RldwaError
+
+        try:
+            load_policy(args.policy)  # a bad file fails here, before any run
+        except RldwaError as e:
+            ap.error(f"--policy: {e}")
+    known = list_scenarios()
+    unknown = [n for n in args.scenarios or () if n not in known]
+    if unknown:
+        ap.error(f"--scenarios: unknown {', '.join(unknown)} (known: {', '.join(known)})")
+    names = args.scenarios or known
     jobs = [(n, s, args.policy) for n in names
             for s in range(args.first, args.first + args.seeds)]
     bad = 0
