@@ -323,9 +323,11 @@ class PersonFollower:
         turning or speeding up (``ADOPT_SLACK``: random-468, the target walked straight away
         unseen and a walker's new track 3 m behind their predicted place, but within the
         reach of the last camera fix, was adopted otherwise). A track where
-        the camera sees another person (``OTHER_SEEN``) is that person: never adopted nor fed
-        (h3-crossing: a walker crossing in front of the target was adopted otherwise). The
-        estimator's jump rule still applies to these measurements."""
+        the camera saw another person (``OTHER_SEEN``) is that person for as long as it lives
+        (:meth:`_tag_others`): never adopted nor fed (h3-crossing: a walker crossing in front
+        of the target was adopted otherwise); nor is any track while someone the camera saw
+        hides the target (:meth:`_hidden_by_other`). The estimator's jump rule still applies
+        to these measurements."""
         f = self.target
         others = self.others.states(inp.time, OTHER_SEEN)[:, :2]
         self._tag_others(others)
