@@ -454,3 +454,22 @@ def test_someone_walking_along_a_wall_is_reported_though_their_segment_joins_it(
     plain = LidarPeopleTracker()  # without the moving blocks nobody is reported
     plain._with_moving_blocks = lambda pts, mv, st, ln, c, w, runs: (st, ln, w, runs)  # type: ignore[method-assign]
     assert _along_the_wall(plain, rng) is None
+
+
+def test_a_track_someone_else_stands_on_is_not_linked_to_the_target(rng) -> None:
+    """The camera measures the target 0.45 m from a walker's scan track while it sees the
+    walker on that track: the track is the walker's, and stays tagged as theirs; without
+    the walker in the frame it is linked to the target, and the tag is cleared."""
+    f = PersonFollower(_room(), Config(), "omni")
+    grid = f.navigator.costmap.grid
+    for k in range(12):  # a walker crossing 2 m ahead of a standing robot
+        t = 0.1 * k
+        f.lidar_people.update(_scan(grid, (2.0, 3.0, 0.0), t, [(4.0, 2.2 + 0.6 * t)], rng),
+                              Odometry(2.0, 3.0, 0.0, stamp=t))
+    (row,) = f.lidar_people.states(t)
+    track = f.lidar_people.nearest(row[:2], t, 0.1)
+    walker = np.array([[row[0], row[1]]])
+    target = row[:2] + np.array([0.45, 0.0])
+    f._tag_others(walker)
+    assert f._link(target, t, walker) is None and track in f._not_target
+    assert f._link(target, t, np.empty((0, 2))) == track and track not in f._not_target
