@@ -26,7 +26,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from rldwa.cli_args import config_from_args, profile_args
+from rldwa.cli_args import check_policy_arg, config_from_args, profile_args
 from rldwa.config import Config
 from rldwa.errors import RldwaError
 from rldwa.eval.follow_metrics import NEAR_END, follow_summary
@@ -58,13 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(str(e))
     if args.jobs < 1:
         ap.error("--jobs must be >= 1")
-    if args.policy is not None:
-        from rldwa.control.controllers import load_policy
-
-        try:
-            load_policy(args.policy)  # a bad file fails here, before any run
-        except RldwaError as e:
-            ap.error(f"--policy: {e}")
+    check_policy_arg(ap, args.policy)  # a bad file fails here, before any run
     places = [("random", s) for s in range(*args.seeds)]
     if args.homes:
         places += [(h, 0) for h in HOME]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 
+from rldwa.cli_args import check_policy_arg
 from rldwa.config import load_config
 from rldwa.eval.runner import run_episode
 from rldwa.world.registry import list_scenarios, load_scenario
@@ -31,24 +32,17 @@ def _run(job: tuple[str, int, str | None]) -> tuple[bool, str]:
                 f"{m.dtheta_mae_deg:.2f} deg final distance {m.final_person_distance_m:.2f} m")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--policy", help="yaw policy .npz (default: the shipped one)")
     ap.add_argument("--seeds", type=int, default=7, help="how many seeds (default 7)")
     ap.add_argument("--first", type=int, default=0, help="first seed (default 0)")
     ap.add_argument("--scenarios", nargs="+", help="scenario names (default: every file)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.seeds < 1 or args.first < 0 or args.jobs < 1:
         ap.error("--seeds and --jobs must be >= 1 and --first >= 0")
-    if args.policy is not None:
-        from rldwa.control.controllers import load_policy
-        from rldwa.errors import RldwaError
-
-        try:
-            load_policy(args.policy)  # a bad file fails here, before any run
-        except RldwaError as e:
-            ap.error(f"--policy: {e}")
+    check_policy_arg(ap, args.policy)  # a bad file fails here, before any run
     known = list_scenarios()
     unknown = [n for n in args.scenarios or () if n not in known]
     if unknown:

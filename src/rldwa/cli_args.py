@@ -158,3 +158,16 @@ def config_from_args(args: argparse.Namespace) -> Any:
         key, value = parse_assignment(item)
         cfg = set_key(cfg, key, value)
     return cfg
+
+
+def check_policy_arg(p: argparse.ArgumentParser, path: str | None) -> None:
+    """Load the yaw policy file ``path`` (``--policy``) once, before any run: a bad file is a
+    one-line usage error of ``p`` (exit 2), not a traceback in a worker. None: nothing to do."""
+    if path is None:
+        return
+    from rldwa.control.controllers import load_policy
+
+    try:
+        load_policy(path)
+    except RldwaError as e:
+        p.error(f"--policy: {e}")
