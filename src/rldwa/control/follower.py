@@ -347,9 +347,6 @@ class PersonFollower:
         if self.target_track is not None and self.lidar_people.last(self.target_track) is None:
             self.target_track = None  # the track ended (a person walking straight away)
 
-        def someone_else(track_id: int) -> bool:
-            return track_id in self._not_target
-
         def on_their_way(track_id: int) -> bool:  # within reach of the prediction
             row = self.lidar_people.last(track_id)
             if row is None:
@@ -363,9 +360,9 @@ class PersonFollower:
                 and not self._hidden_by_other(inp, others):
             near = [i for i in self.lidar_people.moving_within(
                 self._camera_xy, LINK_GATE + self.config.target.max_speed * since,
-                born_after=self._camera_t) if not someone_else(i) and on_their_way(i)]
+                born_after=self._camera_t) if i not in self._not_target and on_their_way(i)]
             self.target_track = near[0] if len(near) == 1 else None
-        if self.target_track is not None and someone_else(self.target_track):
+        if self.target_track in self._not_target:
             self.target_track = None  # the camera sees someone else there: not the target
         row = None if self.target_track is None else self.lidar_people.last(self.target_track)
         if row is not None and row[2] > f.last_seen:
@@ -425,9 +422,8 @@ class PersonFollower:
         that had not yet moved be linked to the target (``real`` random-98: 0.5 m from the
         target, linked when the camera measured the target, it fed the estimate once the
         camera lost them: a switch)."""
-        if len(others):
-            for xy in others:
-                self._not_target.update(self.lidar_people.tracks_within(xy, LINK_GATE))
+        for xy in others:
+            self._not_target.update(self.lidar_people.tracks_within(xy, LINK_GATE))
         if len(self._not_target) > 64:  # forget the dropped tracks' ids
             self._not_target &= self.lidar_people.track_ids()
 

@@ -255,5 +255,4 @@ def velocity_fit(ts: np.ndarray, xs: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["candidate_runs", "free_before", "free_before_bearing", "moving_blocks", "offsets",
-           "run_stats",
-           "segment_runs", "velocity_fit", "within_range"]
+           "run_stats", "segment_runs", "velocity_fit", "within_range"]

@@ -469,17 +469,18 @@ class LidarPeopleTracker:
                       born_after: float = -math.inf) -> list[int]:
         """Ids of the tracks that have moved, started after ``born_after`` (s), whose latest
         position lies within ``radius`` m of ``xy`` (m, map frame)."""
-        xy = self._to_local(xy)
-        return [tr.id for tr in self._tracks
-                if tr.moved and tr.born > born_after
-                and float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
+        return [tr.id for tr in self._within(xy, radius) if tr.moved and tr.born > born_after]
 
     def tracks_within(self, xy: np.ndarray, radius: float) -> list[int]:
         """Ids of the tracks (moved or not) whose latest position lies within ``radius`` m of
         ``xy`` (m, map frame)."""
-        xy = self._to_local(xy)
-        return [tr.id for tr in self._tracks
-                if float(np.hypot(tr.x[0] - xy[0], tr.x[1] - xy[1])) <= radius]
+        return [tr.id for tr in self._within(xy, radius)]
+
+    def _within(self, xy: np.ndarray, radius: float) -> list[_Track]:
+        """The tracks whose latest position lies within ``radius`` m of ``xy`` (map frame)."""
+        q = self._to_local(xy)
+        return [tr for tr in self._tracks
+                if float(np.hypot(tr.x[0] - q[0], tr.x[1] - q[1])) <= radius]
 
     def track_ids(self) -> set[int]:
         """Ids of the tracks alive (moved or not)."""
