@@ -89,7 +89,7 @@ def test_no_centre_no_measurement(rng):
     pose = Pose2D(0.0, 0.0, 0.0)
     kp = CAM.synthetic_keypoints(None, pose, (3.0, 0.0, math.pi), rng)
     score = kp.score.copy()
-    score[[5, 11]] = 0.0  # one shoulder and one hip missing
+    score[[5, 11, 7]] = 0.0  # one shoulder, one hip and one elbow missing
     depth = CAM.depth_lookup(None, pose, np.array([(3.0, 0.0, math.pi)]), None)
     loc = PersonLocalizer(CAM.config)
     assert loc.update([Keypoints(kp.xy, score)], depth, pose, 0.0) is None

@@ -121,3 +121,30 @@ def test_depth_lookup_reads_body_surface_and_floor():
     noisy = CAM.depth_lookup(None, pose, np.array([(6.0, 0.0, math.pi)]), rng)
     d = noisy(np.full(4000, 320), np.full(4000, 240))
     assert np.std(d) == pytest.approx(cfg.depth_noise * 5.89**2, rel=0.1)
+
+
+@pytest.mark.parametrize("heading", [math.pi, math.pi / 2])
+def test_a_person_close_to_the_camera_is_still_located(rng, monkeypatch, heading):
+    """0.5-0.6 m in front of the camera (1.2 m up, 42 degree vertical view) the shoulders
+    (1.45 m) and hips (0.95 m) are out of the image, the elbows (1.13 m) are not: C falls back
+    on them and the person is located within 8 cm of their body axis (facing the robot, or
+    walking across its view: seen from the side the torso's surface is 0.18 m from the axis,
+    not the half chest depth the localiser adds). With the paper's C alone (shoulders, else
+    hips) they are not located at all there: the camera went blind to a person turning 0.75 m
+    in front of the robot (``real`` h4-door-and-back seed 4)."""
+    from rldwa.perception import keypoints as K
+    from rldwa.perception.pipeline import PersonLocalizer
+
+    pose = Pose2D(0.0, 0.0, 0.0)
+
+    def located(d: float) -> np.ndarray | None:
+        person = (d, 0.0, heading)
+        kp = CAM.synthetic_keypoints(None, pose, person, rng)
+        depth = CAM.depth_lookup(None, pose, np.array([person]), rng)
+        return PersonLocalizer(CAM.config).locate(kp, depth, (0.0, 0.0, 0.0))
+
+    for d in (0.5, 0.55, 0.6):
+        p = located(d)
+        assert p is not None and math.hypot(p[0] - d, p[1]) < 0.08
+    monkeypatch.setattr(K, "CENTRE_PAIRS", K.CENTRE_PAIRS[:2])
+    assert all(located(d) is None for d in (0.5, 0.55, 0.6))

@@ -42,7 +42,8 @@
    - every other reported track that can be located is listed in ``others`` (map frame), so
      that the follower keeps its personal space from those people too;
 
-4. the locked person's centre C (:func:`~rldwa.perception.keypoints.centre_point`), its depth
+4. the locked person's centre C (:func:`~rldwa.perception.keypoints.centre_point`: shoulders,
+   else hips, else elbows for a person too close for both of those to be in the image), its depth
    (median over a small window, :func:`~rldwa.perception.localize.depth_at`) and the camera model
    give the body-surface point in the map frame; readings outside the camera range
    ``[range_min, range_max]`` are rejected;
