@@ -43,18 +43,21 @@ def test_centre_falls_back_to_hips(rng, missing):
 
 
 def test_centre_falls_back_to_the_elbows_when_no_shoulder_or_hip_pair_is_seen(rng):
-    """A person close to the camera: one shoulder and one hip out of the image (h4-door-and-back
-    seed 4 kept the right shoulder, the right hip and both elbows), or all four."""
+    """A followed person close to the camera (``close``): one shoulder and one hip out of the
+    image (h4-door-and-back seed 4 kept the right shoulder, the right hip and both elbows), or
+    all four."""
     kp = _person(rng)
     for gone in ((5, 11), (6, 12), (5, 6, 11, 12)):
-        np.testing.assert_allclose(centre_point(_without(kp, *gone)), 0.5 * (kp.xy[7] + kp.xy[8]))
+        np.testing.assert_allclose(centre_point(_without(kp, *gone), close=True),
+                                   0.5 * (kp.xy[7] + kp.xy[8]))
+        assert centre_point(_without(kp, *gone)) is None  # the paper's C: no pair, no C
 
 
 def test_centre_needs_both_of_a_pair(rng):
     kp = _person(rng)
-    assert centre_point(_without(kp, 5, 11, 7)) is None
-    assert centre_point(_without(kp, 6, 12, 8)) is None
-    assert centre_point(_without(kp, 5, 6, 11, 12, 7, 8)) is None
+    assert centre_point(_without(kp, 5, 11, 7), close=True) is None
+    assert centre_point(_without(kp, 6, 12, 8), close=True) is None
+    assert centre_point(_without(kp, 5, 6, 11, 12, 7, 8), close=True) is None
     # a low score is "not detected" at the default threshold, detected at a lower one
     low = Keypoints(kp.xy, np.where(np.arange(17) == 5, 0.2, 0.9))
     np.testing.assert_allclose(centre_point(low), 0.5 * (kp.xy[11] + kp.xy[12]))

@@ -124,27 +124,56 @@ def test_depth_lookup_reads_body_surface_and_floor():
 
 
 @pytest.mark.parametrize("heading", [math.pi, math.pi / 2])
-def test_a_person_close_to_the_camera_is_still_located(rng, monkeypatch, heading):
+def test_a_followed_person_close_to_the_camera_is_still_located(rng, heading):
     """0.5-0.6 m in front of the camera (1.2 m up, 42 degree vertical view) the shoulders
-    (1.45 m) and hips (0.95 m) are out of the image, the elbows (1.13 m) are not: C falls back
-    on them and the person is located within 8 cm of their body axis (facing the robot, or
-    walking across its view: seen from the side the torso's surface is 0.18 m from the axis,
-    not the half chest depth the localiser adds). With the paper's C alone (shoulders, else
-    hips) they are not located at all there: the camera went blind to a person turning 0.75 m
-    in front of the robot (``real`` h4-door-and-back seed 4)."""
-    from rldwa.perception import keypoints as K
+    (1.45 m) and hips (0.95 m) are out of the image, the elbows (1.13 m) are not: for the
+    followed person's track (``close``) C falls back on them and the person is located within
+    8 cm of their body axis (facing the robot, or walking across its view: seen from the side
+    the torso's surface is 0.18 m from the axis, not the half chest depth the localiser adds).
+    With the paper's C alone (shoulders, else hips) they are not located at all there: the
+    camera went blind to a person turning 0.75 m in front of the robot (``real``
+    h4-door-and-back seed 4)."""
+    from rldwa.perception.pipeline import PersonLocalizer
+
+    pose = Pose2D(0.0, 0.0, 0.0)
+    loc = PersonLocalizer(CAM.config)
+
+    def located(d: float, close: bool) -> np.ndarray | None:
+        person = (d, 0.0, heading)
+        kp = CAM.synthetic_keypoints(None, pose, person, rng)
+        depth = CAM.depth_lookup(None, pose, np.array([person]), rng)
+        return loc.locate(kp, depth, (0.0, 0.0, 0.0), close=close)
+
+    for d in (0.5, 0.55, 0.6):
+        p = located(d, close=True)
+        assert p is not None and math.hypot(p[0] - d, p[1]) < 0.08
+        assert located(d, close=False) is None
+
+
+def test_the_elbows_keep_a_locked_person_but_lock_no_one_new(rng):
+    """h4-door-and-back seed 4: the followed person, turning 0.75 m in front of the robot, kept
+    one shoulder, one hip and both elbows in the image. The locked track goes on being measured
+    (within 8 cm); a localiser that has locked no one does not lock on such half a body (a
+    walker passing close in front of the robot is not taken for the target)."""
+    from rldwa.perception.keypoints import Keypoints
     from rldwa.perception.pipeline import PersonLocalizer
 
     pose = Pose2D(0.0, 0.0, 0.0)
 
-    def located(d: float) -> np.ndarray | None:
-        person = (d, 0.0, heading)
+    def frame(d: float, half: bool):
+        person = (d, 0.0, math.pi)
         kp = CAM.synthetic_keypoints(None, pose, person, rng)
-        depth = CAM.depth_lookup(None, pose, np.array([person]), rng)
-        return PersonLocalizer(CAM.config).locate(kp, depth, (0.0, 0.0, 0.0))
+        score = kp.score.copy()
+        if half:
+            score[[5, 11]] = 0.0  # the left shoulder and hip out of the image
+        score[[7, 8]] = np.maximum(score[[7, 8]], 0.9)  # no drop-out of the elbows here
+        return [Keypoints(kp.xy, score)], CAM.depth_lookup(None, pose, np.array([person]), rng)
 
-    for d in (0.5, 0.55, 0.6):
-        p = located(d)
-        assert p is not None and math.hypot(p[0] - d, p[1]) < 0.08
-    monkeypatch.setattr(K, "CENTRE_PAIRS", K.CENTRE_PAIRS[:2])
-    assert all(located(d) is None for d in (0.5, 0.55, 0.6))
+    loc, fresh = PersonLocalizer(CAM.config), PersonLocalizer(CAM.config)
+    for k in range(10):  # locked at 1.0 m, whole body
+        loc.update(*frame(1.0 - 0.01 * k, half=False), pose, k / 30.0)
+    for k in range(10, 20):
+        d = 1.0 - 0.01 * k
+        m = loc.update(*frame(d, half=True), pose, k / 30.0)
+        assert m is not None and math.hypot(m.x - d, m.y) < 0.08
+        assert fresh.update(*frame(d, half=True), pose, k / 30.0) is None

@@ -37,7 +37,7 @@ class PersonObservation(NamedTuple):
     x1, y1, x2, y2 : float
         Person box from the keypoints, clipped to the image, px.
     cx, cy : float
-        Centre point C, px (NaN without shoulders, hips or elbows).
+        Centre point C, px (NaN without shoulders or hips).
     depth_m : float
         Robust depth at C, m (NaN without depth, C, or a valid reading).
     x, y : float

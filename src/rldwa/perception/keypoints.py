@@ -9,8 +9,8 @@ its score is at least ``min_score``.
   joints, grown by ``margin`` of its width and height on every side (joints sit inside the body
   outline: the head top is above the eyes, the feet below the ankles), at least ``min_margin`` px.
 - Centre C (the paper: "the average of shoulders or hip joints"): the mean of the two shoulders if
-  both are detected, else the mean of the two hips; beyond the paper, else the mean of the two
-  elbows (a person close to the camera: :data:`CENTRE_PAIRS`), else none.
+  both are detected, else the mean of the two hips, else none. Beyond the paper, for a followed
+  person close to the camera: else the mean of the two elbows (:data:`CLOSE_PAIR`).
 """
 
 from __future__ import annotations
@@ -116,21 +116,28 @@ def bbox_reference(
     return float(x1), float(y1), float(x2), float(y2)
 
 
-#: The joint pairs whose mean is C, in order of preference: the paper's shoulders, else hips,
-#: then the elbows. The elbows are ours: a person close to the camera leaves its image above
-#: and below first. With the camera 1.2 m up and the D435 colour sensor's 42 degree vertical
-#: field of view (``fy`` 615 px, 480 rows), the shoulders (1.45 m) and hips (0.95 m) are out of
-#: the image closer than 0.64 m of optical depth, and one of each pair earlier when the person
-#: is turned or off the optical axis; the elbows (1.13 m) stay in it down to the depth
-#: camera's ``range_min``. The pixel between the elbows of hanging arms lies on the torso, so
-#: its depth is the torso's. Measured (``real`` h4-door-and-back seed 4, omni-rl): the person
-#: turning 0.75 m in front of the robot kept one shoulder, one hip and both elbows in view,
-#: C was lost for 0.7 s, the estimate ran on along the old direction and the robot stepped
-#: into the new one (7 contact steps); with the elbows, 0 (closest 0.78 m).
-CENTRE_PAIRS = ((LEFT_SHOULDER, RIGHT_SHOULDER), (LEFT_HIP, RIGHT_HIP), (LEFT_ELBOW, RIGHT_ELBOW))
+#: The joint pairs whose mean is the paper's C, in order: the shoulders, else the hips.
+CENTRE_PAIRS = ((LEFT_SHOULDER, RIGHT_SHOULDER), (LEFT_HIP, RIGHT_HIP))
+#: The pair C falls back on for a person already followed at close range (``close=True``): the
+#: elbows. A person close to the camera leaves its image above and below first. With the
+#: camera 1.2 m up and the D435 colour sensor's 42 degree vertical field of view (``fy`` 615
+#: px, 480 rows), the shoulders (1.45 m) and hips (0.95 m) are out of the image closer than
+#: 0.64 m of optical depth, and one of each pair earlier when the person is turned or off the
+#: optical axis; the elbows (1.13 m) stay in it down to the depth camera's ``range_min``. The
+#: pixel between the elbows of hanging arms lies on the torso, so its depth is the torso's.
+#: Measured (``real`` h4-door-and-back seed 4, omni-rl): the person turning 0.75 m in front of
+#: the robot kept one shoulder, one hip and both elbows in view, C was lost for 0.7 s, the
+#: estimate ran on along the old direction and the robot stepped into the new one (7 contact
+#: steps); with the elbows, 0 (closest 0.78 m). The fallback is for the followed person's own
+#: track only (:class:`~rldwa.perception.pipeline.PersonLocalizer`): used for every track, it
+#: also located walkers passing close in front of the robot, and on 500 random apartments the
+#: target switches went from 5 to 11.
+CLOSE_PAIR = (LEFT_ELBOW, RIGHT_ELBOW)
+_WITH_CLOSE = (*CENTRE_PAIRS, CLOSE_PAIR)
 
 
-def centre_point(kp: Keypoints, min_score: float = MIN_SCORE) -> np.ndarray | None:
+def centre_point(kp: Keypoints, min_score: float = MIN_SCORE,
+                 close: bool = False) -> np.ndarray | None:
     """The paper's centre point C, px.
 
     Parameters
@@ -139,19 +146,21 @@ def centre_point(kp: Keypoints, min_score: float = MIN_SCORE) -> np.ndarray | No
         The person's keypoints.
     min_score : float
         Joint detection threshold.
+    close : bool
+        Also fall back on the elbows (:data:`CLOSE_PAIR`: a followed person close to the camera).
 
     Returns
     -------
     numpy.ndarray or None
         (2,) ``(u, v)``: mean of the shoulders if both are detected, else mean of the hips if
-        both are detected (the paper's C), else mean of the elbows if both are detected (a
-        person close to the camera, :data:`CENTRE_PAIRS`), else ``None``.
+        both are detected (the paper's C), else, with ``close``, mean of the elbows if both are
+        detected, else ``None``.
     """
     xy = np.asarray(kp.xy, dtype=float)
     score = np.asarray(kp.score)
     if not (xy.ndim == 2 and xy.shape == (NUM_KEYPOINTS, 2) and score.shape == (NUM_KEYPOINTS,)):
-        return centre_point_reference(kp, min_score)
-    for a, b in CENTRE_PAIRS:  # kp.detected for these joints only, in scalars
+        return centre_point_reference(kp, min_score, close)
+    for a, b in _WITH_CLOSE if close else CENTRE_PAIRS:  # kp.detected for these, in scalars
         if (score[a] >= min_score and math.isfinite(xy[a, 0]) and math.isfinite(xy[a, 1])
                 and score[b] >= min_score and math.isfinite(xy[b, 0])
                 and math.isfinite(xy[b, 1])):
@@ -159,19 +168,20 @@ def centre_point(kp: Keypoints, min_score: float = MIN_SCORE) -> np.ndarray | No
     return None
 
 
-def centre_point_reference(kp: Keypoints, min_score: float = MIN_SCORE) -> np.ndarray | None:
+def centre_point_reference(kp: Keypoints, min_score: float = MIN_SCORE,
+                           close: bool = False) -> np.ndarray | None:
     """The NumPy :func:`centre_point` (every joint's :meth:`Keypoints.detected`)."""
     ok = kp.detected(min_score)
     xy = np.asarray(kp.xy, dtype=float)
-    for a, b in CENTRE_PAIRS:
+    for a, b in _WITH_CLOSE if close else CENTRE_PAIRS:
         if ok[a] and ok[b]:
             return 0.5 * (xy[a] + xy[b])
     return None
 
 
 __all__ = [
-    "CENTRE_PAIRS", "KEYPOINT_NAMES", "LEFT_ANKLE", "LEFT_EAR", "LEFT_ELBOW", "LEFT_EYE",
-    "LEFT_HIP",
+    "CENTRE_PAIRS", "CLOSE_PAIR", "KEYPOINT_NAMES", "LEFT_ANKLE", "LEFT_EAR", "LEFT_ELBOW",
+    "LEFT_EYE", "LEFT_HIP",
     "LEFT_KNEE", "LEFT_SHOULDER", "LEFT_WRIST", "MIN_SCORE", "NOSE", "NUM_KEYPOINTS",
     "RIGHT_ANKLE", "RIGHT_EAR", "RIGHT_ELBOW", "RIGHT_EYE", "RIGHT_HIP", "RIGHT_KNEE",
     "RIGHT_SHOULDER", "RIGHT_WRIST", "Keypoints", "bbox_from_keypoints", "bbox_reference",

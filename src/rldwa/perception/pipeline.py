@@ -43,7 +43,9 @@
      that the follower keeps its personal space from those people too;
 
 4. the locked person's centre C (:func:`~rldwa.perception.keypoints.centre_point`: shoulders,
-   else hips, else elbows for a person too close for both of those to be in the image), its depth
+   else hips; for the locked track, and a new track taking over from it, else elbows: a
+   followed person too close for both of those pairs to be in the image,
+   :data:`~rldwa.perception.keypoints.CLOSE_PAIR`), its depth
    (median over a small window, :func:`~rldwa.perception.localize.depth_at`) and the camera model
    give the body-surface point in the map frame; readings outside the camera range
    ``[range_min, range_max]`` are rejected;
@@ -217,15 +219,17 @@ class PersonLocalizer:
         kp: Keypoints,
         depth: np.ndarray | DepthLookup,
         robot_pose: tuple[float, float, float],
+        close: bool = False,
     ) -> np.ndarray | None:
-        """One person's body-axis position in the map frame from its C and the depth.
+        """One person's body-axis position in the map frame from its C and the depth
+        (``close``: C may fall back on the elbows, for the followed person's own track).
 
         Returns
         -------
         numpy.ndarray or None
             (2,) ``(x, y)`` m; ``None`` without C or without a valid depth inside the camera range.
         """
-        c = centre_point(kp, self.min_score)
+        c = centre_point(kp, self.min_score, close)
         if c is None:
             return None
         cam = self.camera
@@ -349,14 +353,15 @@ class PersonLocalizer:
         if len(ids) and depth is not None and isinstance(depth, np.ndarray):
             depth = image_lookup(depth)
 
-        located: dict[int, np.ndarray | None] = {}
+        located: dict[tuple[int, bool], np.ndarray | None] = {}
 
-        def measure(j: int) -> np.ndarray | None:  # once per track and frame (depth draws)
-            if depth is None:
+        def measure(j: int, close: bool = False) -> np.ndarray | None:  # once per track, frame
+            if depth is None:  # (depth draws)
                 return None
-            if j not in located:
-                located[j] = self.locate(keypoints[owners[det_rows[j]]], depth, robot_pose)
-            return located[j]
+            if (j, close) not in located:
+                located[j, close] = self.locate(keypoints[owners[det_rows[j]]], depth,
+                                                robot_pose, close)
+            return located[j, close]
 
         if self._last_xy is None and len(dets) and self._first_frame is None:
             self._first_frame = float(stamp)  # before the first lock: when someone was first seen
@@ -404,7 +409,7 @@ class PersonLocalizer:
             hit = np.flatnonzero(ids == self._locked)
             if len(hit):
                 j = int(hit[0])
-                p = measure(j)
+                p = measure(j, close=True)
                 if p is None or math.isfinite(self._cost(p, look(j), stamp)):
                     self._look = look(j)
                     return self._emit(p, self._locked, stamp, robot_pose)
@@ -461,10 +466,13 @@ class PersonLocalizer:
         waited for the coasting one until ``max_age`` ended it (``real`` random-147: 0.5 s with
         the person in view 0.9 m away; the estimate ran on the old way meanwhile, the robot
         turned after it and lost them). Only tracks born after the locked one was last hit
-        qualify (a walker tracked all along is someone else), and only when one does.
+        qualify (a walker tracked all along is someone else), and only when one does. As for the
+        locked track, C may fall back on the elbows (``close``): a person walking at the robot
+        loses shoulders and hips out of the image, their box shrinks to the elbows' and SORT
+        starts a new track for it.
         """
         found = [(j, p) for j in range(len(ids)) if int(ids[j]) >= self._new_from
-                 and (p := measure(j)) is not None
+                 and (p := measure(j, close=True)) is not None
                  and math.isfinite(self._cost(p, look(j), stamp))]
         if len(found) != 1:
             return None
