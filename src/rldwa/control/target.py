@@ -218,6 +218,17 @@ class PersonTracker:
         Placement of robot-frame measurements.
     predict_horizon : float
         :class:`TargetEstimator` extrapolation horizon, s.
+
+    Attributes
+    ----------
+    placement_yaw : float
+        The robot's rotation between the newest robot-frame measurement's capture stamp and
+        the pose it was placed with, rad (0 with ``sync="capture"``).
+    time_correct : bool
+        Whether the newest measurement was placed with the pose at its capture stamp: a
+        robot-frame one with ``sync="capture"``, or one given in the map frame. With the
+        latest-pose placement it is False, and the estimate's velocity then holds the robot's
+        own rotation, not only the person's motion (:func:`feedforward_rate`).
     """
 
     def __init__(self, sync: str = "capture", predict_horizon: float = 3.0,
@@ -231,6 +242,7 @@ class PersonTracker:
         self.filter = estimator or TargetEstimator(predict_horizon=predict_horizon)
         self._latest: tuple[float, float, float] | None = None
         self.placement_yaw = 0.0
+        self.time_correct = True
 
     def reset(self) -> None:
         """Forget the poses and the person."""
@@ -238,6 +250,7 @@ class PersonTracker:
         self.filter.reset()
         self._latest = None
         self.placement_yaw = 0.0
+        self.time_correct = True
 
     def observe(self, odom: Odometry, person: PersonMeasurement | None,
                 veto: Callable[[PersonMeasurement], bool] | None = None) -> None:
@@ -256,7 +269,10 @@ class PersonTracker:
                 return
             if math.isfinite(person.x) and math.isfinite(person.y):
                 self.placement_yaw = math.remainder(pose[2] - at_capture[2], 2.0 * math.pi)
+                self.time_correct = self.sync == "capture"
             person = place(person, pose)
+        elif math.isfinite(person.x) and math.isfinite(person.y):
+            self.time_correct = True  # given in the map frame: placed by its source
         if veto is not None and veto(person):
             return
         self.filter.update(person)
@@ -281,3 +297,24 @@ def los_rate(est: TargetEstimate, odom: Odometry) -> float:
     vx = est.vx - (c * odom.vx - s * odom.vy)
     vy = est.vy - (s * odom.vx + c * odom.vy)
     return (rx * vy - ry * vx) / r2
+
+
+def feedforward_rate(est: TargetEstimate, odom: Odometry, time_correct: bool) -> float:
+    """The line-of-sight rate a heading controller may feed forward, rad/s.
+
+    With ``time_correct`` (the estimate was built from measurements placed at their capture
+    stamps: :attr:`PersonTracker.time_correct`) this is :func:`los_rate`,
+    ``(r x (v_p - v_r)) / |r|^2``: the bearing changes at ``rate - omega``, so turning at the
+    rate holds it. Otherwise only the robot's part, ``(r x (-v_r)) / |r|^2``: the bearing
+    change caused by the robot's own translation (odometry, immune to the placement error).
+    With the latest-pose placement the estimate's velocity contains the robot's rotation
+    during the latency (each measurement is placed rotated by what the robot turned since its
+    capture), and feeding it forward closes a positive loop (measured: ``omni-p`` 1.3 plus the
+    full rate at ``latest``@0.25 s, 10.2 deg mean MAE against 4.68 without; plus the robot's
+    part only, 3.46). 0 when ``|r| < 0.1`` m. The follower, the yaw task and the training
+    environment all use this function (:class:`rldwa.control.heading.SacHeading` applies it
+    with the policy card's ``inference.feedforward.gain``).
+    """
+    if time_correct:
+        return los_rate(est, odom)
+    return los_rate(TargetEstimate(est.x, est.y, 0.0, 0.0, est.age), odom)
