@@ -8,15 +8,19 @@ step. ``omega_prev`` may be left ``None``: the controller then uses its own prev
   ``paper`` observation ``[d, dtheta, omega_prev]``, on ``lidar36`` (36 LiDAR sectors + those 3)
   on ``delay`` (those 3, five earlier commands, the line-of-sight rate and the age) or on
   ``latency`` (those 3, the odometry yaw rate, the placement yaw and the age).
-- :class:`ProportionalHeading`: the authors' heuristic ``omega = clip(1.3 dtheta, +-1.5)``.
+  A card with ``inference.feedforward`` makes it a residual policy on the line-of-sight rate,
+  ``omega = clip(k ff_rate + pi(o), +-1.5)``.
+- :class:`ProportionalHeading`: the authors' heuristic ``omega = clip(1.3 dtheta, +-1.5)``
+  (optionally with the same feedforward).
 - :class:`ZeroHeading`: ``omega = 0`` (the robot keeps its heading).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -50,6 +54,10 @@ class HeadingInput(NamedTuple):
     placement_yaw : float
         Rotation the placement of the newest measurement did not account for, rad
         (:attr:`rldwa.control.target.PersonTracker.placement_yaw`; ``latency`` only).
+    ff_rate : float
+        Line-of-sight rate to feed forward, rad/s (:func:`rldwa.control.target.
+        feedforward_rate`: the whole rate when the placement was time-correct, the robot's
+        own part otherwise); used by a controller with a feedforward gain only.
     """
 
     d: float
@@ -60,6 +68,7 @@ class HeadingInput(NamedTuple):
     age: float = 0.0
     omega_odom: float = 0.0
     placement_yaw: float = 0.0
+    ff_rate: float = 0.0
 
 
 @runtime_checkable
@@ -94,17 +103,35 @@ class ProportionalHeading(_Stateful):
         Proportional gain, 1/s.
     max_omega : float, optional
         Saturation, rad/s (default ``RobotConfig.max_omega``, 1.5).
+    feedforward : float, optional
+        Gain of the line-of-sight rate ``inp.ff_rate`` added before the saturation,
+        ``omega = clip(gain dtheta + feedforward ff_rate)`` (default 0: the heuristic).
     """
 
-    def __init__(self, gain: float = 1.3, max_omega: float | None = None) -> None:
+    def __init__(self, gain: float = 1.3, max_omega: float | None = None,
+                 feedforward: float = 0.0) -> None:
         super().__init__()
         self.gain = float(gain)
         self.max_omega = float(RobotConfig().max_omega if max_omega is None else max_omega)
+        self.feedforward = float(feedforward)
 
     def __call__(self, inp: HeadingInput) -> float:
-        omega = min(self.max_omega, max(-self.max_omega, self.gain * float(inp.dtheta)))
+        u = self.gain * float(inp.dtheta)
+        if self.feedforward:
+            omega = with_feedforward(u, self.feedforward, inp.ff_rate, self.max_omega)
+        else:
+            omega = min(self.max_omega, max(-self.max_omega, u))
         self.last_omega = omega
         return omega
+
+
+def with_feedforward(omega: float, gain: float, rate: float, max_omega: float) -> float:
+    """``clip(omega + gain rate, +-max_omega)`` (a non-finite rate adds nothing): the residual
+    law of :class:`SacHeading` with a card feedforward, and of the training environment
+    (:class:`rldwa.rl.env.PersonFollowYawEnv` ``feedforward``)."""
+    ff = gain * float(rate)
+    u = omega + ff if math.isfinite(ff) else omega
+    return min(max_omega, max(-max_omega, u))
 
 
 class ZeroHeading(_Stateful):
@@ -131,15 +158,25 @@ class SacHeading(_Stateful):
         so, most where training rarely went (at rest with the person far to one side a
         network can turn the wrong way), and the projection removes that asymmetry at the cost
         of a second forward pass in the same batch.
+    feedforward : float, optional
+        Gain ``k`` of the residual policy ``omega = clip(k ff_rate + pi(o), +-scale)`` with
+        ``ff_rate`` the :class:`HeadingInput`'s (:func:`rldwa.control.target.
+        feedforward_rate`); default the card's ``inference.feedforward.gain``, else 0 (the
+        actor alone, as before). The rate is odd under the reflection, so it is added outside
+        the mirrored average and the whole law stays odd.
     """
 
     def __init__(self, policy: NumpyPolicy, range_max: float | None = None,
-                 mirror: bool | None = None) -> None:
+                 mirror: bool | None = None, feedforward: float | None = None) -> None:
         super().__init__()
         self.policy = policy
+        inference = policy.card.get("inference") or {}
         if mirror is None:
-            mirror = bool((policy.card.get("inference") or {}).get("mirror", False))
+            mirror = bool(inference.get("mirror", False))
         self.mirror = bool(mirror)
+        if feedforward is None:
+            feedforward = card_feedforward_gain(policy.card)
+        self.feedforward = float(feedforward)
         obs = policy.card.get("obs", {})
         self.kind = str(obs.get("kind", "paper"))
         high = obs.get("high")
@@ -171,5 +208,14 @@ class SacHeading(_Stateful):
         else:
             omega = float(self.policy.act(o))  # within +-action_scale (tanh)
         omega = omega if math.isfinite(omega) else 0.0
+        if self.feedforward:
+            omega = with_feedforward(omega, self.feedforward, inp.ff_rate,
+                                     self.policy.action_scale)
         self.last_omega = omega
         return omega
+
+
+def card_feedforward_gain(card: Mapping[str, Any]) -> float:
+    """The feedforward gain of a policy card (``inference.feedforward.gain``; 0 without)."""
+    ff = (card.get("inference") or {}).get("feedforward") or {}
+    return float(ff.get("gain", 0.0))

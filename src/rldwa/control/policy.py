@@ -11,7 +11,9 @@ A policy is two files side by side with the same stem:
 ``NAME.json`` (the card)
     ``format`` (``rldwa-yaw-policy``), ``version``, ``obs`` (kind, size, names, low, high),
     ``action`` (scale in rad/s), ``net_arch``, ``activation``, ``weights_sha256`` and the
-    ``training`` and ``evaluation`` records.
+    ``training`` and ``evaluation`` records; optionally ``inference`` (``mirror``: true/false;
+    ``feedforward``: ``{"gain": k}``, the residual law of
+    :class:`rldwa.control.heading.SacHeading`).
 
 Inference is SB3's deterministic action mapped to the yaw rate::
 
@@ -341,6 +343,8 @@ MAX_POLICY_ARRAY_BYTES = 256 * 1024 * 1024
 MAX_LAYERS = 16
 MAX_WIDTH = 65536
 MAX_ACTION_SCALE = 100.0
+#: Bound of the card's ``inference.feedforward.gain`` (the line-of-sight rate's gain, 1).
+MAX_FEEDFORWARD_GAIN = 10.0
 
 
 def _expected_shapes(arch: list[int], size: int) -> dict[str, tuple[int, ...]]:
@@ -398,6 +402,13 @@ def _check_card(card: dict[str, Any], js: Path) -> tuple[list[int], dict[str, An
         raise bad("inference", "an object", inference)
     if not isinstance(inference.get("mirror", False), bool):
         raise bad("inference.mirror", "true or false", inference.get("mirror"))
+    ff = inference.get("feedforward", {})
+    gain = ff.get("gain") if isinstance(ff, dict) else None
+    if "feedforward" in inference and not (
+            isinstance(gain, (int, float)) and not isinstance(gain, bool) and math.isfinite(gain)
+            and abs(gain) <= MAX_FEEDFORWARD_GAIN):
+        raise bad("inference.feedforward", "an object with a gain in "
+                  f"[-{MAX_FEEDFORWARD_GAIN:g}, {MAX_FEEDFORWARD_GAIN:g}]", ff)
     return list(arch), obs, size, float(scale)
 
 
