@@ -43,7 +43,13 @@ from rldwa.control.heading import HeadingController, HeadingInput, ProportionalH
 from rldwa.control.lidar_people import LidarPeopleTracker
 from rldwa.control.others import OthersTracker
 from rldwa.control.search import Search
-from rldwa.control.target import PersonTracker, TargetEstimate, TargetEstimator, los_rate
+from rldwa.control.target import (
+    PersonTracker,
+    TargetEstimate,
+    TargetEstimator,
+    feedforward_rate,
+    los_rate,
+)
 from rldwa.control.watchdog import input_problem
 from rldwa.geometry import bearing_error
 from rldwa.planning.dwa.proximity import threatened
@@ -266,9 +272,11 @@ class PersonFollower:
         omega = None
         if self.drive.external_heading:
             d = math.hypot(goal[0] - odom.x, goal[1] - odom.y)
+            # searching, the bearing is to a goal or a candidate: no person rate to feed forward
+            ff = 0.0 if lost else feedforward_rate(est, odom, self.tracker.time_correct)
             omega = float(self.heading(HeadingInput(
                 d, dth, self._last.omega, scan, los_rate(est, odom), est.age, odom.omega,
-                self.tracker.placement_yaw)))
+                self.tracker.placement_yaw, ff)))
         if not lost:
             people = np.vstack((np.array([[est.x, est.y, est.vx, est.vy]]), people))
         person = people if len(people) else None

@@ -9,7 +9,11 @@ Spaces
 ------
 action
     ``Box(-1, 1, (1,))``; the executed yaw rate is ``omega = max_omega a`` rad/s
-    (:class:`~rldwa.limits.KinematicLimits`, 1.5 rad/s by default).
+    (:class:`~rldwa.limits.KinematicLimits`, 1.5 rad/s by default). With a ``feedforward``
+    gain ``k`` the action is a residual: ``omega = clip(k ff_rate + max_omega a, +-max_omega)``
+    with ``ff_rate`` the state's line-of-sight rate (:func:`rldwa.control.target.
+    feedforward_rate` at the step the observation was made, as
+    :class:`~rldwa.control.heading.SacHeading` applies it at run time).
 observation
     ``paper``: ``[d, dtheta, omega_prev]``, ``lidar36``: 36 LiDAR sectors + those 3, or
     ``delay``: those 3 + five earlier commands + the line-of-sight rate + the measurement age,
@@ -26,9 +30,9 @@ Reward (the paper's, exactly)::
     r = (1 - 2 sqrt(|dtheta / pi|)) - |omega_prev - omega|
 
 with ``dtheta`` the bearing error after the step (rad), ``omega`` the yaw rate commanded at this
-step and ``omega_prev`` the one of the previous step, both in **rad/s** as in the paper (not the
-normalised action): the heading term lies in [-1, 1] (1 when the person is dead ahead, -1 when
-behind), the smoothness term in [0, 3].
+step (the whole command, feedforward included) and ``omega_prev`` the one of the previous
+step, both in **rad/s** as in the paper (not the normalised action): the heading term lies
+in [-1, 1] (1 when the person is dead ahead, -1 when behind), the smoothness term in [0, 3].
 
 Episodes
 --------
@@ -53,6 +57,7 @@ import gymnasium as gym
 import numpy as np
 
 from rldwa.config import Config
+from rldwa.control.heading import with_feedforward
 from rldwa.control.observation import ObservationBuilder, obs_spec
 from rldwa.geometry import Pose2D
 from rldwa.limits import KinematicLimits
@@ -109,6 +114,9 @@ class PersonFollowYawEnv(gym.Env):
         Domain randomisation: ``{"group.key": (low, high)}`` drawn uniformly, or
         ``{"group.key": [choice, ...]}`` drawn from the list, for every episode from
         ``np_random`` over ``config`` (e.g. :data:`DR_RANGES`).
+    feedforward : float
+        Gain of the line-of-sight rate added to the action's yaw rate (see "action" in the
+        module docstring; 0: the action is the whole command).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -125,6 +133,7 @@ class PersonFollowYawEnv(gym.Env):
         navigator_factory: NavigatorFactory | None = None,
         perceive: bool = False,
         randomize: dict[str, Any] | None = None,
+        feedforward: float = 0.0,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -134,6 +143,9 @@ class PersonFollowYawEnv(gym.Env):
         self.obs_kind = obs
         self.perceive = bool(perceive)
         self.randomize = dict(randomize or {})
+        self.feedforward = float(feedforward)
+        if not math.isfinite(self.feedforward):
+            raise ValueError(f"feedforward must be finite, got {feedforward!r}")
         self.limits = KinematicLimits.from_robot(self.config.robot)
         self.builder = ObservationBuilder(obs, self.config.lidar.range_max, self.limits.max_omega)
         self.spec_obs = obs_spec(obs, self.config.lidar.range_max, self.limits.max_omega)
@@ -230,11 +242,15 @@ class PersonFollowYawEnv(gym.Env):
         return self._observe(s), self._info(s)
 
     def step(self, action: np.ndarray):
-        """Execute ``omega = max_omega action`` (1.5 rad/s) for one control period."""
+        """Execute ``omega = max_omega action`` (1.5 rad/s; plus the feedforward, clipped) for
+        one control period."""
         a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
         omega = self.limits.max_omega * a
         task = self.task
         prev = task.state.omega_prev if task.state is not None else 0.0
+        if self.feedforward and task.state is not None:
+            omega = with_feedforward(omega, self.feedforward, task.state.ff_rate,
+                                   self.limits.max_omega)
         s = task.step(omega)
         self._t += 1
         reward = yaw_reward(s.dtheta, prev, omega)

@@ -55,9 +55,10 @@ def run_heading(
     while not task.done and steps < limit:
         if perceive:
             inp = HeadingInput(s.seen_d, s.seen_dtheta, prev, s.scan, s.los_rate, s.seen_age,
-                               s.omega_odom, s.placement_yaw)
+                               s.omega_odom, s.placement_yaw, s.ff_rate)
         else:
-            inp = HeadingInput(s.d, s.dtheta, prev, s.scan, s.los_rate, 0.0, s.omega_odom)
+            inp = HeadingInput(s.d, s.dtheta, prev, s.scan, s.los_rate, 0.0, s.omega_odom,
+                               0.0, s.ff_rate)
         omega = float(controller(inp))
         s = task.step(omega)
         dth.append(abs(s.dtheta))

@@ -76,6 +76,10 @@ class TaskState(NamedTuple):
         Yaw rate measured by the odometry, rad/s.
     placement_yaw : float
         :attr:`~rldwa.control.target.PersonTracker.placement_yaw`, rad (0 without perceive).
+    ff_rate : float
+        Line-of-sight rate to feed forward, rad/s (:func:`rldwa.control.target.
+        feedforward_rate` of the estimate, as the follower computes it; the true rate, as
+        ``los_rate``, when the task does not perceive).
     """
 
     d: float
@@ -91,6 +95,7 @@ class TaskState(NamedTuple):
     seen_age: float = 0.0
     omega_odom: float = 0.0
     placement_yaw: float = 0.0
+    ff_rate: float = 0.0
 
 
 class YawTask:
@@ -156,12 +161,14 @@ class YawTask:
         dth = bearing_error((pose[0], pose[1], pose[2]), (person[0], person[1]))
         seen_d, seen_dth, rate, age, yaw = d, dth, 0.0, 0.0, 0.0
         self._goal = (person[0], person[1])
-        from rldwa.control.target import los_rate
+        from rldwa.control.target import feedforward_rate, los_rate
 
         if not self.perceive:  # the true line-of-sight rate: true person and robot motion
             v = self.sim.robot_velocity
             rate = los_rate(person, Odometry(pose[0], pose[1], pose[2], v.vx, v.vy, v.omega))
+            ff = rate
         else:
+            ff = 0.0
             o = obs.odom
             self.tracker.observe(o, obs.person)
             est = self.tracker.estimate(obs.time)
@@ -169,12 +176,13 @@ class YawTask:
                 seen_d = math.hypot(est.x - o.x, est.y - o.y)
                 seen_dth = bearing_error((o.x, o.y, o.theta), (est.x, est.y))
                 rate = los_rate(est, o)
+                ff = feedforward_rate(est, o, self.tracker.time_correct)
                 age = est.age
                 yaw = self.tracker.placement_yaw
                 self._goal = (est.x, est.y)
         return TaskState(d, dth, omega_prev, obs.scan, bool(obs.collided),
                          bool(obs.person_visible), float(obs.time), seen_d, seen_dth, rate, age,
-                         float(obs.odom.omega), yaw)
+                         float(obs.odom.omega), yaw, ff)
 
     def _reset_navigator(self) -> None:
         if hasattr(self.navigator, "reset"):
