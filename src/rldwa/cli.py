@@ -19,6 +19,7 @@ from rldwa.cli_args import (
     check_output_dir,
     check_output_file,
     config_from_args,
+    feedforward_gain,
     gain,
     jobs,
     preset_setting,
@@ -132,7 +133,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
                    device=args.device, steps=args.steps, threads=args.threads,
                    evaluate=not args.no_eval, progress=not args.quiet,
                    config=config_from_args(args), randomize=not args.no_randomize,
-                   mirror=args.mirror, augment=args.augment, **dict(args.preset_set or ()))
+                   mirror=args.mirror, augment=args.augment, feedforward=args.feedforward,
+                   **dict(args.preset_set or ()))
     if result.interrupted:
         print(f"interrupted at step {result.steps}; checkpoint {result.checkpoint} "
               f"(continue with --resume)")
@@ -205,6 +207,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=steps, help="override the preset's total environment steps")
     p.add_argument("--threads", type=jobs, help="override the preset's torch threads")
     p.add_argument("--no-eval", action="store_true", help="skip the closed-loop check at the end")
+    p.add_argument("--feedforward", type=feedforward_gain, default=None, metavar="GAIN",
+                   help="train a residual policy, omega = clip(GAIN ff_rate + pi(o)), with "
+                   "ff_rate the line-of-sight rate (the robot's own part only when the "
+                   "placement is not at the capture stamp); card inference.feedforward "
+                   "(default 0: the actor is the whole command; with --resume: the "
+                   "checkpoint's)")
     p.add_argument("--preset-set", action="append", type=preset_setting, metavar="FIELD=VALUE",
                    help="replace one preset field (repeatable), e.g. val_worlds=24, "
                    "val_score=reward, val_conditions=profile,latest@0.2s")

@@ -15,8 +15,8 @@ from rldwa.errors import RldwaError
 
 __all__ = [
     "MAX_JOBS", "MAX_RUNS", "OBS_CHOICES", "bounded_int", "check_output_dir",
-    "check_output_file", "config_from_args", "gain", "jobs", "pose_arg", "profile_args",
-    "recipe_args", "repeats", "runs", "seed", "steps",
+    "check_output_file", "config_from_args", "feedforward_gain", "gain", "jobs", "pose_arg",
+    "profile_args", "recipe_args", "repeats", "runs", "seed", "steps",
 ]
 
 
@@ -79,6 +79,25 @@ def gain(value: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {value!r}") from None
     if not (math.isfinite(g) and g > 0):
         raise argparse.ArgumentTypeError("must be a positive number")
+    return g
+
+
+#: Bound of ``--feedforward`` (``rldwa.control.policy.MAX_FEEDFORWARD_GAIN``, kept here so
+#: that building the parser imports nothing heavy; a test keeps the two equal).
+MAX_FEEDFORWARD = 10.0
+
+
+def feedforward_gain(value: str) -> float:
+    """``--feedforward``: a finite number within +-:data:`MAX_FEEDFORWARD` (0: none)."""
+    import math
+
+    try:
+        g = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {value!r}") from None
+    if not (math.isfinite(g) and abs(g) <= MAX_FEEDFORWARD):
+        raise argparse.ArgumentTypeError(f"must be a number in [-{MAX_FEEDFORWARD:g}, "
+                                         f"{MAX_FEEDFORWARD:g}]")
     return g
 
 

@@ -21,12 +21,14 @@ from the next episode otherwise. Ctrl-C saves a checkpoint and returns cleanly
 from __future__ import annotations
 
 import dataclasses
+import math
 import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rldwa.control.policy import MAX_FEEDFORWARD_GAIN
 from rldwa.errors import RldwaError
 from rldwa.rl.observation import OBS_KINDS, obs_spec
 from rldwa.rl.presets import PRESETS, TrainPreset, get_preset, preset_from_dict
@@ -96,7 +98,8 @@ def git_commit() -> str:
 
 
 def _make_env(obs: str, preset: TrainPreset, seed: int, navigator_factory: Any = None,
-              config: Any = None, randomize: bool = False) -> tuple[Any, Any]:
+              config: Any = None, randomize: bool = False,
+              feedforward: float = 0.0) -> tuple[Any, Any]:
     from stable_baselines3.common.monitor import Monitor
 
     from rldwa.rl.env import DR_RANGES, PersonFollowYawEnv
@@ -105,7 +108,8 @@ def _make_env(obs: str, preset: TrainPreset, seed: int, navigator_factory: Any =
     env = PersonFollowYawEnv(obs=obs, episode_steps=preset.episode_steps,
                              start_every=preset.start_every, navigator_factory=navigator_factory,
                              config=config, perceive=perceive,
-                             randomize=DR_RANGES if randomize else None)
+                             randomize=DR_RANGES if randomize else None,
+                             feedforward=feedforward)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     return env, Monitor(env)
@@ -161,6 +165,7 @@ def train(
     randomize: bool = False,
     mirror: bool | None = None,
     augment: bool | None = None,
+    feedforward: float | None = None,
     **preset_overrides: Any,
 ) -> TrainResult:
     """Train the SAC yaw policy, checkpointing as it goes, and export it with its card.
@@ -213,6 +218,11 @@ def train(
         (:class:`rldwa.rl.replay.MirrorReplayBuffer`; the card's ``training.mirror_augment``).
         None: the checkpoint's when resuming (False for checkpoints from before it), else
         False.
+    feedforward : float, optional
+        Gain ``k`` of the line-of-sight rate fed forward: the actor learns the residual of
+        ``omega = clip(k ff_rate + pi(o))`` (:class:`~rldwa.rl.env.PersonFollowYawEnv`
+        ``feedforward``; the card's ``inference.feedforward``, absent for 0). None: the
+        checkpoint's when resuming (0 for checkpoints from before it), else 0.
     **preset_overrides
         Other preset fields to replace (``batch_size=...``, ``net_arch=(8,)``, ...).
 
@@ -257,6 +267,18 @@ def train(
         keep = {k: v for k, v in dict(total_steps=steps, torch_threads=threads).items()
                 if v is not None}
         p = dataclasses.replace(saved, **keep)
+    if feedforward is not None and (isinstance(feedforward, bool) or not isinstance(
+            feedforward, (int, float)) or not math.isfinite(feedforward)
+            or abs(feedforward) > MAX_FEEDFORWARD_GAIN):
+        raise RldwaError(f"--feedforward must be a number in [-{MAX_FEEDFORWARD_GAIN:g}, "
+                         f"{MAX_FEEDFORWARD_GAIN:g}], got {str(feedforward)[:40]}")
+    saved_ff = _number(state.get("feedforward", 0.0)) if state else 0.0
+    if feedforward is None:
+        feedforward = saved_ff
+    elif state and float(feedforward) != saved_ff:
+        raise RldwaError(f"--resume: checkpoint was trained with --feedforward {saved_ff:g}, "
+                         f"not {float(feedforward):g}; keep it")
+    feedforward = float(feedforward)
     check_out_dir(out)
 
     import torch
@@ -280,7 +302,7 @@ def train(
     # the checkpoint's files are read and checked before anything is built
     ckpt = read_checkpoint(out, state) if state else None
     wall_before = _number(state.get("wall_time_s", 0.0)) if state else 0.0
-    raw_env, env = _make_env(obs, p, seed, navigator_factory, config, randomize)
+    raw_env, env = _make_env(obs, p, seed, navigator_factory, config, randomize, feedforward)
     val_configs = validation_configs(raw_env, randomize, p.val_conditions)
     tb = str(out / "tb") if tensorboard else None
     if mirror is None:
@@ -299,9 +321,12 @@ def train(
     )
     if ckpt is not None:
         restore_checkpoint(model, raw_env, ckpt)
-    inference = {"mirror": bool(mirror)}
+    inference: dict[str, Any] = {"mirror": bool(mirror)}
     base_state = {"preset": p.to_dict(), "obs": obs, "seed": seed, "device": device,
                   "mirror": bool(mirror), "augment": bool(augment)}
+    if feedforward:  # absent for 0: the card and state of a run without it are as before
+        inference["feedforward"] = {"gain": feedforward}
+        base_state["feedforward"] = feedforward
     t0 = time.perf_counter()
 
     def wall() -> float:
