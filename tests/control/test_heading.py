@@ -95,3 +95,43 @@ def test_mirror_comes_from_the_card() -> None:
     assert not SacHeading(pol).mirror
     pol.card["inference"] = {"mirror": True}
     assert SacHeading(pol).mirror and not SacHeading(pol, mirror=False).mirror
+
+
+def test_a_card_feedforward_adds_the_rate_outside_the_mirrored_average() -> None:
+    """``omega = clip(k ff_rate + pi(o))``: the actor's command plus the fed rate, saturated,
+    and odd under the reflection (the rate changes sign with the rest)."""
+    rng = np.random.default_rng(5)
+    pol = _policy(6, "latency", rng)
+    pol.card["inference"] = {"mirror": True, "feedforward": {"gain": 0.8}}
+    ff, plain = SacHeading(pol), SacHeading(pol, feedforward=0.0)
+    assert ff.feedforward == 0.8 and ff.mirror and plain.mirror
+    saturated = 0
+    for _ in range(30):
+        d, th, w = rng.uniform(0.5, 5), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5)
+        wo, py, age = rng.uniform(-1.5, 1.5), rng.uniform(-1, 1), rng.uniform(0, 0.4)
+        rate = rng.uniform(-2, 2)
+        inp = HeadingInput(d, th, w, None, 0.0, age, wo, py, rate)
+        mir = HeadingInput(d, -th, -w, None, 0.0, age, -wo, -py, -rate)
+        a, base = ff(inp), plain(inp)
+        assert a == pytest.approx(min(1.5, max(-1.5, base + 0.8 * rate)), abs=1e-12)
+        saturated += abs(a) == 1.5
+        assert ff(mir) == pytest.approx(-a, abs=1e-6)
+        assert ff(inp._replace(ff_rate=math.nan)) == base  # a non-finite rate adds nothing
+    assert saturated  # the clip was exercised
+
+
+def test_a_card_without_feedforward_ignores_the_rate() -> None:
+    rng = np.random.default_rng(6)
+    pol = _policy(6, "latency", rng)
+    pol.card["inference"] = {"mirror": True}
+    h = SacHeading(pol)
+    assert h.feedforward == 0.0
+    inp = HeadingInput(2.0, 0.3, 0.1, None, 0.5, 0.1, 0.1, 0.02)
+    assert h(inp) == h(inp._replace(ff_rate=1.3))
+
+
+def test_proportional_with_feedforward() -> None:
+    p = ProportionalHeading(4.0, feedforward=1.0)
+    assert p(HeadingInput(2.0, 0.1, ff_rate=0.3)) == pytest.approx(0.7)
+    assert p(HeadingInput(2.0, 0.3, ff_rate=1.0)) == 1.5
+    assert ProportionalHeading(4.0)(HeadingInput(2.0, 0.1, ff_rate=0.3)) == pytest.approx(0.4)

@@ -182,3 +182,49 @@ def test_ground_truth_task_gives_the_true_line_of_sight_rate() -> None:
     assert np.abs(rates).max() > 0.02  # the person moves across the line of sight
     err = np.abs(np.array(fd) / dt - rates)
     assert np.median(err) < 0.002 and err.max() < 0.02  # (one step can see a turn of the walk)
+
+
+@pytest.mark.parametrize("sync", ["capture", "latest"])
+def test_feedforward_env_adds_the_state_rate_to_the_action(sync: str) -> None:
+    """With ``feedforward=k`` the executed yaw rate is ``clip(k ff_rate + 1.5 a)`` with the
+    rate of the state the agent observed (the task's, as the follower computes it), and the
+    reward is the paper's on that whole command; the observation is unchanged."""
+    from rldwa.config import load_config
+    from rldwa.control.heading import with_feedforward
+    from rldwa.eval.sweep import set_key
+
+    cfg = set_key(load_config(profile="real"), "perception.sync", sync)
+    kw = dict(obs="latency", scenario="s1-u-path", config=cfg, perceive=True, episode_steps=80,
+              start_heading_noise=0.0)
+    plain = PersonFollowYawEnv(**kw)
+    ff = PersonFollowYawEnv(**kw, feedforward=0.7)
+    o0, _ = plain.reset(seed=1)
+    o1, _ = ff.reset(seed=1)
+    np.testing.assert_array_equal(o0, o1)
+    rates, los = [], []
+    prev = 0.0
+    for k in range(80):
+        a = 0.4 * math.sin(0.1 * k)
+        s = ff.task.state
+        want = with_feedforward(1.5 * a, 0.7, s.ff_rate, 1.5)
+        o1, r, term, trunc, info = ff.step(np.array([a], np.float32))
+        assert info["omega"] == pytest.approx(want, abs=1e-6)
+        assert r == pytest.approx(yaw_reward(info["dtheta"], prev, info["omega"]))
+        assert o1[2] == pytest.approx(want, abs=1e-6)  # omega_prev: the whole command
+        prev = info["omega"]
+        rates.append(s.ff_rate)
+        los.append(s.los_rate)
+        if term or trunc:
+            break
+    assert np.abs(rates).max() > 0.05  # the rate was there to add
+    if sync == "capture":
+        assert rates == los  # the whole line-of-sight rate
+    else:  # the robot's part only
+        assert any(abs(a - b) > 1e-3 for a, b in zip(rates, los, strict=True))
+    _, _, _, _, info = plain.step(np.array([0.2], np.float32))
+    assert info["omega"] == pytest.approx(0.3, abs=1e-6)  # no feedforward: the action alone
+
+
+def test_feedforward_must_be_finite() -> None:
+    with pytest.raises(ValueError, match="feedforward"):
+        PersonFollowYawEnv(feedforward=math.nan)

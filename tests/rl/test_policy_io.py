@@ -129,6 +129,14 @@ def test_card_problems(tmp_path: Path, rng: np.random.Generator) -> None:
     npz = _small(tmp_path, rng)
     _rewrite_card(npz, inference={"mirror": True})
     assert NumpyPolicy.load(npz).card["inference"] == {"mirror": True}
+    for ff in ({"gain": "1"}, {"gain": True}, {"gain": 11.0}, {}, 1.0, {"gain": None}):
+        npz = _small(tmp_path, rng)
+        _rewrite_card(npz, inference={"mirror": True, "feedforward": ff})
+        with pytest.raises(PolicyError, match=r"inference\.feedforward"):
+            NumpyPolicy.load(npz)
+    npz = _small(tmp_path, rng)
+    _rewrite_card(npz, inference={"mirror": True, "feedforward": {"gain": 1.0}})
+    assert NumpyPolicy.load(npz).card["inference"]["feedforward"] == {"gain": 1.0}
     npz.with_suffix(".json").write_text("{not json")
     with pytest.raises(PolicyError, match="cannot read policy card"):
         NumpyPolicy.load(npz)

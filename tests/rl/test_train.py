@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -217,3 +218,64 @@ def test_lidar36_run_exports_a_39_input_policy(tmp_path: Path) -> None:
     from rldwa.control.heading import SacHeading
 
     assert SacHeading(pol).range_max == 12.0
+
+
+def test_feedforward_reaches_the_card_and_is_kept_by_resume(
+        tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``feedforward=k``: the env adds the rate (the actor learns the residual), the state and
+    the card's ``inference.feedforward`` record it, a resume keeps it (and refuses another),
+    and the exported policy applies it."""
+    from cli_errors import one_line_error
+    from rldwa.cli import build_parser
+    from rldwa.cli_args import MAX_FEEDFORWARD
+    from rldwa.config import load_config
+    from rldwa.control.heading import HeadingInput, SacHeading
+    from rldwa.control.policy import MAX_FEEDFORWARD_GAIN
+    from rldwa.rl import env as env_mod
+
+    gains: list[float] = []
+
+    class _Env(env_mod.PersonFollowYawEnv):
+        def __init__(self, *a, **k) -> None:
+            super().__init__(*a, **k)
+            gains.append(self.feedforward)
+
+    monkeypatch.setattr(env_mod, "PersonFollowYawEnv", _Env)
+    cfg = load_config(None, profile="real")
+    tiny = {**TINY, "episode_steps": 30, "start_every": 2, "val_steps": 10}
+    kw = dict(obs="latency", threads=1, evaluate=False, progress=False, tensorboard=False,
+              config=cfg, randomize=True)
+    out = tmp_path / "ff"
+    r = train("quick", out=out, steps=60, feedforward=1.0, **kw, **tiny)
+    assert read_state(out)["feedforward"] == 1.0
+    assert NumpyPolicy.load(r.policy).card["inference"] == {"mirror": True,
+                                                            "feedforward": {"gain": 1.0}}
+    with pytest.raises(RldwaError, match=r"--feedforward 1, not 0\.5"):
+        train("quick", out=out, steps=90, resume=True, feedforward=0.5, **kw)
+    r = train("quick", out=out, steps=90, resume=True, **kw)
+    pol = NumpyPolicy.load(r.policy)
+    assert pol.card["inference"]["feedforward"] == {"gain": 1.0}
+    for d in pol.card["selection"]["detail"]:  # validated with the feedforward too
+        assert set(d["conditions"]) == {"profile", "latest@0.25s"}
+    validated = sorted((out / "checkpoints" / "validated").glob("*.json"))
+    assert validated and all(
+        json.loads(p.read_text())["inference"]["feedforward"] == {"gain": 1.0} for p in validated)
+    h, bare = SacHeading(pol), SacHeading(pol, feedforward=0.0)
+    inp = HeadingInput(2.0, 0.0, 0.0, None, 0.0, 0.1, 0.0, 0.0, 0.2)
+    assert h(inp) == pytest.approx(min(1.5, max(-1.5, bare(inp) + 0.2)))
+    # both training envs, the resumed one too, add the rate (the stored actions are residuals)
+    assert gains == [1.0, 1.0]
+
+    # without it: no key in the state or the card (as before)
+    r0 = train("quick", out=tmp_path / "none", steps=40, **kw, **{**tiny, "val_every": 0})
+    assert "feedforward" not in read_state(tmp_path / "none")
+    assert "feedforward" not in NumpyPolicy.load(r0.policy).card["inference"]
+    for bad in (math.nan, True, 11.0):
+        with pytest.raises(RldwaError, match="--feedforward"):
+            train("quick", out=tmp_path / "bad", feedforward=bad, **kw)
+    # the command line
+    assert MAX_FEEDFORWARD == MAX_FEEDFORWARD_GAIN
+    assert build_parser().parse_args(["train"]).feedforward is None
+    assert build_parser().parse_args(["train", "--feedforward", "1.5"]).feedforward == 1.5
+    for bad in ("nan", "x", "20"):
+        assert "--feedforward" in one_line_error(capsys, ["train", "--feedforward", bad])
