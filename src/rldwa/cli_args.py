@@ -128,7 +128,7 @@ def pose_arg(value: str) -> tuple[float, float, float]:
 
 #: The yaw policy's observation layouts (``rldwa.control.observation.OBS_KINDS``, kept here
 #: so that building the parser imports nothing heavy; a test keeps the two equal).
-OBS_CHOICES = ("paper", "lidar36", "delay", "latency", "latency_rate")
+OBS_CHOICES = ("paper", "lidar36", "delay", "latency", "latency_rate", "latency_ff")
 
 
 def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
@@ -141,7 +141,8 @@ def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
                    "those 3 + five earlier commands + the line-of-sight rate + age (delay), or "
                    "those 3 + odometry yaw rate + placement yaw + age (latency, the default; "
                    "with --resume: the checkpoint's), or latency + the line-of-sight rate "
-                   "(latency_rate)")
+                   "(latency_rate), or latency + the rate fed forward (latency_ff, with "
+                   "--feedforward)")
     p.add_argument("--no-randomize", action="store_true",
                    help="train on the profile's values only (no domain randomisation)")
     p.add_argument("--no-mirror", dest="mirror", action="store_false", default=None,

@@ -135,3 +135,15 @@ def test_proportional_with_feedforward() -> None:
     assert p(HeadingInput(2.0, 0.1, ff_rate=0.3)) == pytest.approx(0.7)
     assert p(HeadingInput(2.0, 0.3, ff_rate=1.0)) == 1.5
     assert ProportionalHeading(4.0)(HeadingInput(2.0, 0.1, ff_rate=0.3)) == pytest.approx(0.4)
+
+
+def test_a_latency_ff_policy_sees_the_rate_it_adds() -> None:
+    rng = np.random.default_rng(7)
+    pol = _policy(7, "latency_ff", rng)
+    pol.card["inference"] = {"mirror": True, "feedforward": {"gain": 1.0}}
+    h = SacHeading(pol)
+    inp = HeadingInput(2.0, 0.3, 0.1, None, 0.5, 0.1, 0.1, 0.02, 0.4)
+    assert h.observation(inp)[6] == pytest.approx(0.4)
+    assert h.observation(inp._replace(los_rate=-2.0))[6] == pytest.approx(0.4)
+    assert h(inp._replace(ff_rate=-0.4, dtheta=-0.3, omega_prev=-0.1, omega_odom=-0.1,
+                          placement_yaw=-0.02)) == pytest.approx(-h(inp), abs=1e-6)

@@ -113,6 +113,21 @@ def test_latency_rate_is_latency_and_the_bounded_los_rate(rate: float) -> None:
     assert mirror_observation("latency_rate", o)[6] == -o[6]
 
 
+@given(st.floats(allow_nan=True, allow_infinity=True))
+def test_latency_ff_is_latency_and_the_bounded_feedforward_rate(rate: float) -> None:
+    from rldwa.control.observation import LOS_RATE_MAX, ObservationBuilder
+
+    spec = obs_spec("latency_ff")
+    assert spec.names == (*obs_spec("latency").names, "ff_rate")
+    o = ObservationBuilder("latency_ff")(2.0, 0.3, 0.5, None, 0.7, 0.1, 0.2, -0.05, rate)
+    lat = ObservationBuilder("latency")(2.0, 0.3, 0.5, None, 0.7, 0.1, 0.2, -0.05, rate)
+    assert o.shape == (7,) and np.all(np.isfinite(o))
+    np.testing.assert_array_equal(o[:6], lat)
+    if math.isfinite(rate):
+        assert o[6] == pytest.approx(np.clip(rate, -LOS_RATE_MAX, LOS_RATE_MAX))
+    assert mirror_observation("latency_ff", o)[6] == -o[6]
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_mirror_of_a_mirrored_scan_is_the_mirrored_observation(seed: int) -> None:
@@ -130,7 +145,7 @@ def test_mirror_of_a_mirrored_scan_is_the_mirrored_observation(seed: int) -> Non
     o = build_observation("lidar36", d, th, w, scan)
     m = build_observation("lidar36", d, -th, -w, mirrored)
     np.testing.assert_array_equal(mirror_observation("lidar36", o), m)
-    for kind in ("paper", "delay", "latency", "latency_rate"):
+    for kind in ("paper", "delay", "latency", "latency_rate", "latency_ff"):
         x = rng.uniform(obs_spec(kind).low, obs_spec(kind).high).astype(np.float32)
         mx = mirror_observation(kind, x)
         np.testing.assert_array_equal(mirror_observation(kind, mx), x)
@@ -162,7 +177,7 @@ def test_latency_features_bitwise_equal_the_numpy_form(vals) -> None:
 
 @settings(max_examples=200, deadline=None)
 @given(st.lists(_FEATURE, min_size=39, max_size=39), st.sampled_from(
-    ["paper", "lidar36", "delay", "latency", "latency_rate"]), st.booleans())
+    ["paper", "lidar36", "delay", "latency", "latency_rate", "latency_ff"]), st.booleans())
 def test_mirror_by_signs_bitwise_equals_the_indexed_negation(vals, kind, batch) -> None:
     from rldwa.control.observation import _signed_entries
     n = obs_spec(kind).size

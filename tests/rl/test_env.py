@@ -228,3 +228,18 @@ def test_feedforward_env_adds_the_state_rate_to_the_action(sync: str) -> None:
 def test_feedforward_must_be_finite() -> None:
     with pytest.raises(ValueError, match="feedforward"):
         PersonFollowYawEnv(feedforward=math.nan)
+
+
+def test_latency_ff_observation_holds_the_rate_the_env_adds() -> None:
+    from rldwa.config import load_config
+    from rldwa.control.observation import LOS_RATE_MAX
+
+    env = PersonFollowYawEnv(obs="latency_ff", scenario="s1-u-path",
+                             config=load_config(profile="real"), perceive=True,
+                             feedforward=1.0, episode_steps=40, start_heading_noise=0.0)
+    obs, _ = env.reset(seed=2)
+    assert env.observation_space.shape == (7,)
+    for _ in range(40):
+        assert obs[6] == pytest.approx(np.clip(env.task.state.ff_rate, -LOS_RATE_MAX,
+                                               LOS_RATE_MAX), abs=1e-6)
+        obs, *_ = env.step(np.array([0.1], np.float32))

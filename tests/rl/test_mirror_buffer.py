@@ -10,7 +10,7 @@ from rldwa.control.observation import mirror_observation, obs_spec
 from rldwa.rl.replay import MirrorReplayBuffer
 
 
-@pytest.mark.parametrize("kind", ["latency", "latency_rate", "lidar36"])
+@pytest.mark.parametrize("kind", ["latency", "latency_rate", "latency_ff", "lidar36"])
 def test_stored_pair_is_the_transition_and_its_mirror_image(kind: str) -> None:
     spec = obs_spec(kind)
     box = spaces.Box(spec.low, spec.high, dtype=np.float32)

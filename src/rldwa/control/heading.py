@@ -198,7 +198,7 @@ class SacHeading(_Stateful):
     def observation(self, inp: HeadingInput):
         """The policy input (float32 array) for ``inp`` (a ``delay`` policy remembers it)."""
         return self.builder(inp.d, inp.dtheta, self._prev(inp), inp.scan, inp.los_rate,
-                            inp.age, inp.omega_odom, inp.placement_yaw)
+                            inp.age, inp.omega_odom, inp.placement_yaw, inp.ff_rate)
 
     def __call__(self, inp: HeadingInput) -> float:
         o = self.observation(inp)

@@ -1,6 +1,6 @@
 """Observation of the yaw policy: the paper's three features, optionally with more.
 
-Five layouts (``kind``), all ``float32``:
+Six layouts (``kind``), all ``float32``:
 
 ``paper``
     ``[d, dtheta, omega_prev]`` (3 values): distance robot -> person ``d`` in m, bounded to
@@ -42,6 +42,14 @@ Five layouts (``kind``), all ``float32``:
     changes at ``los_rate - omega``: without it a policy can only track a moving person with a
     high gain (a proportional law's steady-state error is ``rate / K``); with it, it can feed
     the person's angular motion forward.
+``latency_ff``
+    ``[d, dtheta, omega_prev, omega_odom, placement_yaw, age, ff_rate]`` (7 values): ``latency``
+    and the line-of-sight rate a residual policy feeds forward (rad/s, ``[-3, 3]``,
+    :func:`rldwa.control.target.feedforward_rate`: the estimate's whole rate when its
+    placement was at the capture stamp, the robot's own part otherwise). A residual policy
+    (``inference.feedforward``) adds ``k ff_rate`` to its output; seeing the rate it knows the
+    command it is adding to, so it can hold the total command smooth (``omega_prev`` is the
+    total, the feedforward included).
 
 :class:`ObservationBuilder` keeps the command history of one run (``reset()`` at its start;
 each call receives ``omega_prev``, the command just executed, and remembers it), so the
@@ -63,8 +71,9 @@ import numpy as np
 from rldwa.config import RobotConfig
 from rldwa.types import LaserScan
 
-ObsKind = Literal["paper", "lidar36", "delay", "latency", "latency_rate"]
-OBS_KINDS: tuple[str, ...] = ("paper", "lidar36", "delay", "latency", "latency_rate")
+ObsKind = Literal["paper", "lidar36", "delay", "latency", "latency_rate", "latency_ff"]
+OBS_KINDS: tuple[str, ...] = ("paper", "lidar36", "delay", "latency", "latency_rate",
+                              "latency_ff")
 
 D_MAX = 15.0
 """Upper bound of the distance feature, m (the paper's bound)."""
@@ -85,6 +94,10 @@ LATENCY_AGE_MAX = 0.4
 0.25 s, frames at 10 Hz, short miss bursts) give ages below it, and the shipped policy, trained
 with the bound 3 s, turns right whatever the bearing for ages beyond ~0.6 s (measured on a grid,
 d = 2 m) -- an estimate older than this is shown as this old."""
+
+
+#: The kinds built from the ``latency`` features (and one more for the last two).
+_LATENCY_KINDS = ("latency", "latency_rate", "latency_ff")
 
 
 class ObsSpec(NamedTuple):
@@ -135,12 +148,14 @@ def obs_spec(kind: str, range_max: float = 12.0, omega_max: float | None = None)
                  + ("los_rate", "age"))
         low = low3 + [-omega_max] * HISTORY + [-LOS_RATE_MAX, 0.0]
         high = high3 + [omega_max] * HISTORY + [LOS_RATE_MAX, AGE_MAX]
-    elif kind in ("latency", "latency_rate"):
+    elif kind in _LATENCY_KINDS:
         names = (*FEATURE_NAMES, "omega_odom", "placement_yaw", "age")
         low = [*low3, -omega_max, -PLACEMENT_YAW_MAX, 0.0]
         high = [*high3, omega_max, PLACEMENT_YAW_MAX, LATENCY_AGE_MAX]
         if kind == "latency_rate":
             names, low, high = (*names, "los_rate"), [*low, -LOS_RATE_MAX], [*high, LOS_RATE_MAX]
+        elif kind == "latency_ff":
+            names, low, high = (*names, "ff_rate"), [*low, -LOS_RATE_MAX], [*high, LOS_RATE_MAX]
     else:
         raise ValueError(f"unknown observation kind {kind!r}; choose from {', '.join(OBS_KINDS)}")
     return ObsSpec(kind, names, np.array(low, np.float32), np.array(high, np.float32))
@@ -149,7 +164,7 @@ def obs_spec(kind: str, range_max: float = 12.0, omega_max: float | None = None)
 #: Entries that change sign in the mirror image of a situation (the reflection y -> -y of the
 #: robot frame): bearings, yaw rates and rotations. Distances, ranges and ages do not.
 SIGNED_FEATURES = frozenset({"dtheta", "omega_prev", "omega_odom", "placement_yaw", "los_rate",
-                             *(f"omega_{k + 2}" for k in range(HISTORY))})
+                             "ff_rate", *(f"omega_{k + 2}" for k in range(HISTORY))})
 
 
 @functools.cache
@@ -266,7 +281,7 @@ def build_observation(
     """
     spec = obs_spec(kind, range_max, omega_max)
     feats = np.array([d, dtheta, omega_prev], dtype=np.float32)
-    if kind in ("delay", "latency", "latency_rate"):
+    if kind in ("delay", *_LATENCY_KINDS):
         raise ValueError(f"the {kind} observation needs more inputs: use ObservationBuilder")
     if kind == "lidar36":
         if scan is None:
@@ -337,14 +352,16 @@ class ObservationBuilder:
     def __call__(self, d: float, dtheta: float, omega_prev: float,
                  scan: LaserScan | None = None, los_rate: float = 0.0,
                  age: float = 0.0, omega_odom: float = 0.0,
-                 placement_yaw: float = 0.0) -> np.ndarray:
+                 placement_yaw: float = 0.0, ff_rate: float = 0.0) -> np.ndarray:
         """The observation for this step (``omega_prev``: the command executed last, rad/s;
-        ``omega_odom``: the measured yaw rate, rad/s; ``placement_yaw``, rad, and ``age``, s:
-        see the module docstring)."""
-        if self.kind in ("latency", "latency_rate"):
+        ``omega_odom``: the measured yaw rate, rad/s; ``placement_yaw``, rad, ``age``, s, and
+        ``ff_rate``, rad/s: see the module docstring)."""
+        if self.kind in _LATENCY_KINDS:
             vals = [d, dtheta, omega_prev, omega_odom, placement_yaw, age]
             if self.kind == "latency_rate":
                 vals.append(los_rate)
+            elif self.kind == "latency_ff":
+                vals.append(ff_rate)
             return _clipped_features(vals, self._low, self._high)
         if self.kind != "delay":
             return build_observation(self.kind, d, dtheta, omega_prev, scan, self.range_max,

@@ -90,7 +90,7 @@ class PersonFollowYawEnv(gym.Env):
 
     Parameters
     ----------
-    obs : {"paper", "lidar36", "delay", "latency", "latency_rate"}
+    obs : {"paper", "lidar36", "delay", "latency", "latency_rate", "latency_ff"}
         Observation layout.
     scenario : str or Scenario
         ``random`` (procedural apartments, the training default), a scenario name/file, or a
@@ -200,8 +200,9 @@ class PersonFollowYawEnv(gym.Env):
     def _observe(self, s: TaskState) -> np.ndarray:
         if self.perceive:
             return self.builder(s.seen_d, s.seen_dtheta, s.omega_prev, s.scan, s.los_rate,
-                                s.seen_age, s.omega_odom, s.placement_yaw)
-        return self.builder(s.d, s.dtheta, s.omega_prev, s.scan, s.los_rate, 0.0, s.omega_odom)
+                                s.seen_age, s.omega_odom, s.placement_yaw, s.ff_rate)
+        return self.builder(s.d, s.dtheta, s.omega_prev, s.scan, s.los_rate, 0.0, s.omega_odom,
+                            0.0, s.ff_rate)
 
     def _episode_config(self) -> Config | None:
         """This episode's configuration under domain randomisation (``None`` without)."""

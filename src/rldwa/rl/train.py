@@ -174,7 +174,7 @@ def train(
     ----------
     preset : str or TrainPreset
         ``paper`` or ``quick`` (or a custom preset).
-    obs : {"paper", "lidar36", "delay", "latency", "latency_rate"} or None
+    obs : {"paper", "lidar36", "delay", "latency", "latency_rate", "latency_ff"} or None
         Observation layout (None: the checkpoint's when resuming, else ``latency``).
     out : str or Path
         Output directory (see the module docstring).
