@@ -10,6 +10,11 @@ mean |dtheta| (deg, ground truth) and mean |d omega| (rad/s per step)::
 
     python benchmarks/heading_checks.py [--policy P.npz] [--gains 1.3 4 10 20] [--json out.json]
         [--conditions capture latest@0.2s latest@0s latest@0.25s] [--no-raw]
+        [--feedforward K]
+
+``--feedforward K`` adds each gain with the line-of-sight rate fed forward (``p:G+ff``,
+``omega = clip(G dtheta + K ff_rate)``, :func:`rldwa.control.target.feedforward_rate`). A
+policy whose card has ``inference.feedforward`` applies its own.
 
 With both ``latest@0s`` and ``latest@0.25s`` it also prints each controller's mean |d omega|
 at 0.25 s over its value at 0 (the issue's smoothness limit is 2x).
@@ -40,12 +45,17 @@ def main() -> None:
     ap.add_argument("--conditions", nargs="+", choices=tuple(CONDITIONS),
                     default=["capture", "latest@0.2s"])
     ap.add_argument("--no-raw", action="store_true", help="skip the raw actor")
+    ap.add_argument("--feedforward", type=float, default=0.0,
+                    help="also run each gain with this feedforward gain (p:G+ff)")
     args = ap.parse_args()
     pol = NumpyPolicy.load(args.policy)
     ctrls = {"sac mirrored": SacHeading(pol, mirror=True)}
     if not args.no_raw:
         ctrls["sac raw"] = SacHeading(pol, mirror=False)
     ctrls.update({f"p:{k:g}": ProportionalHeading(gain=k) for k in args.gains})
+    if args.feedforward:
+        ctrls.update({f"p:{k:g}+ff": ProportionalHeading(gain=k, feedforward=args.feedforward)
+                      for k in args.gains})
     out = {}
     for cond in args.conditions:
         changes = CONDITIONS[cond]
