@@ -15,8 +15,8 @@ from rldwa.errors import RldwaError
 
 __all__ = [
     "MAX_JOBS", "MAX_RUNS", "OBS_CHOICES", "bounded_int", "check_output_dir",
-    "check_output_file", "config_from_args", "gain", "jobs", "pose_arg", "profile_args",
-    "recipe_args", "repeats", "runs", "seed", "steps",
+    "check_output_file", "config_from_args", "feedforward_gain", "gain", "jobs", "pose_arg",
+    "profile_args", "recipe_args", "repeats", "runs", "seed", "steps",
 ]
 
 
@@ -82,6 +82,25 @@ def gain(value: str) -> float:
     return g
 
 
+#: Bound of ``--feedforward`` (``rldwa.control.policy.MAX_FEEDFORWARD_GAIN``, kept here so
+#: that building the parser imports nothing heavy; a test keeps the two equal).
+MAX_FEEDFORWARD = 10.0
+
+
+def feedforward_gain(value: str) -> float:
+    """``--feedforward``: a finite number within +-:data:`MAX_FEEDFORWARD` (0: none)."""
+    import math
+
+    try:
+        g = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {value!r}") from None
+    if not (math.isfinite(g) and abs(g) <= MAX_FEEDFORWARD):
+        raise argparse.ArgumentTypeError(f"must be a number in [-{MAX_FEEDFORWARD:g}, "
+                                         f"{MAX_FEEDFORWARD:g}]")
+    return g
+
+
 def preset_setting(value: str) -> tuple[str, object]:
     """``rldwa train --preset-set FIELD=VALUE`` (:func:`rldwa.rl.presets.parse_preset_setting`,
     imported only when the option is given)."""
@@ -109,7 +128,7 @@ def pose_arg(value: str) -> tuple[float, float, float]:
 
 #: The yaw policy's observation layouts (``rldwa.control.observation.OBS_KINDS``, kept here
 #: so that building the parser imports nothing heavy; a test keeps the two equal).
-OBS_CHOICES = ("paper", "lidar36", "delay", "latency", "latency_rate")
+OBS_CHOICES = ("paper", "lidar36", "delay", "latency", "latency_rate", "latency_ff")
 
 
 def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
@@ -122,7 +141,8 @@ def recipe_args(p: argparse.ArgumentParser, obs_default: str | None) -> None:
                    "those 3 + five earlier commands + the line-of-sight rate + age (delay), or "
                    "those 3 + odometry yaw rate + placement yaw + age (latency, the default; "
                    "with --resume: the checkpoint's), or latency + the line-of-sight rate "
-                   "(latency_rate)")
+                   "(latency_rate), or latency + the rate fed forward (latency_ff, with "
+                   "--feedforward)")
     p.add_argument("--no-randomize", action="store_true",
                    help="train on the profile's values only (no domain randomisation)")
     p.add_argument("--no-mirror", dest="mirror", action="store_false", default=None,
