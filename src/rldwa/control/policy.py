@@ -347,6 +347,13 @@ MAX_ACTION_SCALE = 100.0
 MAX_FEEDFORWARD_GAIN = 10.0
 
 
+def valid_feedforward_gain(gain: Any) -> bool:
+    """Whether ``gain`` is a feedforward gain a card or ``rldwa train`` may carry: a finite
+    number (not a bool) within +-:data:`MAX_FEEDFORWARD_GAIN`."""
+    return (isinstance(gain, (int, float)) and not isinstance(gain, bool) and math.isfinite(gain)
+            and abs(gain) <= MAX_FEEDFORWARD_GAIN)
+
+
 def _expected_shapes(arch: list[int], size: int) -> dict[str, tuple[int, ...]]:
     out: dict[str, tuple[int, ...]] = {}
     fan_in = size
@@ -404,9 +411,7 @@ def _check_card(card: dict[str, Any], js: Path) -> tuple[list[int], dict[str, An
         raise bad("inference.mirror", "true or false", inference.get("mirror"))
     ff = inference.get("feedforward", {})
     gain = ff.get("gain") if isinstance(ff, dict) else None
-    if "feedforward" in inference and not (
-            isinstance(gain, (int, float)) and not isinstance(gain, bool) and math.isfinite(gain)
-            and abs(gain) <= MAX_FEEDFORWARD_GAIN):
+    if "feedforward" in inference and not valid_feedforward_gain(gain):
         raise bad("inference.feedforward", "an object with a gain in "
                   f"[-{MAX_FEEDFORWARD_GAIN:g}, {MAX_FEEDFORWARD_GAIN:g}]", ff)
     return list(arch), obs, size, float(scale)

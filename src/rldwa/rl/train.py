@@ -21,14 +21,13 @@ from the next episode otherwise. Ctrl-C saves a checkpoint and returns cleanly
 from __future__ import annotations
 
 import dataclasses
-import math
 import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rldwa.control.policy import MAX_FEEDFORWARD_GAIN
+from rldwa.control.policy import MAX_FEEDFORWARD_GAIN, valid_feedforward_gain
 from rldwa.errors import RldwaError
 from rldwa.rl.observation import OBS_KINDS, obs_spec
 from rldwa.rl.presets import PRESETS, TrainPreset, get_preset, preset_from_dict
@@ -267,9 +266,7 @@ def train(
         keep = {k: v for k, v in dict(total_steps=steps, torch_threads=threads).items()
                 if v is not None}
         p = dataclasses.replace(saved, **keep)
-    if feedforward is not None and (isinstance(feedforward, bool) or not isinstance(
-            feedforward, (int, float)) or not math.isfinite(feedforward)
-            or abs(feedforward) > MAX_FEEDFORWARD_GAIN):
+    if feedforward is not None and not valid_feedforward_gain(feedforward):
         raise RldwaError(f"--feedforward must be a number in [-{MAX_FEEDFORWARD_GAIN:g}, "
                          f"{MAX_FEEDFORWARD_GAIN:g}], got {str(feedforward)[:40]}")
     saved_ff = _number(state.get("feedforward", 0.0)) if state else 0.0
