@@ -177,3 +177,38 @@ def test_the_elbows_keep_a_locked_person_but_lock_no_one_new(rng):
         m = loc.update(*frame(d, half=True), pose, k / 30.0)
         assert m is not None and math.hypot(m.x - d, m.y) < 0.08
         assert fresh.update(*frame(d, half=True), pose, k / 30.0) is None
+
+
+def test_a_track_is_located_once_per_frame_even_when_its_lock_is_refused(rng):
+    """A locked track whose reading fails the gates (here its appearance) is measured again in
+    the same frame to pick the best candidate: with the paper's C there, the close-range reading
+    is that same reading, not a second depth draw (the fifteenth session's final review)."""
+    from rldwa.perception.keypoints import Keypoints
+    from rldwa.perception.pipeline import PersonLocalizer
+
+    pose = Pose2D(0.0, 0.0, 0.0)
+    loc = PersonLocalizer(CAM.config)
+    calls = []
+    locate = loc.locate
+
+    def counted(kp, depth, robot_pose, close=False):
+        calls.append(id(kp))
+        return locate(kp, depth, robot_pose, close)
+
+    loc.locate = counted
+    person = (1.5, 0.0, math.pi)
+
+    def frame():
+        kp = CAM.synthetic_keypoints(None, pose, person, rng)
+        score = np.maximum(kp.score, 0.9)  # the whole body: the paper's C
+        return ([Keypoints(kp.xy, score)],
+                CAM.depth_lookup(None, pose, np.array([person]), rng), pose)
+
+    red, blue = np.array([1.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.0, 1.0])
+    for k in range(10):
+        m = loc.update(*frame(), k / 30.0, appearance=[red])
+    assert m is not None
+    calls.clear()
+    assert loc.update(*frame(), 10 / 30.0, appearance=[blue]) is None
+    assert loc.rejected_switches == 1
+    assert len(calls) == len(set(calls)) == 1

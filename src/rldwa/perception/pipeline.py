@@ -358,9 +358,11 @@ class PersonLocalizer:
         def measure(j: int, close: bool = False) -> np.ndarray | None:  # once per track, frame
             if depth is None:  # (depth draws)
                 return None
+            kp = keypoints[owners[det_rows[j]]]
+            if close and centre_point(kp, self.min_score) is not None:
+                close = False  # the paper's C is there: the close reading is the same one
             if (j, close) not in located:
-                located[j, close] = self.locate(keypoints[owners[det_rows[j]]], depth,
-                                                robot_pose, close)
+                located[j, close] = self.locate(kp, depth, robot_pose, close)
             return located[j, close]
 
         if self._last_xy is None and len(dets) and self._first_frame is None:
