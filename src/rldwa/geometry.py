@@ -74,6 +74,24 @@ class Pose2D(NamedTuple):
         return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
 
 
+def map_from_local(pose_map: tuple[float, float, float],
+                   pose_local: tuple[float, float, float]) -> Pose2D | None:
+    """The ``map <- local`` transform from one robot pose given in both frames, or None.
+
+    ``T_map_local = T_map_base (T_local_base)^-1``: with ``dth = theta_map - theta_local``,
+    ``t = p_map - R(dth) p_local``. ``local`` is a continuous frame (ROS ``odom``, REP 105) and
+    ``map`` the one a localiser corrects in steps. None when a value is not finite.
+    """
+    vals = (*pose_map[:3], *pose_local[:3])
+    if not all(math.isfinite(float(v)) for v in vals):
+        return None
+    dth = math.remainder(float(pose_map[2]) - float(pose_local[2]), 2.0 * math.pi)
+    c, s = math.cos(dth), math.sin(dth)
+    lx, ly = float(pose_local[0]), float(pose_local[1])
+    return Pose2D(float(pose_map[0]) - (c * lx - s * ly), float(pose_map[1]) - (s * lx + c * ly),
+                  dth)
+
+
 def integrate_twist(
     x: np.ndarray | float,
     y: np.ndarray | float,

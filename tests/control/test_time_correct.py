@@ -132,3 +132,42 @@ def test_placement_yaw_is_the_rotation_the_latest_pose_placement_missed():
     assert np.mean(diffs) == pytest.approx(OMEGA * LATENCY, abs=0.03)
     trackers["latest"].reset()
     assert trackers["latest"].placement_yaw == 0.0
+
+
+def _corrected_run(use_local: bool, jumps: list[tuple[float, float, float]]):
+    """A robot driving sideways at 0.6 m/s past a still person, its map pose corrected in
+    steps by a localiser (``jumps``: (time s, dy m, dtheta rad)); the odometry is exact."""
+    tr = PersonTracker("capture")
+    person = (3.0, 1.0)
+    speeds = []
+    for k in range(120):  # 30 Hz, 4 s
+        t = k / 30.0
+        local = (0.0, -0.6 * t, 0.0)
+        dy = sum(j[1] for j in jumps if j[0] <= t)
+        dth = sum(j[2] for j in jumps if j[0] <= t)
+        c, s = math.cos(dth), math.sin(dth)
+        m = (c * local[0] - s * local[1], s * local[0] + c * local[1] + dy, dth)
+        z = PersonMeasurement(*_seen_from(local, person), t, 1, "base")
+        odom = Odometry(*m, 0.0, -0.6, 0.0, t)
+        tr.observe(odom, z, local=Odometry(*local, 0.0, -0.6, 0.0, t) if use_local else None)
+        est = tr.estimate(t)
+        if t > 1.0:
+            speeds.append(math.hypot(est.vx, est.vy))
+            # the robot -> person geometry is what was measured, in either frame
+            assert abs(bearing_of(est, m) - bearing_of(person, local)) < 0.02
+    return speeds
+
+
+def bearing_of(p, pose) -> float:
+    x, y = (p.x, p.y) if hasattr(p, "x") else p
+    return math.remainder(math.atan2(y - pose[1], x - pose[0]) - pose[2], 2 * math.pi)
+
+
+@pytest.mark.parametrize("jumps", [[(1.5, -0.034, 0.0), (2.5, 0.03, 0.0)],
+                                   [(1.5, 0.0, 0.02), (2.0, 0.05, -0.03)]])
+def test_a_localiser_correction_is_not_taken_for_the_persons_motion(jumps):
+    """h1-corridor-turn-back seed 19 (``real``): a 3.4 cm correction of the map pose while the
+    robot stepped aside became 0.15 m/s of person velocity when filtered in the map frame.
+    Filtered in the continuous odometry frame, a still person stays still."""
+    assert max(_corrected_run(True, jumps)) < 0.01
+    assert max(_corrected_run(False, jumps)) > 0.05  # what the map frame made of it

@@ -240,7 +240,7 @@ class PersonFollower:
         if self._start is None or inp.time < self._start:
             self._start = float(inp.time)
         self.lidar_people.update(scan, odom, inp.local)
-        self.tracker.observe(odom, inp.person, self._disagrees)
+        self.tracker.observe(odom, inp.person, self._disagrees, inp.local)
         self.others.update(inp.time, inp.others or ())
         self._hand_over(inp)
         people = np.vstack((self.others.states(inp.time), self.lidar_people.states(inp.time)))
@@ -336,7 +336,7 @@ class PersonFollower:
         of the target was adopted otherwise); nor is any track while someone the camera saw
         hides the target (:meth:`_hidden_by_other`). The estimator's jump rule still applies
         to these measurements."""
-        f = self.target
+        f = self.tracker
         others = self.others.states(inp.time, OTHER_SEEN)[:, :2]
         self._tag_others(others)
         if inp.person is not None and f.last_seen is not None \
@@ -385,7 +385,7 @@ class PersonFollower:
         adopted as the target (``real`` random-477, omni-rl: the target walked on behind a
         walker in the camera's view, and a track 1.4 m away outside the view, of another
         walker, was adopted otherwise)."""
-        est = self.target.estimate(inp.time)
+        est = self.tracker.estimate(inp.time)
         odom = inp.odom
         if est is None or odom is None or not len(others):
             return False
@@ -442,10 +442,10 @@ class PersonFollower:
             self._offset_track, self._offset_n, self._offset_t = self.target_track, 0, -math.inf
             self._scan_offset = np.zeros(2)
         row = None if self.target_track is None else self.lidar_people.last(self.target_track)
-        if row is None or row[2] <= self._offset_t or abs(row[2] - self.target.last_seen) \
+        if row is None or row[2] <= self._offset_t or abs(row[2] - self.tracker.last_seen) \
                 > TRACK_FRESH:
             return
-        dt = row[2] - float(self.target.last_seen)  # the estimate moved to the scan's stamp
+        dt = row[2] - float(self.tracker.last_seen)  # the estimate moved to the scan's stamp
         sample = np.array([at.x + at.vx * dt - row[0], at.y + at.vy * dt - row[1]])
         self._offset_n += 1
         self._offset_t = row[2]

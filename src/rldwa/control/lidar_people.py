@@ -61,7 +61,7 @@ from collections import deque
 import numpy as np
 
 from rldwa.control import lidar_kernels
-from rldwa.geometry import Pose2D
+from rldwa.geometry import Pose2D, map_from_local
 from rldwa.planning.costmap import scan_points
 from rldwa.types import LaserScan, Odometry
 
@@ -390,12 +390,10 @@ class LidarPeopleTracker:
         if not math.isfinite(t) or t == self._stamp:
             return
         self._stamp = t
-        if local is not None and all(math.isfinite(float(v)) for v in local[:3]):
-            # map <- local = map <- base (odom) composed with base <- local (local^-1)
-            dth = math.remainder(float(odom.theta) - float(local.theta), 2.0 * math.pi)
-            c, s_ = math.cos(dth), math.sin(dth)
-            self._frame = Pose2D(float(odom.x) - (c * local.x - s_ * local.y),
-                                 float(odom.y) - (s_ * local.x + c * local.y), dth)
+        frame = None if local is None else map_from_local(
+            (odom.x, odom.y, odom.theta), (local.x, local.y, local.theta))
+        if frame is not None:
+            self._frame = frame
             odom = local
         cands = self.detect(scan, odom)
         self._past.append((t, (float(odom.x), float(odom.y), float(odom.theta)), scan))

@@ -43,6 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rldwa.geometry import Pose2D, map_from_local
 from rldwa.types import Odometry, PersonMeasurement
 
 #: A jump is confirmed only by measurements this soon after its first, s (a few frames).
@@ -212,6 +213,21 @@ class PersonTracker:
     :class:`TargetEstimator` then filters it at its capture stamp and :meth:`estimate` predicts
     to the time asked for.
 
+    *Frames.* Given the robot pose in a continuous local frame too (ROS ``odom``, REP 105:
+    ``local`` in :meth:`observe`; the simulator's ``local_odom`` under a map localiser), the
+    history, the placement and the filter work in that frame, and everything the tracker
+    returns or takes is converted at its interface with the newest ``map <- local`` transform
+    (as :class:`~rldwa.control.lidar_people.LidarPeopleTracker` does). A localiser corrects the
+    map pose in steps (Nav2 AMCL after each ``update_min_d`` / ``update_min_a``); filtered in
+    the map frame, each step became a person velocity: ``real`` h1-corridor-turn-back seed 19,
+    omni-rl, a 3.4 cm correction while the robot stepped aside, 0.6 m from the person walking
+    at it, gave the estimate 0.15 m/s toward the robot's side (the person walked straight); the
+    person then left the camera's view, the estimate drifted 14 cm on that velocity, and the
+    step-aside planner, which scores the predicted person, chose to pass them at 0.46 m (contact).
+    In the local frame the person's motion is measured against odometry, which does not jump;
+    the estimate moves with each correction as the map pose of the robot does, so the
+    robot-person geometry the planner and the heading use stays what was measured.
+
     Parameters
     ----------
     sync : {"capture", "latest"}
@@ -243,6 +259,8 @@ class PersonTracker:
         self._latest: tuple[float, float, float] | None = None
         self.placement_yaw = 0.0
         self.time_correct = True
+        #: ``map <- local`` (None: the identity, no local pose given).
+        self._frame: Pose2D | None = None
 
     def reset(self) -> None:
         """Forget the poses and the person."""
@@ -251,13 +269,46 @@ class PersonTracker:
         self._latest = None
         self.placement_yaw = 0.0
         self.time_correct = True
+        self._frame = None
+
+    @property
+    def last_seen(self) -> float | None:
+        """Stamp of the newest fused measurement, s (None before the first)."""
+        return self.filter.last_seen
+
+    def _to_local(self, z: PersonMeasurement) -> PersonMeasurement:
+        f = self._frame
+        if f is None:
+            return z
+        q = f.to_local((z.x, z.y))[0]
+        return z._replace(x=float(q[0]), y=float(q[1]))
+
+    def _to_map(self, z: PersonMeasurement) -> PersonMeasurement:
+        f = self._frame
+        if f is None:
+            return z
+        q = f.transform_points((z.x, z.y))[0]
+        return z._replace(x=float(q[0]), y=float(q[1]))
+
+    def update(self, z: PersonMeasurement) -> None:
+        """Fuse a map-frame measurement from another source (the target's LiDAR track):
+        :meth:`TargetEstimator.update` in the tracker's working frame."""
+        self.filter.update(self._to_local(z))
 
     def observe(self, odom: Odometry, person: PersonMeasurement | None,
-                veto: Callable[[PersonMeasurement], bool] | None = None) -> None:
+                veto: Callable[[PersonMeasurement], bool] | None = None,
+                local: Odometry | None = None) -> None:
         """Add one odometry pose and, when given, place and fuse one measurement (not fused when
-        ``veto``, called with the placed measurement, says so)."""
+        ``veto``, called with the placed measurement in the map frame, says so). ``odom``: the
+        robot pose in the map frame; ``local``: the same pose in a continuous local frame, if
+        the host has one (class docstring, *Frames*)."""
         from rldwa.control.pose_history import place
 
+        frame = None if local is None else map_from_local(
+            (odom.x, odom.y, odom.theta), (local.x, local.y, local.theta))
+        if frame is not None:
+            self._frame = frame
+            odom = local  # type: ignore[assignment]
         self.history.add(odom)
         self._latest = (float(odom.x), float(odom.y), float(odom.theta))
         if person is None:
@@ -271,15 +322,23 @@ class PersonTracker:
                 self.placement_yaw = math.remainder(pose[2] - at_capture[2], 2.0 * math.pi)
                 self.time_correct = self.sync == "capture"
             person = place(person, pose)
-        elif math.isfinite(person.x) and math.isfinite(person.y):
-            self.time_correct = True  # given in the map frame: placed by its source
-        if veto is not None and veto(person):
+        else:
+            if math.isfinite(person.x) and math.isfinite(person.y):
+                self.time_correct = True  # given in the map frame: placed by its source
+            person = self._to_local(person)
+        if veto is not None and veto(self._to_map(person)):
             return
         self.filter.update(person)
 
     def estimate(self, time: float) -> TargetEstimate | None:
-        """:meth:`TargetEstimator.estimate` at ``time`` (s)."""
-        return self.filter.estimate(time)
+        """:meth:`TargetEstimator.estimate` at ``time`` (s), in the map frame."""
+        est = self.filter.estimate(time)
+        f = self._frame
+        if est is None or f is None:
+            return est
+        c, s = math.cos(f.theta), math.sin(f.theta)
+        return TargetEstimate(f.x + c * est.x - s * est.y, f.y + s * est.x + c * est.y,
+                              c * est.vx - s * est.vy, s * est.vx + c * est.vy, est.age)
 
 
 def los_rate(est: TargetEstimate, odom: Odometry) -> float:

@@ -170,7 +170,7 @@ class YawTask:
         else:
             ff = 0.0
             o = obs.odom
-            self.tracker.observe(o, obs.person)
+            self.tracker.observe(o, obs.person, local=obs.local_odom)
             est = self.tracker.estimate(obs.time)
             if est is not None:
                 seen_d = math.hypot(est.x - o.x, est.y - o.y)
