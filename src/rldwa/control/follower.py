@@ -43,6 +43,7 @@ from rldwa.control.heading import HeadingController, HeadingInput, ProportionalH
 from rldwa.control.lidar_people import LidarPeopleTracker
 from rldwa.control.others import OthersTracker
 from rldwa.control.search import Search
+from rldwa.control.standing_people import standing_people
 from rldwa.control.target import (
     PersonTracker,
     TargetEstimate,
@@ -219,6 +220,8 @@ class PersonFollower:
         self._scan_offset = np.zeros(2)
         self._offset_n = 0
         self._offset_t = -math.inf
+        self._standing_t = math.nan
+        self._standing = np.empty((0, 2))
 
     # ------------------------------------------------------------------ safety
     def _check_inputs(self, inp: FollowerInput) -> str:
@@ -245,6 +248,7 @@ class PersonFollower:
         self._hand_over(inp)
         people = np.vstack((self.others.states(inp.time), self.lidar_people.states(inp.time)))
         est = self.tracker.estimate(inp.time)
+        people = self._with_standing(inp, people, est)
         if est is None:  # the robot starts facing the person: turn away only once it is a search
             waiting = inp.time - self._start < self.config.follow.detection_timeout
             return self._rotate("person never seen", est, inp, people, turn=not waiting)
@@ -296,6 +300,31 @@ class PersonFollower:
         if search is not None:
             return FollowerOutput(cmd, "search", search.reason, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
+
+    def _with_standing(self, inp: FollowerInput, people: np.ndarray,
+                       est: TargetEstimate | None) -> np.ndarray:
+        """``people`` (K, 4) and the standing people of the newest scan
+        (:mod:`rldwa.control.standing_people`, velocity 0) that are not within ``LINK_GATE`` of
+        a row already there, nor of the target's estimate while it is fresh (the target's own
+        body: it has its row)."""
+        scan: LaserScan = inp.scan  # type: ignore[assignment]
+        odom: Odometry = inp.odom  # type: ignore[assignment]
+        if scan.stamp != self._standing_t:
+            self._standing_t = scan.stamp
+            self._standing = standing_people(scan, (odom.x, odom.y, odom.theta),
+                                             self.navigator.costmap.clearance_at)
+        rows = self._standing
+        if not len(rows):
+            return people
+        known = people[:, :2]
+        if est is not None and est.age <= self.config.follow.detection_timeout:
+            known = np.vstack((known, [[est.x, est.y]]))
+        if len(known):
+            d = np.hypot(rows[:, None, 0] - known[None, :, 0], rows[:, None, 1] - known[None, :, 1])
+            rows = rows[d.min(axis=1) > LINK_GATE]
+        if not len(rows):
+            return people
+        return np.vstack((people, np.column_stack((rows, np.zeros((len(rows), 2))))))
 
     def _disagrees(self, z: PersonMeasurement) -> bool:
         """Whether the camera measurement ``z`` (map frame) is farther than ``DISAGREE`` from the
