@@ -71,6 +71,18 @@ def _follow(bystander: tuple[float, float], squeeze_after: float, target_rows: i
 
 
 @pytest.mark.parametrize("bystander", [(4.45, 2.5), (3.6, 2.5)])
+def test_a_standing_bystander_is_planned_round_when_the_doorway_leaves_room(bystander) -> None:
+    """The 1.2 m doorway leaves room to pass 0.8 m from someone standing 0.1 m inside its edge:
+    the global plan goes round them (``Navigator._standing_keep_out``) and the robot passes at
+    once, never squeezing (before the sixteenth session it waited 3 s, then passed at 0.6 m)."""
+    m = CFG.follow.min_distance
+    x, closest, wall = _follow(bystander, 1e6, target_rows=1)
+    assert x > 5.0
+    assert closest >= m - 0.02
+    assert wall >= CFG.robot.radius
+
+
+@pytest.mark.parametrize("bystander", [(4.45, 2.7), (3.6, 2.7)])
 def test_a_bystander_beside_the_doorway_is_squeezed_past_after_waiting(bystander) -> None:
     m, squeeze = CFG.follow.min_distance, CFG.follow.squeeze_distance
     # never squeezing: held at the bystander's personal space, short of (or in) the doorway

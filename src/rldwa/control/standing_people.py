@@ -29,6 +29,7 @@ lets the robot pass it once held.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -45,6 +46,18 @@ CLEAR_OF_MAP = 0.2
 #: Only segments this close to the robot are reported, m (the personal space, 0.8 m, plus what
 #: the DWA horizon covers at 0.6 m/s, 1.0 m, with a margin).
 NEAR = 2.5
+
+
+def _faces_the_sensor(pts: np.ndarray, start: int, length: int,
+                      pose: tuple[float, float, float]) -> bool:
+    """Whether a run's returns lie on one side of the sensor, as a body's do: their mean is at
+    least half their mean range from it. A run closing round the sensor (the REP 117 ``-inf``
+    scan: every beam at ``range_min``, a ring 0.15 m round the robot; its end points touch, so
+    its width is 0) is no person."""
+    p = pts[(start + np.arange(length)) % len(pts)]
+    mx, my = float(p[:, 0].mean()) - pose[0], float(p[:, 1].mean()) - pose[1]
+    rng = float(np.hypot(p[:, 0] - pose[0], p[:, 1] - pose[1]).mean())
+    return math.hypot(mx, my) >= 0.5 * rng
 
 
 def standing_people(
@@ -81,6 +94,8 @@ def standing_people(
         return np.empty((0, 2))
     _, width = lidar_kernels.run_stats(pts, np.zeros(len(pts), dtype=np.bool_), starts, lengths)
     runs = np.flatnonzero((lengths >= min_points) & (width <= max_width))
+    runs = np.array([r for r in runs if _faces_the_sensor(pts, starts[r], lengths[r], pose)],
+                    dtype=np.int64)
     if len(runs) == 0:
         return np.empty((0, 2))
     centres = LidarPeopleTracker._centres(pts, starts, lengths, width, runs, pose)

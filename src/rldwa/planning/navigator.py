@@ -108,6 +108,12 @@ ASIDE_BRAKE_TIMES = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8)
 #: Weight of the step-aside planner's continuity critic, per m/s (a tie-breaker that keeps the
 #: side once chosen).
 ASIDE_CONTINUITY_SCALE = 1.0
+#: A bystander slower than this stands, m/s (:meth:`Navigator._standing_keep_out`; a walking
+#: person's estimate is 0.3 m/s or more, a standing one's noise below 0.1-0.2).
+STANDING_SPEED = 0.25
+#: When the robot is already within ``min_distance`` of a standing bystander, the plan's
+#: keep-out disc around them ends this far short of the robot, m (the start must lie outside).
+KEEP_OUT_GAP = 0.1
 #: A robot that stays within this of where it began to wait is held, m.
 HELD_RADIUS = 0.2
 #: A bystander this close to the robot (centres, m) can be what holds it; squeezing past ends
@@ -323,6 +329,7 @@ class Navigator:
             self._ground_since = math.inf
             return None
         if not self._squeeze:
+            self._keep_out = self._standing_keep_out(xy, by[near])  # type: ignore[index]
             return None
         f = self.config.follow
         r = min(f.squeeze_distance, f.min_distance)
@@ -330,6 +337,29 @@ class Navigator:
         space[target_rows:] = r
         self._keep_out = np.column_stack((by[near, :2], np.full(int(near.sum()), r)))  # type: ignore[index]
         return space
+
+    def _standing_keep_out(self, xy: np.ndarray, by: np.ndarray) -> np.ndarray | None:
+        """Keep-out discs ``[x, y, r]`` (K, 3; m) for the global plan around the bystanders
+        ``by`` (K, 4) near the robot who stand (slower than :data:`STANDING_SPEED`): the plan
+        goes round them at ``follow.min_distance`` (less the robot's distance to them minus
+        :data:`KEEP_OUT_GAP` when it is already nearer), and when the discs close the way
+        :meth:`~rldwa.planning.global_planner.GlobalPlanner.plan` ignores them. Without it
+        the path ran past someone standing beside it and the DWA, held near the path by its
+        path critics, crawled toward them until the squeeze rule let it pass at
+        ``squeeze_distance`` (``tests/control/test_standing_people.py``: 5 s in a 4 m wide
+        room). Walking people are not planned around: where they will be is the DWA's
+        business (their predicted motion)."""
+        if not len(by):
+            return None
+        st = by[np.hypot(by[:, 2], by[:, 3]) < STANDING_SPEED]
+        if not len(st):
+            return None
+        d = np.hypot(st[:, 0] - xy[0], st[:, 1] - xy[1])
+        r = np.minimum(self.config.follow.min_distance, d - KEEP_OUT_GAP)
+        keep = r > 0.0
+        if not keep.any():
+            return None
+        return np.column_stack((st[keep, :2], r[keep]))
 
     def _patience(self, time: float, xy: np.ndarray, goal_distance: float = math.nan) -> None:
         """Whether the robot is held with a bystander near (:meth:`_person_space` of this
