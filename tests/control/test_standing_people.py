@@ -6,12 +6,19 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rldwa.config import Config
 from rldwa.control import follower as follower_module
 from rldwa.control.follower import FollowerInput, PersonFollower
-from rldwa.control.standing_people import CLEAR_OF_MAP, standing_people
+from rldwa.control.standing_people import (
+    CLEAR_OF_MAP,
+    standing_people,
+    standing_people_reference,
+)
 from rldwa.geometry import integrate_twist
+from rldwa.planning.costmap import Costmap
 from rldwa.types import LaserScan, Odometry, PersonMeasurement
 from rldwa.world.grid import OccupancyGrid
 
@@ -27,6 +34,10 @@ def _room() -> OccupancyGrid:
     return g
 
 
+def _costmap(grid: OccupancyGrid) -> Costmap:
+    return Costmap.from_grid(grid, Config().robot)
+
+
 def _scan(world: OccupancyGrid, pose, t: float) -> LaserScan:
     inc = 2 * math.pi / N_BEAMS
     rel = -math.pi + inc * np.arange(N_BEAMS)
@@ -39,11 +50,11 @@ def test_a_person_off_the_map_is_reported_and_a_mapped_post_is_not():
     world = room.copy()
     world.add_circle(2.0, 2.6, BODY)  # someone standing, not in the map
     pose = (1.0, 2.0, 0.3)
-    found = standing_people(_scan(world, pose, 0.0), pose, room.clearance)
+    found = standing_people(_scan(world, pose, 0.0), pose, _costmap(room))
     assert len(found) == 1
     assert math.hypot(found[0, 0] - 2.0, found[0, 1] - 2.6) < 0.1
     # the post alone (in the map) and the walls give nothing
-    assert len(standing_people(_scan(room, pose, 0.0), pose, room.clearance)) == 0
+    assert len(standing_people(_scan(room, pose, 0.0), pose, _costmap(room))) == 0
 
 
 @pytest.mark.parametrize("offset", [0.0, 0.04, 0.08])
@@ -52,7 +63,7 @@ def test_a_localisation_error_of_a_few_cm_does_not_turn_the_map_into_people(offs
     room = _room()
     true_pose = (1.0, 2.0, 0.3)
     believed = (1.0 + offset, 2.0 - offset, 0.3 + offset / 4)
-    assert len(standing_people(_scan(room, true_pose, 0.0), believed, room.clearance)) == 0
+    assert len(standing_people(_scan(room, true_pose, 0.0), believed, _costmap(room))) == 0
     assert CLEAR_OF_MAP > 2 * offset
 
 
@@ -107,4 +118,25 @@ def test_a_ring_of_returns_round_the_sensor_is_no_person():
     room = _room()
     pose = (1.0, 2.0, 0.0)
     scan = LaserScan(np.full(N_BEAMS, -np.inf), -math.pi, 2 * math.pi / N_BEAMS, 0.15, 12.0, 0.0)
-    assert len(standing_people(scan, pose, room.clearance)) == 0
+    assert len(standing_people(scan, pose, _costmap(room))) == 0
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), bad=st.floats(0.0, 0.3))
+def test_the_compiled_filter_equals_the_numpy_reference(seed, bad):
+    """Random rooms with people and posts, random poses, beams NaN / +-inf at random."""
+    rng = np.random.default_rng(seed)
+    room = _room()
+    world = room.copy()
+    for _ in range(rng.integers(0, 5)):
+        world.add_circle(*rng.uniform((0.5, 0.5), (7.5, 3.5)), rng.uniform(0.05, 0.35))
+    pose = (*rng.uniform((0.4, 0.4), (7.6, 3.6)), rng.uniform(-math.pi, math.pi))
+    scan = _scan(world, pose, 0.0)
+    r = scan.ranges.copy()
+    hit = rng.random(len(r)) < bad
+    r[hit] = rng.choice([np.nan, np.inf, -np.inf], int(hit.sum()))
+    scan = scan._replace(ranges=r)
+    fast = standing_people(scan, pose, _costmap(room))
+    slow = standing_people_reference(scan, pose, _costmap(room))
+    assert fast.shape == slow.shape
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)

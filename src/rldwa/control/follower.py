@@ -312,7 +312,7 @@ class PersonFollower:
         if scan.stamp != self._standing_t:
             self._standing_t = scan.stamp
             self._standing = standing_people(scan, (odom.x, odom.y, odom.theta),
-                                             self.navigator.costmap.clearance_at)
+                                             self.navigator.costmap)
         rows = self._standing
         if not len(rows):
             return people

@@ -22,6 +22,9 @@ them with ``==``), under the rules of :mod:`rldwa.perception._kernels`: no ``fas
 :func:`within_range`, :func:`candidate_runs`
     The returns within ``max_range``; the runs that are candidates (step 1's limits, step 2's
     count).
+:func:`standing_runs`
+    :mod:`rldwa.control.standing_people`: the person-wide runs facing the sensor whose body
+    centre lies off the static map.
 """
 
 from __future__ import annotations
@@ -31,7 +34,10 @@ import math
 import numpy as np
 
 from rldwa.jit import njit_cached
-from rldwa.planning.dwa.clearance import pairwise_sum  # NumPy's 1-D summation order
+from rldwa.planning.dwa.clearance import (
+    _map_clearance,
+    pairwise_sum,  # NumPy's 1-D summation order
+)
 
 
 @njit_cached(error_model="numpy")
@@ -256,3 +262,53 @@ def velocity_fit(ts: np.ndarray, xs: np.ndarray) -> np.ndarray:
 
 __all__ = ["candidate_runs", "free_before", "free_before_bearing", "moving_blocks", "offsets",
            "run_stats", "segment_runs", "velocity_fit", "within_range"]
+
+
+@njit_cached(error_model="numpy")
+def standing_runs(points: np.ndarray, starts: np.ndarray, lengths: np.ndarray,
+                  width: np.ndarray, min_points: int, max_width: float, x: float, y: float,
+                  edt_cells: np.ndarray, ox: float, oy: float, res: float,
+                  outside_blocks: bool, clear_of_map: float) -> np.ndarray:
+    """Body centres (K, 2), m, of the runs of :func:`segment_runs` that may be a person seen
+    from the sensor at ``(x, y)``: at least ``min_points`` returns, at most ``max_width`` m end
+    to end (``width`` from :func:`run_stats`), their mean at least half their mean range from
+    the sensor (a run closing round it is none); the centre is the mean pushed
+    ``pi max(w, 0.1) / 8`` away from the sensor (:meth:`LidarPeopleTracker._centres`); and
+    only centres at least ``clear_of_map`` m from the static map's obstacles (the map arguments
+    of :func:`rldwa.planning.dwa.clearance.costmap_arrays`).
+    :func:`rldwa.control.standing_people.standing_people_reference` is the NumPy definition
+    (equal to ~1e-15: sequential sums here)."""
+    m = points.shape[0]
+    n = starts.shape[0]
+    out = np.empty((n, 2))
+    k = 0
+    for r in range(n):
+        n_pts = lengths[r]
+        if n_pts < min_points or not width[r] <= max_width:
+            continue
+        sx = 0.0
+        sy = 0.0
+        sr = 0.0
+        for a in range(n_pts):
+            i = (starts[r] + a) % m
+            sx += points[i, 0]
+            sy += points[i, 1]
+            sr += math.hypot(points[i, 0] - x, points[i, 1] - y)
+        cx = sx / n_pts
+        cy = sy / n_pts
+        ux = cx - x
+        uy = cy - y
+        d = math.hypot(ux, uy)
+        if d < 0.5 * (sr / n_pts):
+            continue
+        if d > 1e-9:
+            push = (math.pi / 8.0) * max(width[r], 0.1)
+            cx += push * ux / d
+            cy += push * uy / d
+        if _map_clearance(cx, cy, edt_cells, res, ox, oy, edt_cells.shape[0],
+                          edt_cells.shape[1], math.inf, outside_blocks) < clear_of_map:
+            continue
+        out[k, 0] = cx
+        out[k, 1] = cy
+        k += 1
+    return out[:k].copy()

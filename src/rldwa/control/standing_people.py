@@ -30,13 +30,13 @@ lets the robot pass it once held.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 
 from rldwa.control import lidar_kernels
 from rldwa.control.lidar_people import LidarPeopleTracker
-from rldwa.planning.costmap import scan_points
+from rldwa.planning.costmap import Costmap, scan_points
+from rldwa.planning.dwa.clearance import costmap_arrays
 from rldwa.types import LaserScan
 
 #: A segment counts as a person when its body centre lies at least this far from the static
@@ -48,22 +48,10 @@ CLEAR_OF_MAP = 0.2
 NEAR = 2.5
 
 
-def _faces_the_sensor(pts: np.ndarray, start: int, length: int,
-                      pose: tuple[float, float, float]) -> bool:
-    """Whether a run's returns lie on one side of the sensor, as a body's do: their mean is at
-    least half their mean range from it. A run closing round the sensor (the REP 117 ``-inf``
-    scan: every beam at ``range_min``, a ring 0.15 m round the robot; its end points touch, so
-    its width is 0) is no person."""
-    p = pts[(start + np.arange(length)) % len(pts)]
-    mx, my = float(p[:, 0].mean()) - pose[0], float(p[:, 1].mean()) - pose[1]
-    rng = float(np.hypot(p[:, 0] - pose[0], p[:, 1] - pose[1]).mean())
-    return math.hypot(mx, my) >= 0.5 * rng
-
-
 def standing_people(
     scan: LaserScan,
     pose: tuple[float, float, float],
-    clearance_at: Callable[[np.ndarray], np.ndarray],
+    costmap: Costmap,
     max_range: float = NEAR,
     cluster_gap: float = 0.2,
     min_points: int = 3,
@@ -78,29 +66,55 @@ def standing_people(
         One scan, robot frame.
     pose : tuple of float
         The robot's map pose at the scan, ``(x, y, theta)`` m and rad.
-    clearance_at : callable
-        Distance from points (N, 2) to the static map's nearest obstacle, m
-        (:meth:`rldwa.planning.costmap.Costmap.clearance_at`).
+    costmap : Costmap
+        The static map (its clearance: :meth:`rldwa.planning.costmap.Costmap.clearance_at`).
     max_range, cluster_gap, min_points, max_width, clear_of_map : float or int
         See the module docstring (the segment parameters as
-        :class:`~rldwa.control.lidar_people.LidarPeopleTracker`'s).
+        :class:`~rldwa.control.lidar_people.LidarPeopleTracker`'s). A segment whose returns
+        close round the sensor (their mean nearer it than half their mean range: the REP 117
+        ``-inf`` scan, a ring at ``range_min``) is no person.
     """
     pts = scan_points(scan, pose)
     if len(pts) == 0:
         return np.empty((0, 2))
     pts = lidar_kernels.within_range(pts, pose[0], pose[1], max_range)
     starts, lengths = lidar_kernels.segment_runs(pts, cluster_gap)
-    if len(starts) == 0:
-        return np.empty((0, 2))
     _, width = lidar_kernels.run_stats(pts, np.zeros(len(pts), dtype=np.bool_), starts, lengths)
-    runs = np.flatnonzero((lengths >= min_points) & (width <= max_width))
-    runs = np.array([r for r in runs if _faces_the_sensor(pts, starts[r], lengths[r], pose)],
-                    dtype=np.int64)
-    if len(runs) == 0:
+    edt, ox, oy, res, outside = costmap_arrays(costmap)
+    return lidar_kernels.standing_runs(pts, starts, lengths, width, min_points, max_width,
+                                       float(pose[0]), float(pose[1]), edt, ox, oy, res,
+                                       outside, clear_of_map)
+
+
+def standing_people_reference(
+    scan: LaserScan,
+    pose: tuple[float, float, float],
+    costmap: Costmap,
+    max_range: float = NEAR,
+    cluster_gap: float = 0.2,
+    min_points: int = 3,
+    max_width: float = 0.8,
+    clear_of_map: float = CLEAR_OF_MAP,
+) -> np.ndarray:
+    """:func:`standing_people` in NumPy statements (the compiled run filter's reference)."""
+    pts = scan_points(scan, pose)
+    if len(pts) == 0:
         return np.empty((0, 2))
-    centres = LidarPeopleTracker._centres(pts, starts, lengths, width, runs, pose)
-    clear = np.asarray(clearance_at(centres), dtype=float)
-    return centres[clear >= clear_of_map]
+    pts = pts[np.hypot(pts[:, 0] - pose[0], pts[:, 1] - pose[1]) <= max_range]
+    starts, lengths = lidar_kernels.segment_runs(np.ascontiguousarray(pts), cluster_gap)
+    width = np.array([float(np.hypot(*(pts[(s + n - 1) % len(pts)] - pts[s])))
+                      for s, n in zip(starts, lengths, strict=True)])
+    runs = []
+    for r in np.flatnonzero((lengths >= min_points) & (width <= max_width)):
+        p = pts[(starts[r] + np.arange(lengths[r])) % len(pts)]
+        mean_range = float(np.hypot(p[:, 0] - pose[0], p[:, 1] - pose[1]).mean())
+        if math.hypot(*(p.mean(axis=0) - np.asarray(pose[:2]))) >= 0.5 * mean_range:
+            runs.append(r)
+    centres = LidarPeopleTracker._centres(pts, starts, lengths, width,
+                                          np.array(runs, dtype=np.int64), pose)
+    if len(centres) == 0:
+        return centres
+    return centres[costmap.clearance_at(centres) >= clear_of_map]
 
 
-__all__ = ["CLEAR_OF_MAP", "NEAR", "standing_people"]
+__all__ = ["CLEAR_OF_MAP", "NEAR", "standing_people", "standing_people_reference"]
