@@ -221,6 +221,7 @@ class PersonFollower:
         self._offset_n = 0
         self._offset_t = -math.inf
         self._standing_t = math.nan
+        self._scan_pose: tuple[float, float, float] | None = None
         self._standing = np.empty((0, 2))
 
     # ------------------------------------------------------------------ safety
@@ -245,6 +246,10 @@ class PersonFollower:
         self.lidar_people.update(scan, odom, inp.local)
         self.tracker.observe(odom, inp.person, self._disagrees, inp.local)
         self.others.update(inp.time, inp.others or ())
+        self._scan_pose = None
+        if scan.stamp != self._standing_t:  # a new scan: where the robot was when it was taken
+            self._scan_pose = self.tracker.pose_at(scan.stamp) or (odom.x, odom.y, odom.theta)
+            self.others.clear_free(inp.time, scan, self._scan_pose)
         self._hand_over(inp)
         people = np.vstack((self.others.states(inp.time), self.lidar_people.states(inp.time)))
         est = self.tracker.estimate(inp.time)
@@ -308,11 +313,9 @@ class PersonFollower:
         a row already there, nor of the target's estimate while it is fresh (the target's own
         body: it has its row)."""
         scan: LaserScan = inp.scan  # type: ignore[assignment]
-        odom: Odometry = inp.odom  # type: ignore[assignment]
-        if scan.stamp != self._standing_t:
+        if self._scan_pose is not None:  # a new scan (step() placed it)
             self._standing_t = scan.stamp
-            self._standing = standing_people(scan, (odom.x, odom.y, odom.theta),
-                                             self.navigator.costmap)
+            self._standing = standing_people(scan, self._scan_pose, self.navigator.costmap)
         rows = self._standing
         if not len(rows):
             return people

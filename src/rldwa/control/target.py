@@ -276,6 +276,18 @@ class PersonTracker:
         """Stamp of the newest fused measurement, s (None before the first)."""
         return self.filter.last_seen
 
+    def pose_at(self, stamp: float) -> tuple[float, float, float] | None:
+        """The robot's map pose ``(x, y, theta)`` (m, rad) at ``stamp`` (s), from the pose
+        history (a ``tf2`` lookup at a message stamp; the nearest end outside it), or None
+        before the first pose."""
+        p = self.history.lookup(float(stamp))
+        f = self._frame
+        if p is None or f is None:
+            return p
+        c, s = math.cos(f.theta), math.sin(f.theta)
+        return (f.x + c * p[0] - s * p[1], f.y + s * p[0] + c * p[1],
+                math.remainder(p[2] + f.theta, 2.0 * math.pi))
+
     def _to_local(self, z: PersonMeasurement) -> PersonMeasurement:
         f = self._frame
         if f is None:
