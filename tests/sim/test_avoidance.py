@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rldwa.config import PersonConfig
@@ -45,6 +45,7 @@ def _door_world() -> OccupancyGrid:
 @settings(max_examples=200, deadline=None)
 @given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-2, 2), st.floats(-2, 2),
        st.floats(0.1, 1.0))
+@example(1.3647465097877472e-07, 1.0, 0.0, 1.3647465097877472e-07, 1.0)  # 0.14 um/s, grazing
 def test_time_to_collision_is_the_first_touch(px: float, py: float, ux: float, uy: float,
                                               rad: float) -> None:
     p, u = np.array([px, py]), np.array([ux, uy])
@@ -53,6 +54,8 @@ def test_time_to_collision_is_the_first_touch(px: float, py: float, ux: float, u
     gap = np.hypot(px - ux * ts, py - uy * ts) - rad
     if math.hypot(px, py) <= rad:  # overlapping: 0 unless moving apart
         assert t == (0.0 if px * ux + py * uy >= 0 else math.inf)
+    elif ux * ux + uy * uy <= 1e-12:  # below the function's speed floor, 1 um/s: no motion
+        assert math.isinf(t)
     elif math.isinf(t):
         assert gap.min() > -1e-6  # never touches
     else:
