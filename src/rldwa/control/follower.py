@@ -220,8 +220,7 @@ class PersonFollower:
         self._scan_offset = np.zeros(2)
         self._offset_n = 0
         self._offset_t = -math.inf
-        self._standing_t = math.nan
-        self._scan_pose: tuple[float, float, float] | None = None
+        self._scan_t = math.nan
         self._standing = np.empty((0, 2))
 
     # ------------------------------------------------------------------ safety
@@ -246,14 +245,15 @@ class PersonFollower:
         self.lidar_people.update(scan, odom, inp.local)
         self.tracker.observe(odom, inp.person, self._disagrees, inp.local)
         self.others.update(inp.time, inp.others or ())
-        self._scan_pose = None
-        if scan.stamp != self._standing_t:  # a new scan: where the robot was when it was taken
-            self._scan_pose = self.tracker.pose_at(scan.stamp) or (odom.x, odom.y, odom.theta)
-            self.others.clear_free(inp.time, scan, self._scan_pose)
+        if scan.stamp != self._scan_t:  # a new scan, placed where the robot was when taken
+            self._scan_t = scan.stamp
+            at = self.tracker.pose_at(scan.stamp) or (odom.x, odom.y, odom.theta)
+            self.others.clear_free(inp.time, scan, at)
+            self._standing = standing_people(scan, at, self.navigator.costmap)
         self._hand_over(inp)
         people = np.vstack((self.others.states(inp.time), self.lidar_people.states(inp.time)))
         est = self.tracker.estimate(inp.time)
-        people = self._with_standing(inp, people, est)
+        people = self._with_standing(people, est)
         if est is None:  # the robot starts facing the person: turn away only once it is a search
             waiting = inp.time - self._start < self.config.follow.detection_timeout
             return self._rotate("person never seen", est, inp, people, turn=not waiting)
@@ -306,16 +306,11 @@ class PersonFollower:
             return FollowerOutput(cmd, "search", search.reason, est, nav)
         return FollowerOutput(cmd, "follow", "" if nav.status == "ok" else nav.status, est, nav)
 
-    def _with_standing(self, inp: FollowerInput, people: np.ndarray,
-                       est: TargetEstimate | None) -> np.ndarray:
+    def _with_standing(self, people: np.ndarray, est: TargetEstimate | None) -> np.ndarray:
         """``people`` (K, 4) and the standing people of the newest scan
         (:mod:`rldwa.control.standing_people`, velocity 0) that are not within ``LINK_GATE`` of
         a row already there, nor of the target's estimate while it is fresh (the target's own
         body: it has its row)."""
-        scan: LaserScan = inp.scan  # type: ignore[assignment]
-        if self._scan_pose is not None:  # a new scan (step() placed it)
-            self._standing_t = scan.stamp
-            self._standing = standing_people(scan, self._scan_pose, self.navigator.costmap)
         rows = self._standing
         if not len(rows):
             return people
