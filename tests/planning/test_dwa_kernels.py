@@ -97,10 +97,15 @@ def test_person_distances_bitwise(rng) -> None:
                               kernels.person_distances_reference(poses, times, people, off))
         zero = kernels.person_distances(poses, times, people, np.zeros(k))
         assert np.array_equal(zero, kernels.person_distances_reference(poses, times, people))
-    people[0, 0] = np.nan  # NaN propagates like np.min
-    got = kernels.person_distances(poses, times, people, np.zeros(k))
-    assert np.array_equal(got, kernels.person_distances_reference(poses, times, people),
-                          equal_nan=True) and np.isnan(got).all()
+    for k in (1, 3):  # one person (the kernel's own loop) and several
+        people = rng.normal(0, 2, (k, 4))
+        people[0, 0] = np.nan  # NaN propagates like np.min
+        got = kernels.person_distances(poses, times, people, np.zeros(k))
+        assert np.array_equal(got, kernels.person_distances_reference(poses, times, people),
+                              equal_nan=True) and np.isnan(got).all()
+        people[0, 0] = np.inf  # far away: inf (one person), the others' distance (several)
+        got = kernels.person_distances(poses, times, people, np.zeros(k))
+        assert np.array_equal(got, kernels.person_distances_reference(poses, times, people))
 
 
 def test_person_distance_offsets_pick_the_nearest_edge() -> None:

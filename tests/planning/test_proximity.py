@@ -294,3 +294,57 @@ def test_a_late_step_aside_goes_to_the_wall_at_speed_and_brakes_there() -> None:
     held_closest, held_wall = walked_at(f)
     assert held_closest < contact
     assert held_wall > wall + 0.03  # it stayed farther from the wall it needed
+
+
+def test_projected_distances_carry_on_a_closing_gap_only() -> None:
+    from rldwa.planning.dwa.proximity import projected_distances
+
+    times = np.array([0.1, 0.2, 0.3])
+    d = np.array([[1.0, 0.9, 0.8],    # closing at 1 m/s
+                  [1.0, 1.1, 1.2],    # opening: nothing added
+                  [0.8, 0.8, 0.8]])   # steady
+    out = projected_distances(d, times, 0.5)
+    assert out.shape == (3, 4)
+    assert (out[:, :3] == d).all()
+    np.testing.assert_allclose(out[:, 3], [0.8 - 0.5, 1.2, 0.8])
+    assert projected_distances(d[:, :1], times[:1], 0.5) is not None
+    assert projected_distances(d[:, :1], times[:1], 0.5).shape == (3, 1)
+    with pytest.raises(ValueError, match="project"):
+        PersonProximityCritic(1.0, 0.8, project=-1.0)
+
+
+def test_backing_away_from_a_faster_person_scores_by_where_it_leads() -> None:
+    """The person walks at the robot 0.1 m/s faster than the base reverses (``real``
+    random-144: backed away at 0.6 m/s from a 0.7 m/s walker, toward a doorway they were
+    heading for, and was walked into). Over the look-ahead backing straight off keeps them
+    outside the contact distance; carried on past it, it only postpones the contact, and
+    the critic scores the intrusion it leads to. Outrunning a slower person, or stepping out
+    of the line, scores as before."""
+    from rldwa.planning.costmap import Costmap
+    from rldwa.planning.dwa.generator import Trajectories
+
+    costmap = Costmap.from_grid(worlds.box_world(), CFG.robot, CFG.costmap)
+    start = np.array([4.0, 0.8, math.pi])  # facing west, backing east along y = 0.8
+    times = 0.1 * np.arange(1, 18)
+    a = math.radians(40.0)
+    twists = np.array([[-0.6, 0.0, 0.0], [-0.6 * math.cos(a), -0.6 * math.sin(a), 0.0]])
+    v_map = np.array([[0.6, 0.0], [0.6 * math.cos(a), 0.6 * math.sin(a)]])
+    poses = np.zeros((2, len(times), 3))
+    poses[..., :2] = start[:2] + v_map[:, None, :] * times[None, :, None]
+    poses[..., 2] = start[2]
+    traj = Trajectories(twists, poses, times, start)
+    kw = dict(hold_time=1.9, drive_on=CFG.robot.radius)
+    plain = PersonProximityCritic(100.0, 0.8, **kw)
+    ahead = PersonProximityCritic(100.0, 0.8, project=3.6, **kw)
+
+    def scores(speed: float) -> tuple[np.ndarray, np.ndarray]:
+        ctx = CriticContext(np.empty((0, 2)), np.empty((0, 2)), costmap,
+                            person=np.array([2.9, 0.8, speed, 0.0]))  # 1.1 m west, walking east
+        return plain.score(traj, ctx), ahead.score(traj, ctx)
+
+    p, q = scores(0.7)
+    assert q[0] > p[0] + 0.3  # straight back from the faster person: the contact it leads to
+    assert q[1] == pytest.approx(p[1], abs=1e-9)  # out of their line: nothing to carry on
+    assert q[1] < q[0]
+    p, q = scores(0.2)  # a slow person, 2 m behind when the wall stops the robot: no change
+    np.testing.assert_allclose(q, p, atol=1e-9)

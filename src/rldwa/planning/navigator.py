@@ -71,6 +71,7 @@ from rldwa.planning.dwa.proximity import (
     SpeedCritic,
     held_rollouts,
     predicted_distances,
+    projected_distances,
     threatened,
 )
 from rldwa.planning.global_planner import GlobalPlanner, PlanResult
@@ -92,6 +93,14 @@ RETREAT_LOOKAHEAD = 3.6
 #: contact (centre distance below ``robot.radius + person.radius`` plus this, m) within
 #: :data:`RETREAT_LOOKAHEAD` hands over to the step-aside planner.
 RETREAT_CONTACT_MARGIN = 0.1
+#: How far past :data:`RETREAT_LOOKAHEAD` the retreat's contact check carries a gap that is
+#: still closing, s (:meth:`Navigator.look_ahead_gaps` ``project``): a person walking 0.1 m/s
+#: faster than the base reverses gains 0.36 m on it over the look-ahead, and the retreat that
+#: "kept them clear" ran on into a doorway they walked through (``real`` random-144: backed
+#: away at 0.6 m/s from 0.93 m for 1.4 s, stepped aside at 0.65 m, 11 steps of contact). One
+#: more look-ahead: a retreat that loses ground to the person hands over to the step-aside
+#: while there is still room to make it.
+RETREAT_PROJECT = RETREAT_LOOKAHEAD
 #: Rollout horizon of the step-aside planner (holonomic bases), s: long enough to step aside
 #: across half a corridor (0.5 m at 0.6 m/s after the 0.4 s ramp), short enough that doing so at
 #: that speed is a constant-velocity sample that does not run into the wall beyond (over the
@@ -186,7 +195,7 @@ class Navigator:
             critics=(obstacle,
                      PersonProximityCritic(person_scale, m,
                                            hold_time=RETREAT_LOOKAHEAD - c.dwa.sim_time,
-                                           drive_on=c.robot.radius),
+                                           drive_on=c.robot.radius, project=RETREAT_PROJECT),
                      SpeedCritic(RETREAT_SPEED_SCALE)),
         )
         #: The step-aside planner (holonomic bases; None for ``diff``, which can only back off).
@@ -243,19 +252,27 @@ class Navigator:
             return False
         return bool(self.costmap.grid.line_of_sight(xy, goal))
 
-    def look_ahead_gaps(self, res: DwaResult, times: np.ndarray,
-                        person: np.ndarray) -> np.ndarray:
+    def look_ahead_gaps(self, res: DwaResult, times: np.ndarray, person: np.ndarray,
+                        project: float = 0.0) -> np.ndarray:
         """Per candidate of ``res`` (N,): the closest centre distance (m) to any person row over
         :data:`RETREAT_LOOKAHEAD` if the robot takes that rollout (sampled at ``times``) and then
         drives on at its last velocity until a wall stops it
         (:func:`~rldwa.planning.dwa.proximity.held_rollouts`); ``-inf`` for the candidates the
-        DWA rejected."""
+        DWA rejected.
+
+        ``project`` (s, > 0): the gap is also no more than the end of the look-ahead's gap
+        ``d_end`` carried on at its rate there, ``d_end + project * min(d'_end, 0)`` (a person
+        who still gains on the robot when the look-ahead ends reaches it later: backing away
+        from someone who walks faster than the base only postpones the contact).
+        """
         traj = Trajectories(res.twists, res.trajectories, times, res.trajectories[0, 0])
         rest = RETREAT_LOOKAHEAD - float(times[-1])
         if rest > 0:
             traj = held_rollouts(traj, rest, self.costmap, self.config.robot.radius)
-        gaps = predicted_distances(traj, person).min(axis=1)
-        return np.where(np.isfinite(res.scores), gaps, -np.inf)
+        d = predicted_distances(traj, person)
+        if project > 0:
+            d = projected_distances(d, traj.times, project)
+        return np.where(np.isfinite(res.scores), d.min(axis=1), -np.inf)
 
     def _retreat(self, pose: np.ndarray, vel: np.ndarray, pts: np.ndarray,
                  w_exec: float | None, person: np.ndarray,
@@ -293,7 +310,8 @@ class Navigator:
                                     person=person, person_space=space)
         if self.aside_dwa is None:
             return res
-        best = (float(self.look_ahead_gaps(res, self.retreat_dwa.generator.times, person).max())
+        best = (float(self.look_ahead_gaps(res, self.retreat_dwa.generator.times, person,
+                                           RETREAT_PROJECT).max())
                 if res.status == "ok" else -math.inf)
         if best >= contact:
             return res
@@ -301,7 +319,8 @@ class Navigator:
                                     person=person, person_space=space)
         if aside.status != "ok":
             return res
-        gaps = self.look_ahead_gaps(aside, self.aside_dwa.generator.times, person)
+        gaps = self.look_ahead_gaps(aside, self.aside_dwa.generator.times, person,
+                                    RETREAT_PROJECT)
         if gaps[aside.best_index] <= best:
             return res
         self._aside_on, self._aside_give_way = True, False

@@ -467,14 +467,26 @@ def person_distances(poses: np.ndarray, times: np.ndarray, people: np.ndarray,
     each person's distance plus its ``offsets[k]`` (K,; m, 0 for the plain distance):
     :func:`person_distances_reference` (NaN propagates as in ``min``)."""
     n, t_n, k_n = poses.shape[0], poses.shape[1], people.shape[0]
+    qx = np.empty((k_n, t_n))  # the predictions, once per person and time
+    qy = np.empty((k_n, t_n))
+    for k in range(k_n):
+        for j in range(t_n):
+            qx[k, j] = people[k, 0] + people[k, 2] * times[j]
+            qy[k, j] = people[k, 1] + people[k, 3] * times[j]
     out = np.empty((n, t_n))
-    for j in range(t_n):
+    if k_n == 1:  # one person (the usual case): the min over one distance is that distance
+        off = offsets[0]
         for i in range(n):
+            for j in range(t_n):
+                out[i, j] = math.hypot(poses[i, j, 0] - qx[0, j], poses[i, j, 1] - qy[0, j]) + off
+        return out
+    for i in range(n):
+        for j in range(t_n):
             best = np.inf
+            px = poses[i, j, 0]
+            py = poses[i, j, 1]
             for k in range(k_n):
-                qx = people[k, 0] + people[k, 2] * times[j]
-                qy = people[k, 1] + people[k, 3] * times[j]
-                d = math.hypot(poses[i, j, 0] - qx, poses[i, j, 1] - qy) + offsets[k]
+                d = math.hypot(px - qx[k, j], py - qy[k, j]) + offsets[k]
                 if d != d or best != best:
                     best = np.nan
                 elif d < best:

@@ -108,21 +108,28 @@ class PersonProximityCritic(Critic):
         With ``hold_time``: the robot does not stand but drives on at its last velocity until
         a wall (:func:`held_rollouts` with ``ctx.costmap``), its footprint a disc of this
         radius, m (0: it stands).
+    project : float, optional
+        Also score the last distance carried on for this long at its rate there, s
+        (:func:`projected_distances`; 0: no projection): a motion that still loses ground to
+        the person when the scored time ends is scored by where that leads.
     """
 
     name: ClassVar[str] = "person_proximity"
     reason: ClassVar[str] = "too close to the person"
 
     def __init__(self, scale: float, min_distance: float, hold_time: float = 0.0,
-                 drive_on: float = 0.0) -> None:
+                 drive_on: float = 0.0, project: float = 0.0) -> None:
         super().__init__(scale)
         self.min_distance = float(min_distance)
         if not (math.isfinite(hold_time) and hold_time >= 0):
             raise ValueError(f"hold_time must be >= 0 s, got {hold_time!r}")
         if not (math.isfinite(drive_on) and drive_on >= 0):
             raise ValueError(f"drive_on must be a radius >= 0 m, got {drive_on!r}")
+        if not (math.isfinite(project) and project >= 0):
+            raise ValueError(f"project must be >= 0 s, got {project!r}")
         self.hold_time = float(hold_time)
         self.drive_on = float(drive_on)
+        self.project = float(project)
 
     def score(self, traj: Trajectories, ctx: CriticContext) -> np.ndarray:
         """Raw scores (N,), m."""
@@ -133,7 +140,28 @@ class PersonProximityCritic(Critic):
             costmap = getattr(ctx, "costmap", None) if self.drive_on > 0 else None
             traj = held_rollouts(traj, self.hold_time, costmap, self.drive_on)
         off = space_offsets(getattr(ctx, "person_space", None), self.min_distance)
-        return intrusion(predicted_distances(traj, person, off), self.min_distance)
+        d = predicted_distances(traj, person, off)
+        if self.project > 0:
+            d = projected_distances(d, traj.times, self.project)
+        return intrusion(d, self.min_distance)
+
+
+def projected_distances(d: np.ndarray, times: np.ndarray, project: float) -> np.ndarray:
+    """The distances ``d`` (N, T) with one more column: the last distance carried on for
+    ``project`` s at its closing rate there, ``d_T + project * min((d_T - d_{T-1}) / dt, 0)``
+    (N, T + 1), m; ``d`` itself for fewer than two times.
+
+    A person who walks faster than the robot can back away is still gaining on it when the
+    scored time ends; the extra column scores where that leads (a person who passes by or
+    falls behind adds nothing).
+    """
+    if d.shape[-1] < 2 or len(times) < 2:
+        return d
+    step = float(times[-1] - times[-2])
+    if not step > 0:
+        return d
+    rate = np.minimum((d[:, -1] - d[:, -2]) / step, 0.0)
+    return np.concatenate([d, (d[:, -1] + project * rate)[:, None]], axis=1)
 
 
 def held_rollouts(traj: Trajectories, hold_time: float, costmap: Costmap | None = None,
@@ -242,4 +270,5 @@ def threatened(xy: np.ndarray, person: np.ndarray | None, min_distance: float,
 
 
 __all__ = ["ContinuityCritic", "PersonProximityCritic", "SpeedCritic", "held_rollouts", "intrusion",
-           "predicted_distances", "predicted_person", "space_offsets", "threatened"]
+           "predicted_distances", "predicted_person", "projected_distances", "space_offsets",
+           "threatened"]
