@@ -177,6 +177,32 @@ def test_after_a_long_loss_one_detection_near_the_held_estimate_is_not_enough() 
     assert est.estimate(9.05).age == 0.0
 
 
+def test_after_a_silence_one_detection_inside_the_gate_waits_for_a_second() -> None:
+    """random-160: the person hidden behind a walker for 2 s; one false detection 0.3 m from
+    the estimate, inside the gate that had grown with the silence, refreshed it beside the
+    walker. After ``SILENCE`` s a measurement waits for a second one that confirms it; the
+    person seen again costs one frame, and both frames are fused."""
+    from rldwa.control.target import CONFIRM_GAP, SILENCE
+
+    est = TargetEstimator()
+    for k in range(10):
+        est.update(PersonMeasurement(2.0, 1.0, 0.1 * k))  # standing at (2, 1)
+    est.update(PersonMeasurement(2.3, 1.1, 2.9))  # one frame, 2 s later, 0.32 m off
+    e = est.estimate(2.9)
+    assert (e.x, e.y) == (pytest.approx(2.0), pytest.approx(1.0)) and e.age == pytest.approx(2.0)
+    est.update(PersonMeasurement(2.3, 1.1, 2.9 + CONFIRM_GAP + 0.1))  # too late to confirm it
+    assert est.estimate(3.4).age > 2.0
+    est.update(PersonMeasurement(2.31, 1.1, 3.4 + 1.0 / 30.0))  # the next frame: confirmed
+    e = est.estimate(3.45)
+    assert e.age < 0.05 and e.x > 2.1
+    # within the silence every frame is fused at once, as before
+    est2 = TargetEstimator()
+    for k in range(10):
+        est2.update(PersonMeasurement(2.0, 1.0, 0.1 * k))
+    est2.update(PersonMeasurement(2.1, 1.0, 0.9 + SILENCE - 0.05))
+    assert est2.estimate(0.9 + SILENCE - 0.05).age == pytest.approx(0.0)
+
+
 def test_two_detections_out_of_walking_reach_of_each_other_do_not_confirm_a_jump() -> None:
     est = TargetEstimator(predict_horizon=1.0)
     for k in range(10):

@@ -14,7 +14,8 @@ walker in front of or beside the target: ``real`` random-11 and random-18, omni-
 restarts there only when ``CONFIRM_HITS`` measurements confirm it (each within ``CONFIRM_GAP``
 s and the motion gate of the one before, all within ``CONFIRM_WITHIN`` s of the first), also
 once the estimate is older than ``predict_horizon``, whatever the distance (a person found again
-costs one more frame). A single false detection after a loss, taken at once, sent the robot to
+costs one more frame). After ``SILENCE`` s without a measurement even one inside the gate
+waits for a second. A single false detection after a loss, taken at once, sent the robot to
 a phantom (``real`` random-10, omni-rl, followed phantoms inside walls for 60 s; random-11, one
 false detection 1.1 m from an estimate held for 9 s, inside the gate, did the same). Three hits
 instead of two were not needed there and broke the re-acquisition of the h4 door test (diff).
@@ -63,6 +64,13 @@ CONFIRM_GAP = 0.4
 #: false detection 0.7 m from an estimate unseen for 1 s, between the target and a walker,
 #: moved the estimate onto the walker).
 FRAME_GAP = 0.1
+#: After this long without an accepted measurement, s, one inside the gate needs a second
+#: (within ``CONFIRM_GAP`` and its motion gate) before it is fused: the gate has grown with the
+#: silence, and a false detection beside a stale estimate refreshed it (``real`` random-160,
+#: omni-rl: the target hidden behind a walker for 2 s, one false detection 0.3 m from the
+#: estimate, which then lay beside the walker: a target switch). A person seen again is seen in
+#: the next frames: it costs one frame.
+SILENCE = 0.5
 
 
 class TargetEstimate(NamedTuple):
@@ -138,6 +146,7 @@ class TargetEstimator:
         self._v = np.zeros(2)
         self._t: float | None = None
         self._jumps: list[tuple[float, np.ndarray]] = []
+        self._held: PersonMeasurement | None = None  # the first measurement after a silence
         self.last_seen: float | None = None
 
     @property
@@ -145,8 +154,10 @@ class TargetEstimator:
         """Whether the person was ever measured since the last reset."""
         return self.last_seen is not None
 
-    def update(self, z: PersonMeasurement) -> None:
-        """Fuse one measurement (ignored when not finite or older than the current estimate)."""
+    def update(self, z: PersonMeasurement, confirmed: bool = False) -> None:
+        """Fuse one measurement (ignored when not finite or older than the current estimate).
+
+        ``confirmed``: a measurement after a silence that a later one confirmed (internal)."""
         if not (math.isfinite(z.x) and math.isfinite(z.y) and math.isfinite(z.stamp)):
             return
         zx = np.array([z.x, z.y], dtype=float)
@@ -162,6 +173,16 @@ class TargetEstimator:
         dist = float(np.hypot(*r))
         # the gate of one FRAME_GAP is at most the gate of the whole gap (both `gate` when fixed)
         jumped = dist > self.motion_gate(min(dt, FRAME_GAP)) or dt > self.predict_horizon
+        if not jumped and dt > SILENCE and not confirmed:
+            held, t = self._held, float(z.stamp)
+            if held is None or not (0.0 < t - float(held.stamp) <= CONFIRM_GAP) or float(
+                    np.hypot(z.x - held.x, z.y - held.y)) > self.motion_gate(t - float(held.stamp)):
+                self._held = z  # wait for a second one (module docstring, ``SILENCE``)
+                return
+            self._held = None
+            self.update(held, confirmed=True)  # the first, then this one as usual
+            self.update(z)
+            return
         if jumped:
             t = float(z.stamp)
             chain = self._jumps
