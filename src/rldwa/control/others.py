@@ -87,9 +87,7 @@ class OthersTracker:
                 self._v[best] = (1 - SMOOTH) * self._v[best] + SMOOTH * v
             self._x[best], self._t[best] = z, float(m.stamp)
         keep = [i for i, t in enumerate(self._t) if time - t <= FORGET]
-        self._x = [self._x[i] for i in keep]
-        self._v = [self._v[i] for i in keep]
-        self._t = [self._t[i] for i in keep]
+        self._keep(keep)
 
     def clear_free(self, time: float, scan: LaserScan | None,
                    pose: tuple[float, float, float]) -> None:
@@ -130,6 +128,10 @@ class OthersTracker:
                 continue
             if hi < lo or not bool(np.all(reach[j] > d + BODY_RADIUS)):
                 keep.append(i)
+        self._keep(keep)
+
+    def _keep(self, keep: list[int]) -> None:
+        """Keep only the entries at the indices ``keep`` (in order)."""
         self._x = [self._x[i] for i in keep]
         self._v = [self._v[i] for i in keep]
         self._t = [self._t[i] for i in keep]

@@ -154,10 +154,13 @@ class TargetEstimator:
         """Whether the person was ever measured since the last reset."""
         return self.last_seen is not None
 
-    def update(self, z: PersonMeasurement, confirmed: bool = False) -> None:
-        """Fuse one measurement (ignored when not finite or older than the current estimate).
+    def update(self, z: PersonMeasurement) -> None:
+        """Fuse one measurement (ignored when not finite or older than the current estimate)."""
+        self._fuse(z, confirmed=False)
 
-        ``confirmed``: a measurement after a silence that a later one confirmed (internal)."""
+    def _fuse(self, z: PersonMeasurement, confirmed: bool) -> None:
+        """:meth:`update`; ``confirmed``: a measurement after a silence that a later one
+        confirmed (fused without waiting again)."""
         if not (math.isfinite(z.x) and math.isfinite(z.y) and math.isfinite(z.stamp)):
             return
         zx = np.array([z.x, z.y], dtype=float)
@@ -180,8 +183,8 @@ class TargetEstimator:
                 self._held = z  # wait for a second one (module docstring, ``SILENCE``)
                 return
             self._held = None
-            self.update(held, confirmed=True)  # the first, then this one as usual
-            self.update(z)
+            self._fuse(held, confirmed=True)  # the first, then this one as usual
+            self._fuse(z, confirmed=False)
             return
         if jumped:
             t = float(z.stamp)

@@ -169,10 +169,10 @@ def _scan_inputs(scan: LaserScan, pose: tuple[float, float, float]
     return r, max(rmin, 0.0), rmax, x, y, th
 
 
-#: The last :func:`scan_points` call ``(scan, ranges, pose, points)``: the navigator, the LiDAR
-#: people tracker and the standing-people finder each place the same scan, most often with the
-#: same pose (every scan of the ``ideal`` profile), and get the one read-only array.
-_LAST_SCAN_POINTS: tuple | None = None
+#: The last :func:`scan_points` call ``(scan, pose, points)``: the navigator, the LiDAR people
+#: tracker and the standing-people finder each place the same scan, most often with the same
+#: pose (every scan of the ``ideal`` profile), and get the one read-only array.
+_LAST_SCAN_POINTS: tuple[LaserScan, tuple[float, ...], np.ndarray] | None = None
 
 
 def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray:
@@ -184,15 +184,14 @@ def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray
     as is any non-finite point. An empty or malformed scan, or a non-finite pose, gives an empty
     (0, 2) array.
 
-    The result is read-only: the same scan object (its ranges the same array, unchanged in
+    The result is read-only: the same scan object (a NamedTuple, its ranges not changed in
     place: a scan is a message) placed with the same pose again returns the same array.
     """
     global _LAST_SCAN_POINTS
     key = tuple(float(v) for v in pose)
     last = _LAST_SCAN_POINTS
-    if (last is not None and last[0] is scan and last[1] is scan.ranges and last[2] == key
-            and last[4] == scan.stamp):
-        return last[3]
+    if last is not None and last[0] is scan and last[1] == key:
+        return last[2]
     inputs = _scan_inputs(scan, pose)
     if inputs is None:
         return np.empty((0, 2))
@@ -200,7 +199,7 @@ def scan_points(scan: LaserScan, pose: tuple[float, float, float]) -> np.ndarray
     pts = path_kernels.scan_points(r, rmin, rmax, float(scan.angle_min),
                                    float(scan.angle_increment), x, y, th)
     pts.setflags(write=False)
-    _LAST_SCAN_POINTS = (scan, scan.ranges, key, pts, scan.stamp)
+    _LAST_SCAN_POINTS = (scan, key, pts)
     return pts
 
 
