@@ -160,23 +160,25 @@ def test_the_elbows_keep_a_locked_person_but_lock_no_one_new(rng):
 
     pose = Pose2D(0.0, 0.0, 0.0)
 
-    def frame(d: float, half: bool):
+    def frame(d: float, half: bool, gen: np.random.Generator = rng):
         person = (d, 0.0, math.pi)
-        kp = CAM.synthetic_keypoints(None, pose, person, rng)
+        kp = CAM.synthetic_keypoints(None, pose, person, gen)
         score = kp.score.copy()
         if half:
             score[[5, 11]] = 0.0  # the left shoulder and hip out of the image
         score[[7, 8]] = np.maximum(score[[7, 8]], 0.9)  # no drop-out of the elbows here
-        return [Keypoints(kp.xy, score)], CAM.depth_lookup(None, pose, np.array([person]), rng)
+        return [Keypoints(kp.xy, score)], CAM.depth_lookup(None, pose, np.array([person]), gen)
 
     loc, fresh = PersonLocalizer(CAM.config), PersonLocalizer(CAM.config)
+    other = np.random.default_rng(1)
     for k in range(10):  # locked at 1.0 m, whole body
         loc.update(*frame(1.0 - 0.01 * k, half=False), pose, k / 30.0)
     for k in range(10, 20):
         d = 1.0 - 0.01 * k
         m = loc.update(*frame(d, half=True), pose, k / 30.0)
         assert m is not None and math.hypot(m.x - d, m.y) < 0.08
-        assert fresh.update(*frame(d, half=True), pose, k / 30.0) is None
+        # (its own draws: its torso reading of the half body, listed in ``others``, draws depth)
+        assert fresh.update(*frame(d, half=True, gen=other), pose, k / 30.0) is None
 
 
 def test_a_track_is_located_once_per_frame_even_when_its_lock_is_refused(rng):

@@ -79,6 +79,13 @@ class CameraConfig:
         error is largely a per-frame offset of the stereo match; 0: independent pixels).
     depth_hole_prob : float
         Probability that a depth pixel reads 0 (no stereo match), [0, 1].
+    min_pose_score : float
+        The simulated pose estimator also reports a person whose centre is hidden (half of them
+        behind a door frame) when the mean of their 17 joint scores (a hidden joint scores 0)
+        reaches this, [0, 1]; 1 reports only people whose centre is seen. 0.2 is an
+        assumption: the multi-person PoseNet demos filter poses at ``minPoseConfidence``
+        0.1-0.2, the pose score being that mean; with the simulator's joint score 0.9 it takes
+        4 seen joints.
     """
 
     width: int = 640
@@ -99,13 +106,14 @@ class CameraConfig:
     keypoint_dropout: float = 0.05
     depth_frame_corr: float = 0.0
     depth_hole_prob: float = 0.0
+    min_pose_score: float = 0.2
 
     def __post_init__(self) -> None:
         _positive(self, "width", "height", "fx", "fy", "range_max")
         _nonnegative(self, "range_min", "depth_noise", "pixel_noise", "keypoint_dropout")
         if not 0.0 <= self.keypoint_dropout <= 1.0:
             raise ConfigError("camera.keypoint_dropout must lie in [0, 1]")
-        _fraction(self, "depth_frame_corr", "depth_hole_prob", closed=True)
+        _fraction(self, "depth_frame_corr", "depth_hole_prob", "min_pose_score", closed=True)
 
     @property
     def hfov(self) -> float:

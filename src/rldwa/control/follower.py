@@ -45,6 +45,7 @@ from rldwa.control.others import OthersTracker
 from rldwa.control.search import Search
 from rldwa.control.standing_people import standing_people
 from rldwa.control.target import (
+    EstimatorState,
     PersonTracker,
     TargetEstimate,
     TargetEstimator,
@@ -92,6 +93,20 @@ TRACK_FRESH = 0.3
 #: hand-over; bounded by ``LINK_GATE``.
 OFFSET_GAIN = 0.3
 VETO_FOR = 0.3
+#: When the camera shows someone else on the target's LiDAR track (:meth:`_tag_others`), the
+#: scan positions that track fed into the estimate in the last this many s are taken back (the
+#: estimator goes back to its state before the first of them): a walker stepping out from behind
+#: a door frame between the robot and the target took the target's track, hidden from the scan
+#: by the walker, 0.46-0.58 m off its prediction, for two scans, which confirmed the jump; the
+#: camera saw the walker's visible half 0.1-0.3 s later (``real`` random-34: the estimate stayed
+#: on the walker, a target switch). One ``CONFIRM_WITHIN``.
+ROLLBACK_FOR = 1.0
+#: A jump of the estimate that only the target's LiDAR track shows is confirmed by scans
+#: spanning this long, s (three scans at 5.5 Hz; ``TargetEstimator.update``'s ``jump_span``):
+#: two scans of one track are not two pieces of evidence, and the camera, 0.12 s behind,
+#: needs a few frames to show who is there (``real`` random-214: the walker who took the
+#: target's track stepped into view 0.1 s after the second scan).
+SCAN_JUMP_SPAN = 0.35
 #: While searching, the camera turns toward the nearest moving LiDAR track within this distance
 #: (m) that is not someone the camera sees (``OTHER_SEEN``): it may be the target.
 LOOK_WITHIN = 4.0
@@ -216,6 +231,9 @@ class PersonFollower:
         self._veto_t = math.inf
         self.target_track: int | None = None
         self._not_target: set[int] = set()
+        #: (time, track id, estimator state before) of each scan position fed since the
+        #: camera last measured the target (``ROLLBACK_FOR``)
+        self._fed: list[tuple[float, int, EstimatorState]] = []
         self._offset_track: int | None = None
         self._scan_offset = np.zeros(2)
         self._offset_n = 0
@@ -375,6 +393,7 @@ class PersonFollower:
                 self._camera_v = np.array([at.vx, at.vy])
                 self.target_track = self._link(np.array([now.x, now.y]), inp.time, others)
                 self._learn_offset(at)
+            self._fed.clear()
             return
         since = inp.time - self._camera_t
         if since <= HANDOVER_AFTER or f.last_seen is None:
@@ -398,11 +417,22 @@ class PersonFollower:
                 born_after=self._camera_t) if i not in self._not_target and on_their_way(i)]
             self.target_track = near[0] if len(near) == 1 else None
         if self.target_track in self._not_target:
+            self._take_back(self.target_track, inp.time)
             self.target_track = None  # the camera sees someone else there: not the target
         row = None if self.target_track is None else self.lidar_people.last(self.target_track)
         if row is not None and row[2] > f.last_seen:
             off = self._scan_offset if self._offset_track == self.target_track else (0.0, 0.0)
-            f.update(PersonMeasurement(row[0] + off[0], row[1] + off[1], row[2]))
+            self._fed.append((inp.time, self.target_track, self.target.snapshot()))
+            f.update(PersonMeasurement(row[0] + off[0], row[1] + off[1], row[2]),
+                     SCAN_JUMP_SPAN)
+
+    def _take_back(self, track_id: int | None, time: float) -> None:
+        """Undo what track ``track_id`` fed into the estimate in the last ``ROLLBACK_FOR`` s
+        (the camera has just shown it is someone else's)."""
+        fed = [e for e in self._fed if e[1] == track_id and time - e[0] <= ROLLBACK_FOR]
+        if fed:
+            self.target.restore(fed[0][2])
+        self._fed.clear()
 
     def _hidden_by_other(self, inp: FollowerInput, others: np.ndarray) -> bool:
         """Whether someone the camera saw (``others`` (K, 2), m, seen within ``OTHER_SEEN`` s)

@@ -93,6 +93,19 @@ class TargetEstimate(NamedTuple):
     age: float
 
 
+class EstimatorState(NamedTuple):
+    """A :class:`TargetEstimator`'s whole state (:meth:`TargetEstimator.snapshot`): position
+    and velocity (2,) m and m/s, filter time, the pending jump chain, the measurement held after
+    a silence and the newest fused stamp, s."""
+
+    x: np.ndarray
+    v: np.ndarray
+    t: float | None
+    jumps: tuple[tuple[float, np.ndarray], ...]
+    held: PersonMeasurement | None
+    last_seen: float | None
+
+
 class TargetEstimator:
     """Alpha-beta tracker of the person's position.
 
@@ -154,11 +167,27 @@ class TargetEstimator:
         """Whether the person was ever measured since the last reset."""
         return self.last_seen is not None
 
-    def update(self, z: PersonMeasurement) -> None:
-        """Fuse one measurement (ignored when not finite or older than the current estimate)."""
-        self._fuse(z, confirmed=False)
+    def snapshot(self) -> EstimatorState:
+        """The whole state, for :meth:`restore` (copies)."""
+        return EstimatorState(self._x.copy(), self._v.copy(), self._t, tuple(self._jumps),
+                              self._held, self.last_seen)
 
-    def _fuse(self, z: PersonMeasurement, confirmed: bool) -> None:
+    def restore(self, state: EstimatorState) -> None:
+        """Go back to a :meth:`snapshot`: the measurements fused since are forgotten."""
+        self._x, self._v, self._t = state.x.copy(), state.v.copy(), state.t
+        self._jumps = list(state.jumps)
+        self._held, self.last_seen = state.held, state.last_seen
+
+    def update(self, z: PersonMeasurement, jump_span: float = 0.0) -> None:
+        """Fuse one measurement (ignored when not finite or older than the current estimate).
+
+        ``jump_span`` (s): a jump (module docstring) is confirmed only once its measurements
+        also span this long (0: ``CONFIRM_HITS`` of them are enough); for a source whose
+        consecutive readings are not independent evidence (one LiDAR track: two scans of the
+        wrong segment agree with each other)."""
+        self._fuse(z, confirmed=False, jump_span=jump_span)
+
+    def _fuse(self, z: PersonMeasurement, confirmed: bool, jump_span: float = 0.0) -> None:
         """:meth:`update`; ``confirmed``: a measurement after a silence that a later one
         confirmed (fused without waiting again)."""
         if not (math.isfinite(z.x) and math.isfinite(z.y) and math.isfinite(z.stamp)):
@@ -194,7 +223,7 @@ class TargetEstimator:
                           > self.motion_gate(t - chain[-1][0])):
                 chain.clear()  # does not continue the chain: a new candidate
             chain.append((t, zx))
-            if len(chain) < CONFIRM_HITS:
+            if len(chain) < CONFIRM_HITS or t - chain[0][0] < jump_span:
                 return  # unconfirmed: a false detection until enough agree
         self._jumps.clear()
         if jumped:  # confirmed: the old state was wrong, its velocity too (module docstring)
@@ -326,10 +355,10 @@ class PersonTracker:
         q = f.transform_points((z.x, z.y))[0]
         return z._replace(x=float(q[0]), y=float(q[1]))
 
-    def update(self, z: PersonMeasurement) -> None:
+    def update(self, z: PersonMeasurement, jump_span: float = 0.0) -> None:
         """Fuse a map-frame measurement from another source (the target's LiDAR track):
         :meth:`TargetEstimator.update` in the tracker's working frame."""
-        self.filter.update(self._to_local(z))
+        self.filter.update(self._to_local(z), jump_span)
 
     def observe(self, odom: Odometry, person: PersonMeasurement | None,
                 veto: Callable[[PersonMeasurement], bool] | None = None,

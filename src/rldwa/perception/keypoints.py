@@ -179,11 +179,28 @@ def centre_point_reference(kp: Keypoints, min_score: float = MIN_SCORE,
     return None
 
 
+#: The torso joints. Someone else seen from one side only (half of them behind a door frame)
+#: has no pair for C; the mean of their detected torso joints still places them, on the body
+#: surface within half a shoulder width of C, for the follower's personal space and its
+#: identity rules (:attr:`~rldwa.perception.pipeline.PersonLocalizer.others`), never for the
+#: followed person, whose position must be C.
+TORSO = (LEFT_SHOULDER, RIGHT_SHOULDER, LEFT_HIP, RIGHT_HIP)
+
+
+def torso_point(kp: Keypoints, min_score: float = MIN_SCORE) -> np.ndarray | None:
+    """(2,) ``(u, v)`` px: the mean of the detected :data:`TORSO` joints, or ``None``."""
+    ok = kp.detected(min_score)
+    idx = [j for j in TORSO if ok[j]]
+    if not idx:
+        return None
+    return np.asarray(kp.xy, dtype=float)[idx].mean(axis=0)
+
+
 __all__ = [
     "CENTRE_PAIRS", "CLOSE_PAIR", "KEYPOINT_NAMES", "LEFT_ANKLE", "LEFT_EAR", "LEFT_ELBOW",
     "LEFT_EYE", "LEFT_HIP",
     "LEFT_KNEE", "LEFT_SHOULDER", "LEFT_WRIST", "MIN_SCORE", "NOSE", "NUM_KEYPOINTS",
     "RIGHT_ANKLE", "RIGHT_EAR", "RIGHT_ELBOW", "RIGHT_EYE", "RIGHT_HIP", "RIGHT_KNEE",
-    "RIGHT_SHOULDER", "RIGHT_WRIST", "Keypoints", "bbox_from_keypoints", "bbox_reference",
-    "centre_point", "centre_point_reference",
+    "RIGHT_SHOULDER", "RIGHT_WRIST", "TORSO", "Keypoints", "bbox_from_keypoints",
+    "bbox_reference", "centre_point", "centre_point_reference", "torso_point",
 ]

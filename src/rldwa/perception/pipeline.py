@@ -72,7 +72,13 @@ import numpy as np
 from rldwa.config import CameraConfig, TrackingConfig
 from rldwa.perception import _kernels
 from rldwa.perception.appearance import bhattacharyya
-from rldwa.perception.keypoints import MIN_SCORE, Keypoints, bbox_from_keypoints, centre_point
+from rldwa.perception.keypoints import (
+    MIN_SCORE,
+    Keypoints,
+    bbox_from_keypoints,
+    centre_point,
+    torso_point,
+)
 from rldwa.perception.localize import DepthLookup, depth_at, image_lookup, pixel_to_map
 from rldwa.perception.sort import SortTracker
 from rldwa.types import PersonMeasurement
@@ -220,9 +226,12 @@ class PersonLocalizer:
         depth: np.ndarray | DepthLookup,
         robot_pose: tuple[float, float, float],
         close: bool = False,
+        torso: bool = False,
     ) -> np.ndarray | None:
         """One person's body-axis position in the map frame from its C and the depth
-        (``close``: C may fall back on the elbows, for the followed person's own track).
+        (``close``: C may fall back on the elbows, for the followed person's own track;
+        ``torso``: on the mean of the detected torso joints,
+        :func:`~rldwa.perception.keypoints.torso_point`, for someone else seen from one side).
 
         Returns
         -------
@@ -230,6 +239,8 @@ class PersonLocalizer:
             (2,) ``(x, y)`` m; ``None`` without C or without a valid depth inside the camera range.
         """
         c = centre_point(kp, self.min_score, close)
+        if c is None and torso:
+            c = torso_point(kp, self.min_score)
         if c is None:
             return None
         cam = self.camera
@@ -371,7 +382,13 @@ class PersonLocalizer:
         self.others = []
         if self.report_others:
             for j in range(len(ids)):
-                if int(ids[j]) != self._locked and (p := measure(j)) is not None:
+                if int(ids[j]) == self._locked:
+                    continue
+                p = measure(j)
+                kp = keypoints[owners[det_rows[j]]]
+                if p is None and depth is not None and centre_point(kp, self.min_score) is None:
+                    p = self.locate(kp, depth, robot_pose, torso=True)  # seen from one side
+                if p is not None:
                     self.others.append(PersonMeasurement(float(p[0]), float(p[1]), float(stamp),
                                                          int(ids[j])))
         return out

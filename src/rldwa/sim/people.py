@@ -35,6 +35,7 @@ import numpy as np
 
 from rldwa.geometry import Pose2D
 from rldwa.perception.appearance import cosine_distance
+from rldwa.perception.keypoints import Keypoints
 from rldwa.perception.pipeline import PersonLocalizer
 from rldwa.sim.avoidance import AvoidingWalker
 from rldwa.sim.camera import Camera
@@ -52,6 +53,12 @@ APPEARANCE_NOISE = 0.05
 #: Largest cosine distance ``(1 - cos) / 2`` of a feature to the target's signature: cos >= 0.8
 #: (a frame's noise alone gives cos ~0.98; two random 16-d signatures reach 0.8 with p ~0.01 %).
 APPEARANCE_GATE = 0.1
+
+
+def pose_score(kp: Keypoints) -> float:
+    """A pose's score: the mean of its 17 joint scores (a hidden joint scores 0), as the
+    PoseNet decoders compute it."""
+    return float(np.mean(np.nan_to_num(np.asarray(kp.score, dtype=float))))
 
 
 def localizer_options() -> dict[str, Any]:
@@ -168,6 +175,23 @@ class People:
                 return True
         return False
 
+    def _seen_other(self, camera: Camera, grid: OccupancyGrid, pose: Pose2D, index: int,
+                    state: PersonState, rng: np.random.Generator) -> Keypoints | None:
+        """The keypoints the pose estimator reports of walker ``index`` (>= 1), or ``None``:
+        their centre in view and not hidden by another walker, or, with the centre behind a
+        wall's edge (someone stepping out from behind a door frame), enough joints seen that
+        the pose's score (the mean joint score, :func:`pose_score`) reaches
+        ``camera.min_pose_score``. Draws the keypoints' noise whenever the centre is in the
+        field of view and range and not hidden by a walker."""
+        xy = (state[0], state[1])
+        if not camera.in_frustum(pose, xy) or self.occluded(pose, index):
+            return None
+        centre_seen = camera.sees(grid, pose, xy)
+        kp = camera.synthetic_keypoints(grid, pose, state, rng)
+        if centre_seen or pose_score(kp) >= camera.config.min_pose_score:
+            return kp
+        return None
+
     def appearance(self, index: int) -> np.ndarray:
         """One noisy appearance feature (APPEARANCE_DIM,) of walker ``index`` (unit vector)."""
         f = self.signatures[index] + APPEARANCE_NOISE * self._app_rng.standard_normal(
@@ -200,11 +224,15 @@ class People:
             states[0] = target
         kps, feats = [], []
         for i, s in enumerate(states):
-            vis = target_visible if i == 0 else (
-                camera.sees(grid, pose, (s[0], s[1])) and not self.occluded(pose, i))
-            if not vis:
-                continue
-            kps.append(camera.synthetic_keypoints(grid, pose, s, rng))
+            if i == 0:
+                if not target_visible:
+                    continue
+                kp = camera.synthetic_keypoints(grid, pose, s, rng)
+            else:
+                kp = self._seen_other(camera, grid, pose, i, s, rng)
+                if kp is None:
+                    continue
+            kps.append(kp)
             feats.append(self.appearance(i))
         at = pose if odom is None else odom
         if not kps:
