@@ -300,3 +300,36 @@ def test_a_confirmed_jump_restarts_the_track_instead_of_becoming_a_velocity() ->
     est.update(PersonMeasurement(x_back - 0.01, 0.0, t_back + dt))  # confirmed
     e = est.estimate(t_back + dt + 1.0)  # unseen again for 1 s
     assert abs(e.x - (x_back - 0.01)) < 0.1 and abs(e.vx) < 0.1
+
+
+def test_a_jump_one_lidar_track_shows_waits_for_scans_spanning_the_jump_span() -> None:
+    """Two scans of one track 0.18 s apart agree with each other whatever they measure; with
+    ``jump_span`` 0.35 s the jump needs a third scan (the camera meanwhile can show who it is),
+    and without it the second confirms, as two camera frames do."""
+    dt = 1.0 / 30.0
+
+    def jumped(span: float, scans: int) -> bool:
+        est = TargetEstimator()
+        t = _walk(est, 30, dt, v=0.0)  # standing at x = 0, seen 1 s
+        for k in range(scans):  # 0.6 m off: beyond the gate of one frame
+            est.update(PersonMeasurement(0.6, 0.0, t + 0.1 + 0.18 * k), jump_span=span)
+        return abs(est.estimate(t + 0.1 + 0.18 * scans).x - 0.6) < 0.05
+
+    assert jumped(0.0, 2)
+    assert not jumped(0.35, 2)
+    assert jumped(0.35, 3)
+
+
+def test_an_estimator_snapshot_restores_the_state_before_later_measurements() -> None:
+    dt = 1.0 / 30.0
+    est = TargetEstimator()
+    t = _walk(est, 30, dt, v=0.5)
+    before = est.estimate(t + 0.5)
+    snap = est.snapshot()
+    for k in range(5):
+        est.update(PersonMeasurement(3.0, 1.0, t + 0.05 * (k + 1)))
+    assert est.estimate(t + 0.5) != before
+    est.restore(snap)
+    assert est.estimate(t + 0.5) == before
+    snap.x[0] = 99.0  # the snapshot is a copy
+    assert est.estimate(t + 0.5) == before

@@ -6,6 +6,7 @@ import math
 from collections.abc import Iterator
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -473,3 +474,52 @@ def test_a_track_someone_else_stands_on_is_not_linked_to_the_target(rng) -> None
     f._tag_others(walker)
     assert f._link(target, t, walker) is None and track in f._not_target
     assert f._link(target, t, np.empty((0, 2))) == track and track not in f._not_target
+
+
+def _walker_steps_out_in_front(follower: PersonFollower) -> tuple[float, float]:
+    """random-34 and -214: a robot standing at (2, 3) facing +x; the camera measures a person
+    walking across in front of it, ``p(t) = (4, 2.2 + 0.6 t)``, until 1 s (then the hand-over
+    feeds their scan track); at 1.5 s a walker steps out from behind a door frame 0.55 m in
+    front of them on the line of sight, hiding them from the scan, and keeps there; the camera
+    reports the walker from 1.7 s (its latency). Returns the estimate's distance from the
+    person and from the walker at 2.6 s, m."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 2.0, 3.0, 0.0
+    for k in range(int(2.6 / dt) + 1):
+        t = dt * k
+        p = (4.0, 2.2 + 0.6 * t)
+        u = np.array(p) - (x, y)
+        w = tuple(np.array(p) - 0.55 * u / np.hypot(*u))
+        seen = PersonMeasurement(*p, stamp=t) if t < 1.0 else None
+        others = (PersonMeasurement(*w, stamp=t),) if t >= 1.7 else ()
+        discs = [p, w] if t >= 1.5 else [p]
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, discs), seen, others))
+    e = out.target
+    return math.hypot(e.x - p[0], e.y - p[1]), math.hypot(e.x - w[0], e.y - w[1])
+
+
+@pytest.mark.parametrize("off", ["none", "span", "rollback"])
+def test_a_walker_stepping_out_in_front_does_not_take_the_target_s_scan_track(
+        monkeypatch, off: str) -> None:
+    """The walker's segment takes the target's scan track; a jump only that track shows waits
+    for scans spanning ``SCAN_JUMP_SPAN`` (the camera meanwhile shows the walker), and what the
+    track fed is taken back once the camera shows someone else on it (``ROLLBACK_FOR``). Either
+    rule alone keeps the target; without both, the estimate ends on the walker."""
+    import rldwa.control.follower as follower
+
+    if off == "span":
+        monkeypatch.setattr(follower, "SCAN_JUMP_SPAN", 0.0)
+    if off == "rollback":
+        monkeypatch.setattr(follower, "ROLLBACK_FOR", -1.0)
+    to_target, to_walker = _walker_steps_out_in_front(PersonFollower(_room(), Config(), "omni"))
+    assert to_target < 0.3 < to_walker
+
+
+def test_without_the_span_and_the_rollback_the_walker_takes_the_target(monkeypatch) -> None:
+    import rldwa.control.follower as follower
+
+    monkeypatch.setattr(follower, "SCAN_JUMP_SPAN", 0.0)
+    monkeypatch.setattr(follower, "ROLLBACK_FOR", -1.0)
+    to_target, to_walker = _walker_steps_out_in_front(PersonFollower(_room(), Config(), "omni"))
+    assert to_walker < to_target and to_target > 0.5  # the estimate stayed with the walker

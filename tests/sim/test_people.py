@@ -111,3 +111,41 @@ def test_real_profile_frames_do_not_see_the_target_through_another_walker() -> N
                 on_walker += math.hypot(m.x + obs.odom.x - w[0], m.y - w[1]) < 0.35
         assert hidden > 5  # the walker did pass in front
     assert on_walker == 0
+
+
+def _half_behind_a_door_frame(min_pose_score: float) -> list[np.ndarray]:
+    """A walker stands 3 m ahead, their centre 5 cm behind the end of a wall that comes in
+    from the left (a door frame), their right side out in the open. Returns the positions the
+    localiser lists among ``others`` over 20 frames (the target stands in view elsewhere)."""
+    from dataclasses import replace
+
+    grid = _room()
+    grid.add_wall((3.2, 2.9), (3.2, 0.05), 0.1)  # its end 5 cm left of the walker's centre
+    target = ScriptedWalker(PersonRoute(np.array([[-1.0, 2.0], [-1.0, 2.05]]), 0.01), 0.25)
+    walker = ScriptedWalker(PersonRoute(np.array([[3.4, 0.0], [3.3, 0.0]]), 0.01),
+                            0.25)  # facing the camera
+    people = People(target, [walker], CFG.robot.radius)
+    rng = np.random.default_rng(3)
+    people.reset(rng)
+    cam = Camera(replace(CFG.camera, min_pose_score=min_pose_score))
+    loc = PersonLocalizer(cam.config, **localizer_options())
+    pose = (0.0, 0.0, 0.0)
+    assert not cam.sees(grid, pose, (3.4, 0.0))  # the centre is hidden
+    found = []
+    for k in range(1, 21):
+        t = 0.05 * k
+        people.advance(t, 0.05, pose)
+        people.perceive(cam, loc, grid, pose, t, rng, False)
+        found += [np.array([o.x, o.y]) for o in loc.others]
+    return found
+
+
+def test_someone_half_behind_a_door_frame_is_reported_from_their_torso() -> None:
+    """random-34, -214: a walker stepping out from behind a door frame hid the target from
+    the scan while the camera, which reported only people whose centre it saw, gave nothing.
+    A pose estimator reports half a body; its torso joints place it near its centre."""
+    found = _half_behind_a_door_frame(CFG.camera.min_pose_score)
+    # on the body surface within half a shoulder width of the centre (a reading off the
+    # silhouette's edge may take the wall's depth behind)
+    assert sum(np.hypot(*(p - (3.4, 0.0))) < 0.3 for p in found) >= 15
+    assert not _half_behind_a_door_frame(1.0)  # only centres seen: nothing
