@@ -333,3 +333,17 @@ def test_an_estimator_snapshot_restores_the_state_before_later_measurements() ->
     assert est.estimate(t + 0.5) == before
     snap.x[0] = 99.0  # the snapshot is a copy
     assert est.estimate(t + 0.5) == before
+
+
+def test_the_same_reading_fed_twice_does_not_confirm_a_jump() -> None:
+    """random-371: the follower feeds its scan track's newest row at every control step until
+    it is fused; an unconfirmed jump's row came again and again, and the repeats confirmed it."""
+    dt = 1.0 / 30.0
+    est = TargetEstimator()
+    t = _walk(est, 30, dt, v=0.0)
+    z = PersonMeasurement(0.8, 0.0, t + 0.1)
+    for _ in range(4):
+        est.update(z)
+    assert abs(est.estimate(t + 0.2).x) < 0.05  # still where the person was
+    est.update(PersonMeasurement(0.8, 0.0, t + 0.15))  # a second reading confirms
+    assert abs(est.estimate(t + 0.2).x - 0.8) < 0.05

@@ -523,3 +523,41 @@ def test_without_the_span_and_the_rollback_the_walker_takes_the_target(monkeypat
     monkeypatch.setattr(follower, "ROLLBACK_FOR", -1.0)
     to_target, to_walker = _walker_steps_out_in_front(PersonFollower(_room(), Config(), "omni"))
     assert to_walker < to_target and to_target > 0.5  # the estimate stayed with the walker
+
+
+def _walker_in_the_open_while_the_target_is_behind_a_wall(follower: PersonFollower
+                                                          ) -> tuple[float, float]:
+    """random-371: a robot standing at (2, 3) facing +x; a wall comes down from the north to
+    (5, 3.3); the person walks +x at 0.6 m/s along y = 4.5 and goes behind it at 1.33 s (the
+    camera measures them while it sees them); from 2.2 s a walker walks south in the open at
+    x = 5.9, the only new moving track. Returns the estimate's distance from the person and
+    from the walker at 3.2 s, m."""
+    grid, dt = follower.navigator.costmap.grid, 0.05
+    x, y, th = 2.0, 3.0, 0.0
+    for k in range(int(3.2 / dt) + 1):
+        t = dt * k
+        p = (4.2 + 0.6 * t, 4.5)
+        w = (5.9, 3.1 - 0.5 * (t - 2.2))
+        in_sight = bool(grid.line_of_sight(np.array([x, y]), np.array(p)))
+        seen = PersonMeasurement(*p, stamp=t) if in_sight else None
+        discs = [p, w] if t >= 2.2 else [p]
+        out = follower.step(FollowerInput(t, Odometry(x, y, th, stamp=t),
+                                          _scan(grid, (x, y, th), t, discs), seen))
+    e = out.target
+    return math.hypot(e.x - p[0], e.y - p[1]), math.hypot(e.x - w[0], e.y - w[1])
+
+
+def test_a_new_track_in_the_open_is_not_adopted_while_the_target_is_behind_a_wall(
+        monkeypatch) -> None:
+    def room() -> OccupancyGrid:
+        g = _room()
+        g.add_wall((5.0, 6.0), (5.0, 3.3), 0.1)
+        return g
+
+    to_target, to_walker = _walker_in_the_open_while_the_target_is_behind_a_wall(
+        PersonFollower(room(), Config(), "omni"))
+    assert to_target < 0.3 < 1.0 < to_walker
+    monkeypatch.setattr(PersonFollower, "_behind_the_map", lambda self, inp: None)
+    to_target, to_walker = _walker_in_the_open_while_the_target_is_behind_a_wall(
+        PersonFollower(room(), Config(), "omni"))
+    assert to_walker < 0.3 < 1.0 < to_target  # the walker's track is adopted: a switch

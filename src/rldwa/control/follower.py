@@ -34,6 +34,7 @@ used either. Modes (``FollowerOutput.mode``):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -379,8 +380,11 @@ class PersonFollower:
         the camera saw another person (``OTHER_SEEN``) is that person for as long as it lives
         (:meth:`_tag_others`): never adopted nor fed (h3-crossing: a walker crossing in front
         of the target was adopted otherwise); nor is any track while someone the camera saw
-        hides the target (:meth:`_hidden_by_other`). The estimator's jump rule still applies
-        to these measurements."""
+        hides the target (:meth:`_hidden_by_other`), nor, while the map hides the estimate's
+        predicted place from the robot, a track outside the estimator's motion gate of it
+        (:meth:`_behind_the_map`). The estimator's jump rule still applies to these
+        measurements, over scans spanning ``SCAN_JUMP_SPAN``; what a track fed is taken back
+        when the camera shows someone else on it (``ROLLBACK_FOR``)."""
         f = self.tracker
         others = self.others.states(inp.time, OTHER_SEEN)[:, :2]
         self._tag_others(others)
@@ -412,9 +416,11 @@ class PersonFollower:
 
         if self.target_track is None and since <= ADOPT_WITHIN \
                 and not self._hidden_by_other(inp, others):
+            behind = self._behind_the_map(inp)
             near = [i for i in self.lidar_people.moving_within(
                 self._camera_xy, LINK_GATE + self.config.target.max_speed * since,
-                born_after=self._camera_t) if i not in self._not_target and on_their_way(i)]
+                born_after=self._camera_t) if i not in self._not_target and on_their_way(i)
+                and (behind is None or behind(i))]
             self.target_track = near[0] if len(near) == 1 else None
         if self.target_track in self._not_target:
             self._take_back(self.target_track, inp.time)
@@ -433,6 +439,26 @@ class PersonFollower:
         if fed:
             self.target.restore(fed[0][2])
         self._fed.clear()
+
+    def _behind_the_map(self, inp: FollowerInput) -> Callable[[int], bool] | None:
+        """When the estimate's predicted place is hidden from the robot by the map (a wall):
+        a test that a LiDAR track lies within the estimator's motion gate of it; else None.
+        The target walking on behind a wall is where the prediction says, out of the scan's
+        sight; a new track in the open far from it is someone else (``real`` random-371: the
+        target unseen behind a wall for 1.4 s, a walker's new track 1.9 m from the prediction,
+        in reach of a full turn-back, was adopted otherwise)."""
+        est, odom = self.tracker.estimate(inp.time), inp.odom
+        if est is None or odom is None:
+            return None
+        grid = self.navigator.costmap.grid
+        if bool(grid.line_of_sight(np.array([odom.x, odom.y]), np.array([est.x, est.y]))):
+            return None
+        gate = self.target.motion_gate(est.age)
+
+        def near(track_id: int) -> bool:
+            row = self.lidar_people.last(track_id)
+            return row is not None and math.hypot(row[0] - est.x, row[1] - est.y) <= gate
+        return near
 
     def _hidden_by_other(self, inp: FollowerInput, others: np.ndarray) -> bool:
         """Whether someone the camera saw (``others`` (K, 2), m, seen within ``OTHER_SEEN`` s)

@@ -218,6 +218,8 @@ class TargetEstimator:
         if jumped:
             t = float(z.stamp)
             chain = self._jumps
+            if chain and t == chain[-1][0]:
+                return  # the same reading again (a scan row re-fed each step): no new evidence
             if chain and (t - chain[0][0] > CONFIRM_WITHIN or t - chain[-1][0] > CONFIRM_GAP
                           or float(np.hypot(*(zx - chain[-1][1])))
                           > self.motion_gate(t - chain[-1][0])):
