@@ -49,6 +49,7 @@ def test_unknown_key_names_it_and_suggests() -> None:
         ({"lidar": {"range_min": 20}}, "range_min must be below"),
         ({"sim": {"perception": "magic"}}, "sim.perception"),
         ({"robot": 3}, "robot must be a mapping"),
+        ({"camera": {"min_pose_score": 1.5}}, r"camera.min_pose_score must lie in \[0, 1\]"),
     ],
 )
 def test_bad_values(override: dict, needle: str) -> None:
