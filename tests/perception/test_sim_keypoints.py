@@ -193,9 +193,9 @@ def test_a_track_is_located_once_per_frame_even_when_its_lock_is_refused(rng):
     calls = []
     locate = loc.locate
 
-    def counted(kp, depth, robot_pose, close=False):
+    def counted(kp, depth, robot_pose, close=False, torso=False):
         calls.append(id(kp))
-        return locate(kp, depth, robot_pose, close)
+        return locate(kp, depth, robot_pose, close, torso)
 
     loc.locate = counted
     person = (1.5, 0.0, math.pi)

@@ -232,8 +232,8 @@ class PersonFollower:
         self._veto_t = math.inf
         self.target_track: int | None = None
         self._not_target: set[int] = set()
-        #: (time, track id, estimator state before) of each scan position fed since the
-        #: camera last measured the target (``ROLLBACK_FOR``)
+        #: (time, track id, estimator state before) of each scan position fed in the last
+        #: ``ROLLBACK_FOR`` s since the camera last measured the target
         self._fed: list[tuple[float, int, EstimatorState]] = []
         self._offset_track: int | None = None
         self._scan_offset = np.zeros(2)
@@ -428,6 +428,7 @@ class PersonFollower:
         row = None if self.target_track is None else self.lidar_people.last(self.target_track)
         if row is not None and row[2] > f.last_seen:
             off = self._scan_offset if self._offset_track == self.target_track else (0.0, 0.0)
+            self._fed = [e for e in self._fed if inp.time - e[0] <= ROLLBACK_FOR]  # bounded
             self._fed.append((inp.time, self.target_track, self.target.snapshot()))
             f.update(PersonMeasurement(row[0] + off[0], row[1] + off[1], row[2]),
                      SCAN_JUMP_SPAN)

@@ -364,17 +364,17 @@ class PersonLocalizer:
         if len(ids) and depth is not None and isinstance(depth, np.ndarray):
             depth = image_lookup(depth)
 
-        located: dict[tuple[int, bool], np.ndarray | None] = {}
+        located: dict[tuple[int, bool, bool], np.ndarray | None] = {}
 
-        def measure(j: int, close: bool = False) -> np.ndarray | None:  # once per track, frame
-            if depth is None:  # (depth draws)
+        def measure(j: int, close: bool = False, torso: bool = False) -> np.ndarray | None:
+            if depth is None:  # once per track and frame (depth draws)
                 return None
             kp = keypoints[owners[det_rows[j]]]
-            if close and centre_point(kp, self.min_score) is not None:
-                close = False  # the paper's C is there: the close reading is the same one
-            if (j, close) not in located:
-                located[j, close] = self.locate(kp, depth, robot_pose, close)
-            return located[j, close]
+            if (close or torso) and centre_point(kp, self.min_score) is not None:
+                close = torso = False  # the paper's C is there: the fallbacks read the same
+            if (j, close, torso) not in located:
+                located[j, close, torso] = self.locate(kp, depth, robot_pose, close, torso)
+            return located[j, close, torso]
 
         if self._last_xy is None and len(dets) and self._first_frame is None:
             self._first_frame = float(stamp)  # before the first lock: when someone was first seen
@@ -382,13 +382,7 @@ class PersonLocalizer:
         self.others = []
         if self.report_others:
             for j in range(len(ids)):
-                if int(ids[j]) == self._locked:
-                    continue
-                p = measure(j)
-                kp = keypoints[owners[det_rows[j]]]
-                if p is None and depth is not None and centre_point(kp, self.min_score) is None:
-                    p = self.locate(kp, depth, robot_pose, torso=True)  # seen from one side
-                if p is not None:
+                if int(ids[j]) != self._locked and (p := measure(j, torso=True)) is not None:
                     self.others.append(PersonMeasurement(float(p[0]), float(p[1]), float(stamp),
                                                          int(ids[j])))
         return out
